@@ -1,0 +1,1 @@
+"""roboadapt symbolic core: YAML description -> exact Lagrangian dynamics, parameters, regressors, checks."""

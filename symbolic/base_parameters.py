@@ -1,0 +1,132 @@
+"""Minimal (base) parameter set of the unknown part of the dynamics (thesis §2.2C).
+
+Given the regressor columns Y_j of the unknown standard parameters π_U (in a
+fixed, readable order: bodies in tree order; within a body Izz, Iyy, Ixx, Ixy,
+Ixz, Iyz, mx, my, mz, m; then friction), the base parameters are found by
+Gauss–Jordan elimination *over the rationals* of the coefficient matrix of the
+exact normal forms (:mod:`symbolic.trigpoly`) of those columns: the pivot
+columns B are independent, and every other column is an exact rational
+combination Y_j = Σ_r K_rj Y_{B_r}.  Hence
+
+    Y_U π_U = Y_B a,    a_r = π_{B_r} + Σ_j K_rj π_j,
+
+a minimal set (rank = |B|) with each a_r a readable expression.  Because the
+elimination is exact, the reduction is proved, not sampled.  When the regressor
+leaves the exact fragment, the same elimination is done in floating point on
+the regressor stacked at random states (rank by SVD) and marked "sampled".
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+from sympy.polys.matrices import DomainMatrix
+from sympy import QQ
+
+from .trigpoly import NotExact, TrigRing, normal_forms
+
+KIND_ORDER = ("Izz", "Iyy", "Ixx", "Ixy", "Ixz", "Iyz", "mx", "my", "mz", "m", "fv", "fc")
+
+
+@dataclass
+class BaseParameters:
+    unknown: list[int]            # indices of the unknown standard parameters, in selection order
+    pivots: list[int]             # positions (into ``unknown``) of the independent columns
+    K: list[list[Fraction]]       # a = K π_U  (rows: base parameters)
+    names: list[str]
+    expressions: list[sp.Expr]
+    nominal: np.ndarray
+    method: str                   # "exact" or "sampled"
+    numeric_rank: int
+
+    @property
+    def m(self) -> int:
+        return len(self.pivots)
+
+    def K_array(self) -> np.ndarray:
+        return np.array([[float(x) for x in row] for row in self.K]) if self.K else np.zeros((0, len(self.unknown)))
+
+
+def selection_order(params, unknown: list[int], body_order: list[str]) -> list[int]:
+    rank = {b: i for i, b in enumerate(body_order)}
+    return sorted(unknown, key=lambda i: (params[i].kind in ("fv", "fc"),
+                                          rank.get(params[i].owner, len(rank)),
+                                          KIND_ORDER.index(params[i].kind)))
+
+
+def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs):
+    tr = TrigRing(fn, angle_inputs, constant_inputs)
+    (polys,) = normal_forms(fn, tr)
+    rows, cols = Ysx.sparsity().get_triplet()
+    keys: dict = {}
+    entries: dict = {}
+    for p, r, c in zip(polys, rows, cols):
+        for monom, coeff in p.terms():
+            k = keys.setdefault((r, monom), len(keys))
+            entries[(k, c)] = coeff
+    return keys, entries
+
+
+def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca.SX],
+                         input_names: list[str], angle_inputs: dict, constant_inputs: dict,
+                         sampler) -> BaseParameters:
+    """Base parameters of the columns ``Y_U`` (ordered as ``unknown``)."""
+    nU = len(unknown)
+    fn = ca.Function("YU", inputs, [Y_U], input_names, ["Y"])
+    # numeric rank at random states (cross-check)
+    stack = np.vstack([np.array(fn(*sampler())) for _ in range(12)]) if nU else np.zeros((0, 0))
+    if nU:
+        sv = np.linalg.svd(stack, compute_uv=False)
+        numeric_rank = int(np.sum(sv > sv[0] * 1e-10)) if sv.size and sv[0] > 0 else 0
+    else:
+        numeric_rank = 0
+    method = "exact"
+    try:
+        keys, entries = _exact_columns(fn, Y_U, angle_inputs, constant_inputs)
+        mat = [[QQ(0)] * nU for _ in range(len(keys))]
+        for (k, c), v in entries.items():
+            mat[k][c] = v
+        if keys:
+            R, piv = DomainMatrix(mat, (len(keys), nU), QQ).rref()
+            R = R.to_Matrix()
+        else:
+            R, piv = sp.zeros(0, nU), ()
+        pivots = list(piv)
+        K = [[Fraction(int(sp.fraction(R[r, j])[0]), int(sp.fraction(R[r, j])[1])) for j in range(nU)]
+             for r in range(len(pivots))]
+    except NotExact:
+        method = "sampled"
+        pivots, K = _numeric_reduction(stack)
+    names = [f"a{r + 1}" for r in range(len(pivots))]
+    exprs = []
+    for row in K:
+        e = sum((sp.Rational(x.numerator, x.denominator) * params[unknown[j]].expr
+                 for j, x in enumerate(row) if x != 0), sp.Integer(0))
+        exprs.append(sp.expand(e))
+    nominal = np.array([sum(float(x) * params[unknown[j]].nominal for j, x in enumerate(row)) for row in K])
+    return BaseParameters(list(unknown), pivots, K, names, exprs, nominal, method, numeric_rank)
+
+
+def _numeric_reduction(stack: np.ndarray):
+    """Greedy in-order column selection and least-squares dependency coefficients."""
+    nU = stack.shape[1]
+    scale = np.linalg.norm(stack) or 1.0
+    pivots: list[int] = []
+    for j in range(nU):
+        trial = stack[:, pivots + [j]]
+        if np.linalg.matrix_rank(trial, tol=1e-9 * scale) > len(pivots):
+            pivots.append(j)
+    B = stack[:, pivots]
+    coef, *_ = np.linalg.lstsq(B, stack, rcond=None)
+    K = [[Fraction(float(x)).limit_denominator(10**12) for x in row] for row in coef]
+    return pivots, K
+
+
+def format_expression(expr: sp.Expr, digits: int = 10) -> str:
+    """Short, readable text of a base-parameter expression."""
+    expr = expr.xreplace({n: sp.Float(float(n), digits) for n in expr.atoms(sp.Rational)
+                          if not n.is_Integer})
+    return sp.sstr(expr, full_prec=False)

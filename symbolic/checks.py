@@ -1,0 +1,211 @@
+"""Exact structural checks of a model, as reported by ``roboadapt check``.
+
+Each check returns a :class:`CheckResult` with ``holds`` and ``method``:
+
+* ``"exact"`` — decided in the ring of trigonometric polynomials modulo
+  cᵢ² + sᵢ² − 1 (:mod:`symbolic.trigpoly`): the normal form of the difference
+  of the two sides is the zero polynomial.  Kinematic constants, the exact
+  base-parameter map K and nominal parameter values enter as exact rationals.
+* ``"exact (interval branch-and-bound)"`` — for H > 0: every leading principal
+  minor of H at the nominal parameters is bounded below by a positive number
+  on every box of a cover of the joint-limit box, with outward-rounded interval
+  arithmetic (:mod:`symbolic.interval`).  This is the 2-DOF argument of thesis
+  §2.2D (H₁₁ > 0 and det H > 0) made mechanical for any n.
+* ``"sampled"`` — evaluated at random states only, used when the expression
+  leaves the exact fragment (the report says so).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+
+from . import christoffel, regressors
+from .base_parameters import format_expression
+from .interval import prove_positive
+from .model import Model
+from .trigpoly import NotExact, TrigRing, normal_forms
+
+
+@dataclass
+class CheckResult:
+    name: str
+    holds: bool
+    method: str
+    detail: str = ""
+    seconds: float = 0.0
+    data: dict = field(default_factory=dict)
+
+    def as_dict(self):
+        return {"name": self.name, "holds": self.holds, "method": self.method,
+                "detail": self.detail, "seconds": round(self.seconds, 3), **self.data}
+
+
+class _Checker:
+    def __init__(self, model: Model, samples: int = 20, seed: int = 1):
+        self.m = model
+        self.rng = np.random.default_rng(seed)
+        self.samples = samples
+        n = model.n
+        # exact base map as a symbolic input ("Kmat") so that β = K π_U is exact
+        self.Ksym = ca.SX.sym("Kmat", max(model.base.m, 1), max(len(model.base.unknown), 1))
+        self.beta = (ca.mtimes(self.Ksym[:model.base.m, :len(model.base.unknown)],
+                               model.pi[model.base.unknown]) if model.base.m else ca.SX.zeros(0, 1))
+        self.K_exact = [x for col in zip(*model.base.K) for x in col] if model.base.m else [Fraction(0)]
+        self.n = n
+
+    def exact_or_sampled(self, name, inputs, in_names, exprs, with_K=False) -> CheckResult:
+        extra_in, extra_names, consts = [], [], {"kappa": self.m.kin.constants.exact}
+        if with_K:
+            extra_in, extra_names = [self.Ksym], ["Kmat"]
+            consts["Kmat"] = self.K_exact
+        fn = ca.Function(name, list(inputs) + [self.m.kappa] + extra_in,
+                         [ca.vertcat(*[ca.vec(e) for e in exprs])],
+                         list(in_names) + ["kappa"] + extra_names, ["r"])
+        try:
+            tr = TrigRing(fn, {"q": True}, consts)
+            (polys,) = normal_forms(fn, tr)
+            bad = [i for i, p in enumerate(polys) if p != 0]
+            if bad:
+                return CheckResult(name, False, "exact",
+                                   f"{len(bad)} of {len(polys)} element(s) do not reduce to zero, e.g. "
+                                   f"{str(polys[bad[0]])[:160]}")
+            return CheckResult(name, True, "exact", f"{len(polys)} element(s) reduce to the zero polynomial")
+        except NotExact as err:
+            return self.sampled(name, fn, f"not in the exact fragment ({err})")
+
+    def sampled(self, name, fn: ca.Function, why: str) -> CheckResult:
+        worst = 0.0
+        for _ in range(self.samples):
+            args = []
+            for i in range(fn.n_in()):
+                nm = fn.name_in(i)
+                if nm == "kappa":
+                    args.append(self.m.kappa_values)
+                elif nm == "Kmat":
+                    args.append(np.array(self.K_exact, dtype=float).reshape(fn.size_in(i), order="F"))
+                elif nm == "q":
+                    args.append(self.rng.uniform(-np.pi, np.pi, fn.nnz_in(i)))
+                else:
+                    args.append(self.rng.normal(size=fn.nnz_in(i)))
+            worst = max(worst, float(np.max(np.abs(np.array(fn(*args))), initial=0.0)))
+        return CheckResult(name, worst < 1e-9, "sampled", f"{why}; max |residual| {worst:.2e} at {self.samples} random states")
+
+
+def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
+    """Run every check; see the module docstring for the methods."""
+    m, ck = model, _Checker(model)
+    q, qd, qdd, qdr, qddr, lam, pi = m.q, m.qd, m.qdd, m.qdr, m.qddr, m.lam, m.pi
+    H, C, g, F = m.H, m.C, m.g, m.F
+    out: list[CheckResult] = []
+
+    def timed(fn):
+        t = time.perf_counter()
+        r = fn()
+        r.seconds = time.perf_counter() - t
+        out.append(r)
+
+    timed(lambda: ck.exact_or_sampled("H_symmetric", [q, pi], ["q", "pi"], [H - H.T]))
+    Hdot = christoffel.inertia_rate(H, q, qd)
+    N = Hdot - 2 * C
+    timed(lambda: ck.exact_or_sampled("Hdot_minus_2C_skew_symmetric", [q, qd, pi], ["q", "qd", "pi"], [N + N.T]))
+
+    # linear parametrizations: Y_a (K π_U) + Y_known π_K ≡ torque expression, for every regressor
+    known = m.known
+    s = qd - qdr
+    cases = {
+        "Y": ([q, qd, qdr, qddr], ["q", "qd", "qdr", "qddr"], regressors.slotine_li_torque(H, C, g, F, qdr, qddr)),
+        "Ym": ([q, qd, qdr, qddr, lam], ["q", "qd", "qdr", "qddr", "lam"],
+               regressors.slotine_li_torque(H, C, g, F, qdr, qddr - lam * s)),
+        "Y1": ([q, qd, qdd], ["q", "qd", "qdd"], regressors.slotine_li_torque(H, C, g, F, qd, qdd)),
+        "Yp": ([q, qd], ["q", "qd"], regressors.momentum_torque(H, qd)),
+        "Yb": ([q, qd], ["q", "qd"], regressors.transposed_coriolis_torque(C, g, F, qd)),
+    }
+    for nm, (ins, names, expr) in cases.items():
+        Ystd = regressors.regressor(expr, pi)
+        Ya = Ystd[:, [m.base.unknown[j] for j in m.base.pivots]] if m.base.m else ca.SX.zeros(m.n, 0)
+        lhs = (ca.mtimes(Ya, ck.beta) if m.base.m else 0) + (ca.mtimes(Ystd[:, known], pi[known]) if known else 0)
+        timed(lambda ins=ins, names=names, lhs=lhs, expr=expr, nm=nm: ck.exact_or_sampled(
+            f"linear_parametrization_{nm}", ins + [pi], names + ["pi"], [lhs - expr], with_K=True))
+
+    # Y1 = d/dt Yp + Yb (the filtered-regressor identity, eq. 6-5/6-6)
+    Yp = regressors.regressor(regressors.momentum_torque(H, qd), pi)
+    Yb = regressors.regressor(regressors.transposed_coriolis_torque(C, g, F, qd), pi)
+    Y1 = regressors.regressor(regressors.slotine_li_torque(H, C, g, F, qd, qdd), pi)
+    Ypdot = ca.jtimes(Yp, q, qd) + ca.jtimes(Yp, qd, qdd)
+    timed(lambda: ck.exact_or_sampled("Y1_equals_dYp_dt_plus_Yb", [q, qd, qdd], ["q", "qd", "qdd"],
+                                      [Y1 - Ypdot - Yb]))
+
+    for name, resid in m.loop_residuals():
+        timed(lambda name=name, resid=resid: ck.exact_or_sampled(f"loop_closure_{name}", [q], ["q"], [resid]))
+
+    timed(lambda: _positive_definite(m, ck, pd_boxes))
+    timed(lambda: _base_check(m))
+    return out
+
+
+def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:
+    """H(q) > 0 over the joint limits at the nominal parameters (§2.2A)."""
+    n = m.n
+    Hn = ca.substitute(m.H, m.pi, ca.DM(m.pi_nominal))
+    minors = [ca.det(Hn[:k, :k]) for k in range(1, n + 1)]
+    lo = np.array([c.limits[0] if c.limits else -np.pi for c in m.robot.coordinates])
+    hi = np.array([c.limits[1] if c.limits else np.pi for c in m.robot.coordinates])
+    fn = ca.Function("minors", [m.q, m.kappa], [ca.vertcat(*minors)], ["q", "kappa"], ["d"])
+    domain = "joint limits" if all(c.limits for c in m.robot.coordinates) else "q in [-pi, pi] (no limits given)"
+    prismatic_unbounded = any(c.type == "prismatic" and not c.limits for c in m.robot.coordinates)
+    try:
+        if prismatic_unbounded:
+            raise NotExact("a prismatic coordinate has no limits")
+        tr = TrigRing(fn, {"q": True}, {"kappa": m.kin.constants.exact})
+        (polys,) = normal_forms(fn, tr)
+        kinds = []
+        for nm in tr.names:
+            if nm.startswith("s_q"):
+                kinds.append(("s", int(nm[3:])))
+            elif nm.startswith("c_q"):
+                kinds.append(("c", int(nm[3:])))
+            elif nm.startswith("q"):
+                kinds.append(("x", int(nm[1:])))
+            else:
+                kinds.append(("const", 0.0))
+        used = 0
+        for k, p in enumerate(polys):
+            terms = [(mon, Fraction(int(c.numerator), int(c.denominator))) for mon, c in p.terms()]
+            verdict, boxes = prove_positive(terms, kinds, lo, hi, max_boxes)
+            used += boxes
+            if verdict == "disproved":
+                return CheckResult("H_positive_definite", False, "exact (interval branch-and-bound)",
+                                   f"leading minor {k + 1} is not positive somewhere in {domain}")
+            if verdict == "undecided":
+                raise NotExact(f"branch-and-bound budget spent on minor {k + 1}")
+        return CheckResult("H_positive_definite", True, "exact (interval branch-and-bound)",
+                           f"all {n} leading principal minors > 0 on {domain}, nominal parameters; {used} boxes")
+    except NotExact as err:
+        rng = np.random.default_rng(3)
+        Hf = ca.Function("Hn", [m.q], [m.numeric(Hn)])
+        worst = np.inf
+        for _ in range(2000):
+            x = rng.uniform(lo, hi) if not prismatic_unbounded else rng.uniform(-1, 1, n)
+            worst = min(worst, float(np.linalg.eigvalsh(np.array(Hf(x)))[0]))
+        return CheckResult("H_positive_definite", worst > 0, "sampled",
+                           f"{err}; min eigenvalue {worst:.3g} at 2000 random states in {domain}")
+
+
+def _base_check(m: Model) -> CheckResult:
+    b = m.base
+    mapping = []
+    for name, expr, nom in zip(b.names, b.expressions, b.nominal):
+        mapping.append({"name": name, "expression": format_expression(expr), "nominal": float(nom)})
+    agree = b.numeric_rank == b.m
+    return CheckResult(
+        "base_parameters", agree, b.method,
+        f"{b.m} base parameter(s) from {len(b.unknown)} unknown standard parameter(s); "
+        f"rank {'by exact elimination over Q' if b.method == 'exact' else 'numeric'} = {b.m}, "
+        f"numeric rank at random states = {b.numeric_rank}",
+        data={"rank": b.m, "unknown_standard_parameters": [m.params[i].name for i in b.unknown],
+              "base_parameters": mapping,
+              "map_K": [[str(x) if x.denominator < 10**6 else f"{float(x):.12g}" for x in row] for row in b.K]})

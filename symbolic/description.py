@@ -1,0 +1,637 @@
+"""Robot descriptions: safe YAML loading, structural schema and semantic validation.
+
+The document format is documented in README.md ("Robot description").  This
+module turns a YAML file into a validated :class:`Robot`, or raises
+:class:`DescriptionError` listing every problem as ``path: reason`` (e.g.
+``bodies[1].inertia: not positive definite``).  Nothing is evaluated with
+``eval``: YAML is read with a safe loader that also rejects duplicate keys, and
+expressions go through :mod:`symbolic.expressions`.
+
+Decisions written down here:
+
+* Units are SI (m, kg, rad, s, N, N·m).
+* A body's frame moves relative to its parent by a chain of elementary
+  transforms: a URDF-style ``joint`` (origin ``xyz``/``rpy``, then a rotation
+  about / translation along ``axis`` by ``position``) or a Denavit–Hartenberg
+  row ``dh`` (``standard``: Rz(θ)·Tz(d)·Tx(a)·Rx(α); ``modified`` (Craig):
+  Rx(α)·Tx(a)·Rz(θ)·Tz(d)).  ``position``, θ and d are expressions in the
+  generalized coordinates and constants, so a body may move by a *kinematic
+  relation* such as ``q2 - q1``: this is how a four-bar transmission is written
+  from its physical parts (crank, coupler, driven link; see
+  ``robots/fourbar_arm.yaml``).
+* Inertial data (mass, centre of mass, inertia about the centre of mass in the
+  body frame) may be numbers or expressions in constants and declared
+  ``parameters``; an inertial or friction quantity that depends on a declared
+  parameter is *unknown*.  ``unknown: true`` on a body or payload makes all of
+  its standard parameters unknown.  Positivity, symmetry, positive
+  definiteness and the triangle inequality are checked at the nominal values.
+* Payloads are rigid bodies fixed to a body (a ``fixed`` joint).
+* Friction is per generalized coordinate: τ_f = f_v q̇ + f_c sgn(q̇).
+* ``constraints`` of type ``loop`` state that two body points coincide for
+  every configuration (a closed chain modelled as an open tree, e.g. the
+  four-bar's coupler pin); ``roboadapt check`` proves it.  ``crank`` and
+  ``contour`` (thesis ch. 8) are reserved names, rejected until implemented.
+"""
+from __future__ import annotations
+
+import keyword
+import math
+import re
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Literal, Optional, Union
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+from . import expressions as ex
+
+# ----------------------------------------------------------------------------- errors
+
+
+class DescriptionError(ValueError):
+    """A description that cannot be accepted; ``problems`` is a list of (path, reason)."""
+
+    def __init__(self, problems: list[tuple[str, str]]):
+        self.problems = problems
+        super().__init__("\n".join(f"{p}: {r}" if p else r for p, r in problems))
+
+
+def _path(loc) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+# ----------------------------------------------------------------------------- YAML
+
+
+class _StrictSafeLoader(yaml.SafeLoader):
+    """Safe loader that refuses duplicate mapping keys."""
+
+
+def _mapping_no_duplicates(loader, node, deep=False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep)
+
+
+_StrictSafeLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_no_duplicates)
+
+
+def load_yaml(text: str, what: str = "document") -> Any:
+    """Parse YAML safely (no Python tags, no duplicate keys)."""
+    try:
+        return yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else what
+        problem = getattr(err, "problem", None) or str(err)
+        if "could not determine a constructor" in str(err):
+            problem = "unsupported YAML tag (only plain YAML is accepted): " + str(problem)
+        raise DescriptionError([(f"<{what}>", f"{where}: {problem}")]) from None
+
+
+# ----------------------------------------------------------------------------- schema
+
+Scalar = Union[float, str]
+Vec3 = list[Scalar]
+_C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_C_KEYWORDS = {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
+    "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
+    "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
+    "volatile", "while", "_Bool", "_Complex", "_Imaginary",
+}
+RESERVED = set(ex.FUNCTIONS) | set(ex.BUILTIN_CONSTANTS) | {"base", "t"}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool(cls, v, info):
+        # YAML 'yes'/'true' must not silently become 1.0 for numeric fields
+        if isinstance(v, bool) and info.field_name not in ("unknown", "planar"):
+            raise ValueError("expected a number or expression, not a boolean")
+        return v
+
+
+class Origin(_Strict):
+    xyz: Vec3 = [0, 0, 0]
+    rpy: Vec3 = [0, 0, 0]
+
+
+class Joint(_Strict):
+    type: Literal["revolute", "prismatic", "fixed"]
+    origin: Origin = Origin()
+    axis: list[float] = [0.0, 0.0, 1.0]
+    position: Optional[Scalar] = None
+
+
+class DH(_Strict):
+    convention: Literal["standard", "modified"]
+    a: Scalar = 0
+    alpha: Scalar = 0
+    d: Scalar = 0
+    theta: Scalar = 0
+
+
+class Inertial(_Strict):
+    mass: Scalar
+    com: Vec3 = [0, 0, 0]
+    inertia: Union[Scalar, list[list[Scalar]], dict[str, Scalar]]
+    unknown: bool = False
+
+
+class Body(Inertial):
+    name: str
+    parent: str
+    joint: Optional[Joint] = None
+    dh: Optional[DH] = None
+
+
+class Payload(Inertial):
+    name: str
+    body: str
+    origin: Origin = Origin()
+
+
+class Friction(_Strict):
+    viscous: Scalar = 0
+    coulomb: Scalar = 0
+
+
+class Coordinate(_Strict):
+    name: str
+    type: Literal["revolute", "prismatic"]
+    limits: Optional[list[Scalar]] = None
+    torque_limit: Optional[float] = None
+    friction: Friction = Friction()
+
+
+class Parameter(_Strict):
+    nominal: float
+    lower: Optional[float] = None
+    upper: Optional[float] = None
+
+
+class PointOnBody(_Strict):
+    body: str
+    point: Vec3
+
+
+class Constraint(_Strict):
+    type: str
+    name: str
+    a: Optional[PointOnBody] = None
+    b: Optional[PointOnBody] = None
+
+
+class Document(_Strict):
+    name: str
+    title: str = ""
+    planar: bool = False
+    gravity: Optional[list[float]] = None
+    coordinates: list[Coordinate]
+    constants: dict[str, Scalar] = {}
+    parameters: dict[str, Parameter] = {}
+    bodies: list[Body]
+    payloads: list[Payload] = []
+    constraints: list[Constraint] = []
+
+
+# ----------------------------------------------------------------------------- validated model
+
+
+@dataclass
+class Transform:
+    """One elementary transform: kind in {xyz, rpy, rot, trans}; values are ASTs."""
+    kind: str
+    values: tuple  # xyz/rpy: 3 ASTs; rot/trans: (axis floats tuple, AST)
+
+
+@dataclass
+class BodyData:
+    name: str
+    parent: str
+    transforms: list[Transform]
+    mass: tuple
+    com: tuple  # 3 ASTs
+    inertia: tuple  # 3x3 ASTs (about the com, body frame)
+    unknown: bool
+    is_payload: bool = False
+    path: str = ""
+
+
+@dataclass
+class CoordinateData:
+    name: str
+    type: str
+    limits: Optional[tuple[float, float]]
+    torque_limit: Optional[float]
+    viscous: tuple
+    coulomb: tuple
+
+
+@dataclass
+class LoopData:
+    name: str
+    body_a: str
+    point_a: tuple
+    body_b: str
+    point_b: tuple
+
+
+@dataclass
+class Robot:
+    name: str
+    title: str
+    planar: bool
+    gravity: np.ndarray
+    coordinates: list[CoordinateData]
+    constants: dict[str, tuple]          # name -> AST
+    constant_values: dict[str, float]
+    parameters: dict[str, Parameter]
+    bodies: list[BodyData]               # topological order; payloads included
+    loops: list[LoopData] = field(default_factory=list)
+    source: str = ""
+
+    @property
+    def n(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def coordinate_names(self) -> list[str]:
+        return [c.name for c in self.coordinates]
+
+
+# ----------------------------------------------------------------------------- validation
+
+
+class _Collector:
+    def __init__(self):
+        self.problems: list[tuple[str, str]] = []
+
+    def add(self, path, reason):
+        self.problems.append((path, reason))
+
+    def parse(self, path, text, names):
+        try:
+            return ex.parse(text, names)
+        except ex.ExpressionError as err:
+            self.add(path, f"invalid expression: {err}")
+            return None
+
+
+_FLOAT_FUNCS = {
+    "sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt, "exp": math.exp,
+    "log": math.log, "asin": math.asin, "acos": math.acos, "atan": math.atan, "atan2": math.atan2,
+    "abs": abs,
+}
+
+
+def float_value(node, env) -> float:
+    """Numeric value of an AST (constants/parameters from ``env``)."""
+    return float(ex.evaluate(node, {"pi": math.pi, **env}, _FLOAT_FUNCS, float))
+
+
+def _check_name(c: _Collector, path: str, name: str, seen: dict):
+    if not _C_IDENT.match(name):
+        c.add(path, f"{name!r} is not a valid C identifier")
+    elif name in _C_KEYWORDS or keyword.iskeyword(name):
+        c.add(path, f"{name!r} is a reserved word")
+    elif name in RESERVED:
+        c.add(path, f"{name!r} is reserved (built-in name)")
+    elif name in seen:
+        c.add(path, f"duplicate name {name!r} (already used at {seen[name]})")
+    else:
+        seen[name] = path
+
+
+def _inertia_matrix(c: _Collector, path: str, raw, planar: bool, names) -> Optional[tuple]:
+    zero = ("num", Fraction(0))
+    if isinstance(raw, (int, float, str)):
+        if not planar:
+            c.add(path, "a scalar inertia is only allowed for planar robots; give a 3x3 matrix or {ixx, iyy, izz, ixy, ixz, iyz}")
+            return None
+        izz = c.parse(path, raw, names)
+        return None if izz is None else ((zero, zero, zero), (zero, zero, zero), (zero, zero, izz))
+    if isinstance(raw, dict):
+        keys = {"ixx", "iyy", "izz", "ixy", "ixz", "iyz"}
+        bad = set(raw) - keys
+        if bad:
+            c.add(path, f"unknown keys {sorted(bad)} (allowed: {sorted(keys)})")
+            return None
+        missing = {"ixx", "iyy", "izz"} - set(raw)
+        if missing:
+            c.add(path, f"missing {sorted(missing)}")
+            return None
+        v = {k: c.parse(f"{path}.{k}", raw.get(k, 0), names) for k in keys}
+        if any(x is None for x in v.values()):
+            return None
+        return ((v["ixx"], v["ixy"], v["ixz"]), (v["ixy"], v["iyy"], v["iyz"]), (v["ixz"], v["iyz"], v["izz"]))
+    if len(raw) != 3 or any(len(r) != 3 for r in raw):
+        c.add(path, "expected a 3x3 matrix")
+        return None
+    m = tuple(tuple(c.parse(f"{path}[{i}][{j}]", raw[i][j], names) for j in range(3)) for i in range(3))
+    if any(x is None for r in m for x in r):
+        return None
+    return m
+
+
+def _vec3(c, path, raw, names, planar_ok=True):
+    if len(raw) == 2:
+        raw = list(raw) + [0]
+    if len(raw) != 3:
+        c.add(path, f"expected 3 components, got {len(raw)}")
+        return None
+    out = tuple(c.parse(f"{path}[{i}]", v, names) for i, v in enumerate(raw))
+    return None if any(x is None for x in out) else out
+
+
+def validate(doc: Any, source: str = "") -> Robot:
+    """Validate a parsed YAML document and build a :class:`Robot`."""
+    if not isinstance(doc, dict):
+        raise DescriptionError([("<document>", "expected a mapping at the top level")])
+    try:
+        d = Document.model_validate(doc)
+    except ValidationError as err:
+        probs = []
+        for e in err.errors():
+            msg = e["msg"]
+            if e["type"] == "extra_forbidden":
+                msg = "unknown key"
+            elif e["type"] == "missing":
+                msg = "missing required field"
+            loc = [p for p in e["loc"] if not (isinstance(p, str) and p in (
+                "float", "str", "list[list[union[float,str]]]", "dict[str,union[float,str]]",
+                "list[list[union[float, str]]]", "dict[str,union[float, str]]"))]
+            probs.append((_path(loc), msg))
+        # de-duplicate union noise
+        seen, uniq = set(), []
+        for p in probs:
+            if p not in seen:
+                seen.add(p)
+                uniq.append(p)
+        raise DescriptionError(uniq) from None
+
+    c = _Collector()
+    names: dict[str, str] = {}
+    _check_name(c, "name", d.name, {})
+    for i, q in enumerate(d.coordinates):
+        _check_name(c, f"coordinates[{i}].name", q.name, names)
+    coord_names = [q.name for q in d.coordinates]
+    if not coord_names:
+        c.add("coordinates", "at least one generalized coordinate is required")
+
+    # constants, in order; each may use earlier constants
+    constants, constant_values = {}, {}
+    for k, v in d.constants.items():
+        _check_name(c, f"constants.{k}", k, names)
+        node = c.parse(f"constants.{k}", v, list(constants))
+        if node is not None:
+            try:
+                constants[k] = node
+                constant_values[k] = float_value(node, constant_values)
+            except (ValueError, ZeroDivisionError, OverflowError) as err:
+                c.add(f"constants.{k}", f"cannot evaluate: {err}")
+    params = {}
+    for k, p in d.parameters.items():
+        _check_name(c, f"parameters.{k}", k, names)
+        if p.lower is not None and p.upper is not None and p.lower > p.upper:
+            c.add(f"parameters.{k}", "lower bound exceeds upper bound")
+        if (p.lower is not None and p.nominal < p.lower) or (p.upper is not None and p.nominal > p.upper):
+            c.add(f"parameters.{k}.nominal", "outside [lower, upper]")
+        params[k] = p
+    nominal_env = {**constant_values, **{k: p.nominal for k, p in params.items()}}
+    const_names = list(constants)
+    inertial_names = const_names + list(params)
+    kin_names = const_names + coord_names
+
+    # coordinates
+    coords = []
+    for i, q in enumerate(d.coordinates):
+        base = f"coordinates[{i}]"
+        lim = None
+        if q.limits is not None:
+            if len(q.limits) != 2:
+                c.add(f"{base}.limits", "expected [lower, upper]")
+            else:
+                lo_hi = [c.parse(f"{base}.limits[{j}]", v, const_names) for j, v in enumerate(q.limits)]
+                if None not in lo_hi:
+                    lim = tuple(float_value(v, constant_values) for v in lo_hi)
+                    if lim[0] >= lim[1]:
+                        c.add(f"{base}.limits", "lower limit must be below upper limit")
+        if q.torque_limit is not None and q.torque_limit <= 0:
+            c.add(f"{base}.torque_limit", "must be positive")
+        fv = c.parse(f"{base}.friction.viscous", q.friction.viscous, inertial_names)
+        fc = c.parse(f"{base}.friction.coulomb", q.friction.coulomb, inertial_names)
+        for nm, node in (("viscous", fv), ("coulomb", fc)):
+            if node is not None and float_value(node, nominal_env) < 0:
+                c.add(f"{base}.friction.{nm}", "must be non-negative")
+        coords.append(CoordinateData(q.name, q.type, lim, q.torque_limit, fv, fc))
+
+    # bodies and payloads
+    bodies: list[BodyData] = []
+    body_names = {}
+    for i, b in enumerate(d.bodies):
+        _check_name(c, f"bodies[{i}].name", b.name, names)
+        body_names[b.name] = f"bodies[{i}]"
+    for i, p in enumerate(d.payloads):
+        _check_name(c, f"payloads[{i}].name", p.name, names)
+        body_names[p.name] = f"payloads[{i}]"
+
+    def inertial(path, b: Inertial):
+        mass = c.parse(f"{path}.mass", b.mass, inertial_names)
+        com = _vec3(c, f"{path}.com", b.com, inertial_names)
+        inert = _inertia_matrix(c, f"{path}.inertia", b.inertia, d.planar, inertial_names)
+        if mass is not None:
+            try:
+                if float_value(mass, nominal_env) <= 0:
+                    c.add(f"{path}.mass", "must be positive")
+            except (ValueError, ZeroDivisionError) as err:
+                c.add(f"{path}.mass", f"cannot evaluate: {err}")
+        if inert is not None:
+            try:
+                I = np.array([[float_value(x, nominal_env) for x in r] for r in inert])
+                _check_inertia(c, f"{path}.inertia", I, d.planar)
+            except (ValueError, ZeroDivisionError) as err:
+                c.add(f"{path}.inertia", f"cannot evaluate: {err}")
+        return mass, com, inert
+
+    def transforms_of(path, b: Body):
+        out = []
+        if (b.joint is None) == (b.dh is None):
+            c.add(path, "give exactly one of 'joint' or 'dh'")
+            return out
+        if b.joint is not None:
+            j = b.joint
+            xyz = _vec3(c, f"{path}.joint.origin.xyz", j.origin.xyz, const_names)
+            rpy = _vec3(c, f"{path}.joint.origin.rpy", j.origin.rpy, const_names)
+            if xyz:
+                out.append(Transform("xyz", xyz))
+            if rpy:
+                out.append(Transform("rpy", rpy))
+                if d.planar and any(float_value(v, constant_values) != 0 for v in rpy[:2]):
+                    c.add(f"{path}.joint.origin.rpy", "planar robot: only a rotation about z (yaw) is allowed")
+            axis = np.array(j.axis, dtype=float)
+            if j.type == "fixed":
+                if j.position is not None:
+                    c.add(f"{path}.joint.position", "a fixed joint has no position")
+                return out
+            if axis.shape != (3,) or np.linalg.norm(axis) == 0:
+                c.add(f"{path}.joint.axis", "expected a non-zero 3-vector")
+                return out
+            axis = axis / np.linalg.norm(axis)
+            if j.position is None:
+                c.add(f"{path}.joint.position", "missing required field (an expression in the coordinates)")
+                return out
+            pos = c.parse(f"{path}.joint.position", j.position, kin_names)
+            if pos is None:
+                return out
+            if not (ex.symbols_of(pos) & set(coord_names)):
+                c.add(f"{path}.joint.position", "does not depend on any coordinate (use type: fixed)")
+            if d.planar:
+                if j.type == "revolute" and abs(abs(axis[2]) - 1) > 1e-12:
+                    c.add(f"{path}.joint.axis", "planar robot: revolute axes must be along z")
+                if j.type == "prismatic" and abs(axis[2]) > 1e-12:
+                    c.add(f"{path}.joint.axis", "planar robot: prismatic axes must lie in the x-y plane")
+            out.append(Transform("rot" if j.type == "revolute" else "trans", (tuple(axis), pos)))
+            return out
+        h = b.dh
+        vals = {}
+        for k in ("a", "alpha", "d", "theta"):
+            allowed = kin_names if k in ("d", "theta") else const_names
+            vals[k] = c.parse(f"{path}.dh.{k}", getattr(h, k), allowed)
+        if any(v is None for v in vals.values()):
+            return out
+        if not ((ex.symbols_of(vals["d"]) | ex.symbols_of(vals["theta"])) & set(coord_names)):
+            c.add(f"{path}.dh", "neither theta nor d depends on a coordinate")
+        if d.planar and float_value(vals["alpha"], constant_values) != 0:
+            c.add(f"{path}.dh.alpha", "planar robot: alpha must be 0")
+        zero = ("num", Fraction(0))
+        ez, ex_ = (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)
+        rz, tz = Transform("rot", (ez, vals["theta"])), Transform("trans", (ez, vals["d"]))
+        tx, rx = Transform("xyz", (vals["a"], zero, zero)), Transform("rot", (ex_, vals["alpha"]))
+        out.extend([rz, tz, tx, rx] if h.convention == "standard" else [rx, tx, rz, tz])
+        return out
+
+    for i, b in enumerate(d.bodies):
+        path = f"bodies[{i}]"
+        if b.parent != "base" and b.parent not in body_names:
+            c.add(f"{path}.parent", f"unknown parent {b.parent!r}")
+        trs = transforms_of(path, b)
+        mass, com, inert = inertial(path, b)
+        bodies.append(BodyData(b.name, b.parent, trs, mass, com, inert, b.unknown, False, path))
+    for i, p in enumerate(d.payloads):
+        path = f"payloads[{i}]"
+        if p.body not in [b.name for b in d.bodies]:
+            c.add(f"{path}.body", f"unknown body {p.body!r}")
+        xyz = _vec3(c, f"{path}.origin.xyz", p.origin.xyz, const_names)
+        rpy = _vec3(c, f"{path}.origin.rpy", p.origin.rpy, const_names)
+        trs = [Transform("xyz", xyz), Transform("rpy", rpy)] if xyz and rpy else []
+        mass, com, inert = inertial(path, p)
+        bodies.append(BodyData(p.name, p.body, trs, mass, com, inert, p.unknown, True, path))
+
+    # tree: cycles and order
+    by_name = {b.name: b for b in bodies}
+    order, state = [], {}
+
+    def visit(b: BodyData, stack):
+        if state.get(b.name) == 2:
+            return
+        if state.get(b.name) == 1:
+            c.add(f"{b.path}.parent", "cycle in the body tree: " + " -> ".join(stack + [b.name]))
+            return
+        state[b.name] = 1
+        if b.parent in by_name:
+            visit(by_name[b.parent], stack + [b.name])
+        state[b.name] = 2
+        order.append(b)
+
+    for b in bodies:
+        visit(b, [])
+
+    # every coordinate must move something
+    used = set()
+    for b in bodies:
+        for t in b.transforms:
+            if t.kind in ("rot", "trans") and t.values[1] is not None:
+                used |= ex.symbols_of(t.values[1])
+    for i, q in enumerate(coord_names):
+        if q not in used and not c.problems:
+            c.add(f"coordinates[{i}]", f"coordinate {q!r} moves no body")
+
+    gravity = np.zeros(3)
+    if d.gravity is not None:
+        if len(d.gravity) not in (2, 3):
+            c.add("gravity", "expected a 3-vector (m/s^2)")
+        else:
+            gravity = np.array(list(d.gravity) + [0.0] * (3 - len(d.gravity)), dtype=float)
+
+    loops = []
+    for i, k in enumerate(d.constraints):
+        path = f"constraints[{i}]"
+        if k.type in ("crank", "contour"):
+            c.add(f"{path}.type", f"'{k.type}' constraints (thesis ch. 8) are not supported yet")
+            continue
+        if k.type != "loop":
+            c.add(f"{path}.type", f"unknown constraint type {k.type!r} (supported: loop)")
+            continue
+        if k.a is None or k.b is None:
+            c.add(path, "a loop constraint needs points 'a' and 'b'")
+            continue
+        pts = []
+        for side, pob in (("a", k.a), ("b", k.b)):
+            if pob.body != "base" and pob.body not in by_name:
+                c.add(f"{path}.{side}.body", f"unknown body {pob.body!r}")
+            pts.append(_vec3(c, f"{path}.{side}.point", pob.point, const_names))
+        if None not in pts:
+            loops.append(LoopData(k.name, k.a.body, pts[0], k.b.body, pts[1]))
+
+    if c.problems:
+        raise DescriptionError(c.problems)
+    return Robot(d.name, d.title, d.planar, gravity, coords, constants, constant_values,
+                 params, order, loops, source)
+
+
+def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):
+    if planar:
+        if abs(I[0, 0]) + abs(I[1, 1]) + abs(I[0, 1]) + abs(I[0, 2]) + abs(I[1, 2]) == 0:
+            if I[2, 2] <= 0:
+                c.add(path, "must be positive")
+            return
+    if not np.allclose(I, I.T, atol=0, rtol=0):
+        c.add(path, "not symmetric")
+        return
+    w = np.linalg.eigvalsh(I)
+    if w[0] <= 0:
+        c.add(path, "not positive definite")
+        return
+    tol = 1e-12 * w[-1]
+    if w[0] + w[1] < w[2] - tol:
+        c.add(path, "violates the triangle inequality (principal moments: I1 + I2 >= I3)")
+
+
+def load(path: str | Path) -> Robot:
+    """Load and validate a description file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as err:
+        raise DescriptionError([("<file>", f"cannot read {p}: {err.strerror}")]) from None
+    return validate(load_yaml(text, p.name), str(p))
