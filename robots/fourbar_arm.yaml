@@ -57,3 +57,13 @@ payloads:
 constraints:
   # the coupler's far pin is link2's rear pin: the parallelogram closes for every q
   - {type: loop, name: coupler_pin, a: {body: coupler, point: [l1, 0, 0]}, b: {body: link2, point: [-r_a, 0, 0]}}
+# The thesis's own parametrization (eq. 3-20), in this description's standard parameters
+# (inertias about each body-frame origin): J1 = Izz_link1, Ja = Izz_coupler (about the crank pin),
+# Jb = Izz_crank, J2 = inertia of link2 + load about the elbow, m2 = m_link2 + m_load,
+# h2 cos(delta), h2 sin(delta) from the first moments of link2 + load about the elbow.
+# `roboadapt check` proves a = M a_base with M invertible and prints M.
+reference_parameters:
+  a1: Izz_link1 + Izz_coupler + l1^2*(m_link2 + m_load)
+  a2: Izz_link2 + Izz_load + 2*(0.3*mx_load - 0.17*my_load) + (0.3^2 + 0.17^2)*m_load + Izz_crank + r_a^2*m_coupler
+  a3: l1*(mx_link2 + mx_load + 0.3*m_load) - r_a*mx_coupler
+  a4: -l1*(my_link2 + my_load - 0.17*m_load) - r_a*my_coupler

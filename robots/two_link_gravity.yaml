@@ -30,3 +30,11 @@ bodies:
     mass: m2
     com: [lc2, 0]
     inertia: I2
+# Thesis §2.2D lists a1 = m2, a2 = m2 lc2, a3 = I1 + m1 lc1^2, a4 = I2 + m2 lc2^2 for H.  With
+# gravity, g1 also needs m1 lc1, and a1, a3 enter H only as a3 + l1^2 a1, so the minimal set for
+# the whole dynamics is the equivalent four below; `roboadapt check` proves the map to the base set.
+reference_parameters:
+  a3_plus_l1sq_a1: I1 + m1*lc1^2 + l1^2*m2
+  a2: m2*lc2
+  a4: I2 + m2*lc2^2
+  g_moment: m1*lc1 + m2*l1

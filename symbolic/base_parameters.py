@@ -130,3 +130,35 @@ def format_expression(expr: sp.Expr, digits: int = 10) -> str:
     expr = expr.xreplace({n: sp.Float(float(n), digits) for n in expr.atoms(sp.Rational)
                           if not n.is_Integer})
     return sp.sstr(expr, full_prec=False)
+
+
+def reference_map(robot, params, base: BaseParameters):
+    """Exact M with r = M a for the description's ``reference_parameters`` r.
+
+    Both sides are expanded as polynomials in the physical symbols; M solves the
+    linear system on their coefficients over the rationals.  Returns
+    (M as a SymPy Matrix or None if r is not a function of a, invertible?).
+    """
+    from . import expressions as ex
+    from .kinematics import SYMPY_FUNCS, sympy_constants
+
+    env = {**sympy_constants(robot), **{k: sp.Symbol(k) for k in robot.parameters}}
+    std = {p.name: p.expr for p in params}
+    refs = [sp.expand(ex.evaluate(node, {**env, **std}, SYMPY_FUNCS, sp.Rational))
+            for node in robot.reference.values()]
+    a = list(base.expressions)
+    symbols = sorted(set().union(*(e.free_symbols for e in refs + a)), key=str)
+    if not symbols:
+        return None, False
+    polys_a = [sp.Poly(e, *symbols) for e in a]
+    polys_r = [sp.Poly(e, *symbols) for e in refs]
+    monoms = sorted(set().union(*(set(p.as_dict()) for p in polys_a + polys_r)))
+    A = sp.Matrix([[p.as_dict().get(mn, 0) for mn in monoms] for p in polys_a])
+    R = sp.Matrix([[p.as_dict().get(mn, 0) for mn in monoms] for p in polys_r])
+    try:
+        sol, params_free = A.T.gauss_jordan_solve(R.T)
+    except ValueError:
+        return None, False
+    M = sol.T.subs({t: 0 for t in params_free})
+    invertible = M.shape[0] == M.shape[1] and M.det() != 0
+    return M, invertible

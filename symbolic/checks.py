@@ -113,6 +113,10 @@ def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
     N = Hdot - 2 * C
     timed(lambda: ck.exact_or_sampled("Hdot_minus_2C_skew_symmetric", [q, qd, pi], ["q", "qd", "pi"], [N + N.T]))
 
+    # C q̇ is the Lagrangian Coriolis/centripetal vector b = Ḣq̇ − ∂T/∂q (eq. 2-2, 2-3)
+    b = ca.mtimes(Hdot, qd) - ca.gradient(0.5 * ca.dot(qd, ca.mtimes(H, qd)), q)
+    timed(lambda: ck.exact_or_sampled("C_qd_equals_b", [q, qd, pi], ["q", "qd", "pi"], [ca.mtimes(C, qd) - b]))
+
     # linear parametrizations: Y_a (K π_U) + Y_known π_K ≡ torque expression, for every regressor
     known = m.known
     s = qd - qdr
@@ -144,7 +148,29 @@ def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
 
     timed(lambda: _positive_definite(m, ck, pd_boxes))
     timed(lambda: _base_check(m))
+    if m.robot.reference:
+        timed(lambda: _reference_check(m))
     return out
+
+
+def _reference_check(m: Model) -> CheckResult:
+    """The description's reference parameters r are r = M a with M exact and invertible."""
+    from .base_parameters import reference_map
+
+    M, invertible = reference_map(m.robot, m.params, m.base)
+    names = list(m.robot.reference)
+    if M is None:
+        return CheckResult("reference_parameters_map", False, "exact",
+                           f"({', '.join(names)}) is not a linear function of the base parameters")
+    rows = []
+    for i, nm in enumerate(names):
+        terms = [f"{format_expression(M[i, j])}*{m.base.names[j]}" for j in range(M.shape[1]) if M[i, j] != 0]
+        rows.append(f"ref.{nm} = {' + '.join(terms) or '0'}")
+    nominal = [float(sum(float(M[i, j]) * m.base.nominal[j] for j in range(M.shape[1]))) for i in range(len(names))]
+    return CheckResult("reference_parameters_map", invertible, "exact",
+                       ("invertible" if invertible else "NOT invertible") + ": " + "; ".join(rows),
+                       data={"map": [[str(x) for x in M.row(i)] for i in range(M.shape[0])],
+                             "reference_nominal": dict(zip(names, nominal))})
 
 
 def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:

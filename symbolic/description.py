@@ -26,6 +26,11 @@ Decisions written down here:
   its standard parameters unknown.  Positivity, symmetry, positive
   definiteness and the triangle inequality are checked at the nominal values.
 * Payloads are rigid bodies fixed to a body (a ``fixed`` joint).
+* ``reference_parameters`` (optional) names a published parametrization, e.g.
+  eq. 3-20, as expressions in the standard-parameter names (``Izz_link1``,
+  ``mx_link2``, ``m_load``, ``fv_q1`` …); ``roboadapt check`` proves it is an
+  invertible linear function of the automatically found base parameters and
+  prints that map.
 * Friction is per generalized coordinate: τ_f = f_v q̇ + f_c sgn(q̇).
 * ``constraints`` of type ``loop`` state that two body points coincide for
   every configuration (a closed chain modelled as an open tree, e.g. the
@@ -212,6 +217,7 @@ class Document(_Strict):
     bodies: list[Body]
     payloads: list[Payload] = []
     constraints: list[Constraint] = []
+    reference_parameters: dict[str, Scalar] = {}
 
 
 # ----------------------------------------------------------------------------- validated model
@@ -268,6 +274,7 @@ class Robot:
     parameters: dict[str, Parameter]
     bodies: list[BodyData]               # topological order; payloads included
     loops: list[LoopData] = field(default_factory=list)
+    reference: dict[str, tuple] = field(default_factory=dict)  # name -> AST (optional published set)
     source: str = ""
 
     @property
@@ -603,10 +610,23 @@ def validate(doc: Any, source: str = "") -> Robot:
         if None not in pts:
             loops.append(LoopData(k.name, k.a.body, pts[0], k.b.body, pts[1]))
 
+    # optional reference parametrization (e.g. eq. 3-20), written in standard-parameter names
+    kinds = ("m", "mx", "my", "Izz") if d.planar else (
+        "m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
+    std_names = [f"{k}_{b.name}" for b in bodies for k in kinds] + [
+        f"{k}_{q}" for q in coord_names for k in ("fv", "fc")]
+    reference = {}
+    for k, v in d.reference_parameters.items():
+        if not _C_IDENT.match(k):
+            c.add(f"reference_parameters.{k}", f"{k!r} is not a valid C identifier")
+        node = c.parse(f"reference_parameters.{k}", v, const_names + list(params) + std_names)
+        if node is not None:
+            reference[k] = node
+
     if c.problems:
         raise DescriptionError(c.problems)
     return Robot(d.name, d.title, d.planar, gravity, coords, constants, constant_values,
-                 params, order, loops, source)
+                 params, order, loops, reference, source)
 
 
 def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):

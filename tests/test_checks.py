@@ -1,0 +1,100 @@
+"""roboadapt check on the bundled robots, and the checks' power to detect wrong models."""
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import casadi as ca
+import pytest
+
+from symbolic.checks import check_model
+from symbolic.description import load
+from symbolic.model import build_model
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = sorted((ROOT / "robots").glob("*.yaml"))
+EXACT = ("H_symmetric", "Hdot_minus_2C_skew_symmetric", "C_qd_equals_b", "linear_parametrization_Y",
+         "linear_parametrization_Ym", "linear_parametrization_Y1", "linear_parametrization_Yp",
+         "linear_parametrization_Yb", "Y1_equals_dYp_dt_plus_Yb", "base_parameters")
+
+
+@pytest.fixture(scope="module", params=ROBOTS, ids=lambda p: p.stem)
+def model(request):
+    return build_model(load(request.param))
+
+
+def test_every_check_holds_and_is_exact(model):
+    results = {r.name: r for r in check_model(model)}
+    for name in EXACT:
+        assert results[name].holds, (name, results[name].detail)
+        assert results[name].method == "exact", (name, results[name].method)
+    assert results["H_positive_definite"].holds
+    assert results["H_positive_definite"].method.startswith("exact")
+    for r in results.values():
+        assert r.holds, (r.name, r.detail)
+
+
+def by_name(model):
+    return {r.name: r for r in check_model(model)}
+
+
+@pytest.fixture(scope="module")
+def fourbar():
+    return build_model(load(ROOT / "robots" / "fourbar_arm.yaml"))
+
+
+def test_transposed_coriolis_is_caught(fourbar):
+    # Ḣ − 2Cᵀ is skew whenever Ḣ − 2C is (both say Ḣ = C + Cᵀ), so Cᵀ passes the skew check;
+    # it is caught by C q̇ = b (eq. 2-2/2-3)
+    r = by_name(dataclasses.replace(fourbar, C=fourbar.C.T))
+    assert r["Hdot_minus_2C_skew_symmetric"].holds
+    assert not r["C_qd_equals_b"].holds and r["C_qd_equals_b"].method == "exact"
+
+
+def test_perturbed_coriolis_is_caught(fourbar):
+    C = ca.SX(fourbar.C)
+    C[0, 1] = C[0, 1] + 1e-9 * fourbar.qd[0] * ca.sin(fourbar.q[1])
+    assert not by_name(dataclasses.replace(fourbar, C=C))["Hdot_minus_2C_skew_symmetric"].holds
+
+
+def test_asymmetric_inertia_is_caught(fourbar):
+    H = ca.SX(fourbar.H)
+    H[0, 1] = H[0, 1] + fourbar.pi[0] * ca.cos(fourbar.q[0]) ** 2
+    assert not by_name(dataclasses.replace(fourbar, H=H))["H_symmetric"].holds
+
+
+def test_wrong_base_map_is_caught(fourbar):
+    from fractions import Fraction
+    base = fourbar.base
+    K = [list(row) for row in base.K]
+    K[2][K[2].index(next(x for x in K[2] if x not in (0, 1)))] += Fraction(1, 10**9)
+    bad = dataclasses.replace(fourbar, base=dataclasses.replace(base, K=K))
+    assert not by_name(bad)["linear_parametrization_Y"].holds
+
+
+def test_fourbar_reference_map_is_eq_3_20():
+    """The thesis's a of eq. 3-20 is (a1, a2, l1·a3, −l1·a4) of the automatic base set."""
+    m = build_model(load(ROOT / "robots" / "fourbar_arm.yaml"))
+    r = by_name(m)["reference_parameters_map"]
+    assert r.holds and r.method == "exact"
+    assert r.data["map"] == [["1", "0", "0", "0"], ["0", "1", "0", "0"],
+                             ["0", "0", "37/100", "0"], ["0", "0", "0", "-37/100"]]
+    assert [round(v, 12) for v in r.data["reference_nominal"].values()] == [0.15, 0.04, 0.03, 0.025]
+
+
+def test_cli_json_and_exit_codes(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "runtime.cli", "check", "--json",
+                          str(ROOT / "robots" / "fourbar_arm.yaml")], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert doc["all_hold"] and {c["name"] for c in doc["checks"]} >= set(EXACT)
+    assert all(c["method"] == "exact" for c in doc["checks"] if c["name"] in EXACT)
+    # a failing check gives exit code 1: a loop that does not close
+    text = (ROOT / "robots" / "fourbar_arm.yaml").read_text().replace("point: [-r_a, 0, 0]", "point: [-0.05, 0, 0]")
+    bad = tmp_path / "fourbar_open.yaml"
+    bad.write_text(text)
+    out = subprocess.run([sys.executable, "-m", "runtime.cli", "check", str(bad)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 1
+    assert "FAILS  loop_closure_coupler_pin" in out.stdout
