@@ -85,6 +85,11 @@ def _mapping_no_duplicates(loader, node, deep=False):
     seen = set()
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, "mapping keys must be plain scalars", key_node.start_mark) from None
         if key in seen:
             raise yaml.constructor.ConstructorError(
                 None, None, f"duplicate key {key!r}", key_node.start_mark)
@@ -100,6 +105,8 @@ def load_yaml(text: str, what: str = "document") -> Any:
     """Parse YAML safely (no Python tags, no duplicate keys)."""
     try:
         return yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - a SafeLoader subclass
+    except RecursionError:
+        raise DescriptionError([(f"<{what}>", "document nested too deeply")]) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else what
@@ -113,7 +120,7 @@ def load_yaml(text: str, what: str = "document") -> Any:
 
 Scalar = Union[float, str]
 Vec3 = list[Scalar]
-_C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _C_KEYWORDS = {
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
     "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
@@ -123,15 +130,27 @@ _C_KEYWORDS = {
 RESERVED = set(ex.FUNCTIONS) | set(ex.BUILTIN_CONSTANTS) | {"base", "t"}
 
 
+_ELEMENT = "\x00"  # separates the element index inside a validator message (moved into the path)
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False)
 
     @field_validator("*", mode="before")
     @classmethod
     def _no_bool(cls, v, info):
-        # YAML 'yes'/'true' must not silently become 1.0 for numeric fields
-        if isinstance(v, bool) and info.field_name not in ("unknown", "planar"):
-            raise ValueError("expected a number or expression, not a boolean")
+        # YAML 'yes'/'true' must not silently become 1.0, and .nan/.inf are not numbers we accept
+        if info.field_name in ("unknown", "planar", "use_bounds"):
+            return v
+        stack = [(v, "")]
+        while stack:
+            x, where = stack.pop(0)  # first offending element in document order
+            if isinstance(x, bool):
+                raise ValueError(f"{_ELEMENT}{where}{_ELEMENT}expected a number or expression, not a boolean")
+            if isinstance(x, float) and not math.isfinite(x):
+                raise ValueError(f"{_ELEMENT}{where}{_ELEMENT}not a finite number ({x})")
+            if isinstance(x, list):
+                stack.extend((y, f"{where}[{i}]") for i, y in enumerate(x))
         return v
 
 
@@ -296,6 +315,18 @@ class _Collector:
     def add(self, path, reason):
         self.problems.append((path, reason))
 
+    def value(self, path, node, env):
+        """float_value with errors reported at ``path`` (None on failure)."""
+        try:
+            v = float_value(node, env)
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as err:
+            self.add(path, f"cannot evaluate: {err}")
+            return None
+        if not math.isfinite(v):
+            self.add(path, f"not a finite number ({v})")
+            return None
+        return v
+
     def parse(self, path, text, names):
         try:
             return ex.parse(text, names)
@@ -317,7 +348,7 @@ def float_value(node, env) -> float:
 
 
 def _check_name(c: _Collector, path: str, name: str, seen: dict):
-    if not _C_IDENT.match(name):
+    if not _C_IDENT.match(name):  # anchored: \\Z, no trailing newline
         c.add(path, f"{name!r} is not a valid C identifier")
     elif name in _C_KEYWORDS or keyword.iskeyword(name):
         c.add(path, f"{name!r} is a reserved word")
@@ -387,6 +418,10 @@ def validate(doc: Any, source: str = "") -> Robot:
             loc = [p for p in e["loc"] if not (isinstance(p, str) and p in (
                 "float", "str", "list[list[union[float,str]]]", "dict[str,union[float,str]]",
                 "list[list[union[float, str]]]", "dict[str,union[float, str]]"))]
+            if _ELEMENT in msg:  # element-level problem found by _Strict._no_bool
+                _, where, msg = msg.split(_ELEMENT, 2)
+                probs.append((_path(loc) + where, msg))
+                continue
             probs.append((_path(loc), msg))
         # de-duplicate union noise
         seen, uniq = set(), []
@@ -411,11 +446,10 @@ def validate(doc: Any, source: str = "") -> Robot:
         _check_name(c, f"constants.{k}", k, names)
         node = c.parse(f"constants.{k}", v, list(constants))
         if node is not None:
-            try:
+            val = c.value(f"constants.{k}", node, constant_values)
+            if val is not None:
                 constants[k] = node
-                constant_values[k] = float_value(node, constant_values)
-            except (ValueError, ZeroDivisionError, OverflowError) as err:
-                c.add(f"constants.{k}", f"cannot evaluate: {err}")
+                constant_values[k] = val
     params = {}
     for k, p in d.parameters.items():
         _check_name(c, f"parameters.{k}", k, names)
@@ -440,15 +474,18 @@ def validate(doc: Any, source: str = "") -> Robot:
             else:
                 lo_hi = [c.parse(f"{base}.limits[{j}]", v, const_names) for j, v in enumerate(q.limits)]
                 if None not in lo_hi:
-                    lim = tuple(float_value(v, constant_values) for v in lo_hi)
-                    if lim[0] >= lim[1]:
+                    lim = tuple(c.value(f"{base}.limits[{j}]", v, constant_values) for j, v in enumerate(lo_hi))
+                    if None in lim:
+                        lim = None
+                    elif lim[0] >= lim[1]:
                         c.add(f"{base}.limits", "lower limit must be below upper limit")
         if q.torque_limit is not None and q.torque_limit <= 0:
             c.add(f"{base}.torque_limit", "must be positive")
         fv = c.parse(f"{base}.friction.viscous", q.friction.viscous, inertial_names)
         fc = c.parse(f"{base}.friction.coulomb", q.friction.coulomb, inertial_names)
         for nm, node in (("viscous", fv), ("coulomb", fc)):
-            if node is not None and float_value(node, nominal_env) < 0:
+            val = c.value(f"{base}.friction.{nm}", node, nominal_env) if node is not None else None
+            if val is not None and val < 0:
                 c.add(f"{base}.friction.{nm}", "must be non-negative")
         coords.append(CoordinateData(q.name, q.type, lim, q.torque_limit, fv, fc))
 
@@ -467,17 +504,16 @@ def validate(doc: Any, source: str = "") -> Robot:
         com = _vec3(c, f"{path}.com", b.com, inertial_names)
         inert = _inertia_matrix(c, f"{path}.inertia", b.inertia, d.planar, inertial_names)
         if mass is not None:
-            try:
-                if float_value(mass, nominal_env) <= 0:
-                    c.add(f"{path}.mass", "must be positive")
-            except (ValueError, ZeroDivisionError) as err:
-                c.add(f"{path}.mass", f"cannot evaluate: {err}")
+            mv = c.value(f"{path}.mass", mass, nominal_env)
+            if mv is not None and mv <= 0:
+                c.add(f"{path}.mass", "must be positive")
+        if com is not None:
+            for i, x in enumerate(com):
+                c.value(f"{path}.com[{i}]", x, nominal_env)
         if inert is not None:
-            try:
-                I = np.array([[float_value(x, nominal_env) for x in r] for r in inert])
-                _check_inertia(c, f"{path}.inertia", I, d.planar)
-            except (ValueError, ZeroDivisionError) as err:
-                c.add(f"{path}.inertia", f"cannot evaluate: {err}")
+            vals = [[c.value(f"{path}.inertia", x, nominal_env) for x in r] for r in inert]
+            if all(v is not None for r in vals for v in r):
+                _check_inertia(c, f"{path}.inertia", np.array(vals), d.planar)
         return mass, com, inert
 
     def transforms_of(path, b: Body):
@@ -493,7 +529,8 @@ def validate(doc: Any, source: str = "") -> Robot:
                 out.append(Transform("xyz", xyz))
             if rpy:
                 out.append(Transform("rpy", rpy))
-                if d.planar and any(float_value(v, constant_values) != 0 for v in rpy[:2]):
+                vals = [c.value(f"{path}.joint.origin.rpy[{i}]", v, constant_values) for i, v in enumerate(rpy)]
+                if d.planar and None not in vals and any(v != 0 for v in vals[:2]):
                     c.add(f"{path}.joint.origin.rpy", "planar robot: only a rotation about z (yaw) is allowed")
             axis = np.array(j.axis, dtype=float)
             if j.type == "fixed":
@@ -528,7 +565,8 @@ def validate(doc: Any, source: str = "") -> Robot:
             return out
         if not ((ex.symbols_of(vals["d"]) | ex.symbols_of(vals["theta"])) & set(coord_names)):
             c.add(f"{path}.dh", "neither theta nor d depends on a coordinate")
-        if d.planar and float_value(vals["alpha"], constant_values) != 0:
+        alpha = c.value(f"{path}.dh.alpha", vals["alpha"], constant_values)
+        if d.planar and alpha is not None and alpha != 0:
             c.add(f"{path}.dh.alpha", "planar robot: alpha must be 0")
         zero = ("num", Fraction(0))
         ez, ex_ = (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)

@@ -22,6 +22,7 @@ Numbers are decimal literals (``0.3``, ``1e-3``) kept exactly as
 """
 from __future__ import annotations
 
+import math
 import re
 from fractions import Fraction
 from typing import Callable, Iterable, Mapping
@@ -33,7 +34,8 @@ FUNCTIONS: dict[str, int] = {
 }
 BUILTIN_CONSTANTS = ("pi",)
 MAX_LENGTH = 2000
-MAX_DEPTH = 64
+MAX_DEPTH = 64          # parenthesis/unary/power nesting while parsing
+MAX_TREE_DEPTH = 200    # depth of the finished tree (long flat sums), well below Python's recursion limit
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z_0-9]*)|(?P<op>[-+*/^(),]))"
@@ -153,7 +155,9 @@ def parse(text: str | int | float, names: Iterable[str]) -> tuple:
     if isinstance(text, bool):
         raise ExpressionError("expected a number or an expression, got a boolean")
     if isinstance(text, (int, float)):
-        return ("num", Fraction(str(text)) if isinstance(text, float) else Fraction(text))
+        if isinstance(text, float) and not math.isfinite(text):
+            raise ExpressionError(f"not a finite number ({text})")
+        return ("num", Fraction(repr(text)) if isinstance(text, float) else Fraction(text))
     if not isinstance(text, str):
         raise ExpressionError(f"expected a number or an expression string, got {type(text).__name__}")
     if len(text) > MAX_LENGTH:
@@ -164,7 +168,23 @@ def parse(text: str | int | float, names: Iterable[str]) -> tuple:
     node = p.expr()
     if p.peek()[0] is not None:
         raise ExpressionError(f"unexpected {p.peek()[1]!r} at column {p.peek()[2] + 1}")
+    if tree_depth(node) > MAX_TREE_DEPTH:
+        raise ExpressionError(f"expression tree deeper than {MAX_TREE_DEPTH} (split long sums into constants)")
     return node
+
+
+def tree_depth(node: tuple) -> int:
+    """Depth of an AST, computed without recursion."""
+    best, stack = 0, [(node, 1)]
+    while stack:
+        nd, d = stack.pop()
+        best = max(best, d)
+        kind = nd[0]
+        if kind == "call":
+            stack.extend((a, d + 1) for a in nd[2])
+        elif kind not in ("num", "sym"):
+            stack.extend((a, d + 1) for a in nd[1:])
+    return best
 
 
 def symbols_of(node: tuple) -> set[str]:
