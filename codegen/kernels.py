@@ -1,0 +1,92 @@
+"""CasADi-generated C kernels of a robot model: ``<robot>_kernels.c`` and ``.h``.
+
+The kernels are the numeric model functions of :class:`symbolic.model.Model`,
+with dense outputs stored column-major (CasADi's layout):
+
+=================  ===================================  ====================================
+kernel             inputs                               outputs
+=================  ===================================  ====================================
+``<r>_Y``          q, qd, qdr, qddr                     Y (n×m), tau0 (n)
+``<r>_Ym``         q, qd, qdr, qddr, lam                Ym (n×m), tau0 (n)
+``<r>_Y1``         q, qd, qdd                           Y1 (n×m), tau0 (n)
+``<r>_Yp``         q, qd                                Yp (n×m), p0 (n)
+``<r>_Yb``         q, qd                                Yb (n×m), b0 (n)
+``<r>_plant_H``    q, pi                                H (n×n)            (plant side)
+``<r>_plant_bias`` q, qd, pi                            C q̇ + g + F (n)    (plant side)
+=================  ===================================  ====================================
+
+CasADi 3.8.2 (pinned) writes every kernel with the generic signature
+``int f(const double** arg, double** res, long* iw, double* w, int mem)``;
+some kernels do not use all of those parameters, which ``-Wextra -Werror``
+rejects, so :func:`_silence_unused` adds ``(void)`` casts at the top of each
+function body.  Nothing else in CasADi's output is changed.  The generated
+code has no global mutable state and allocates nothing; the caller passes
+the work arrays (sizes in :func:`work_sizes`).
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+import tempfile
+
+import casadi as ca
+
+from symbolic.model import Model
+
+CONTROLLER_KERNELS = ("Y", "Ym", "Y1", "Yp", "Yb")
+
+
+def kernel_functions(model: Model) -> dict[str, ca.Function]:
+    """Name -> dense numeric CasADi Function, named ``<robot>_<kernel>``."""
+    r = model.robot.name
+    out = {}
+    for k in CONTROLLER_KERNELS:
+        f = model.function(k)
+        outs = [ca.densify(o) for o in f.call(f.sx_in())]
+        out[k] = ca.Function(f"{r}_{k}", f.sx_in(), outs, f.name_in(), f.name_out())
+    q, qd, pi = model.q, model.qd, model.pi
+    H = model.numeric(model.H)
+    bias = model.numeric(ca.mtimes(model.C, qd) + model.g + model.F)
+    out["plant_H"] = ca.Function(f"{r}_plant_H", [q, pi], [ca.densify(H)], ["q", "pi"], ["H"])
+    out["plant_bias"] = ca.Function(f"{r}_plant_bias", [q, qd, pi], [ca.densify(bias)],
+                                    ["q", "qd", "pi"], ["bias"])
+    return out
+
+
+def work_sizes(functions: dict[str, ca.Function]) -> dict[str, int]:
+    """Largest arg/res/iw/w sizes over the kernels (for caller-owned work arrays)."""
+    return {
+        "arg": max(f.sz_arg() for f in functions.values()),
+        "res": max(f.sz_res() for f in functions.values()),
+        "iw": max(max(f.sz_iw() for f in functions.values()), 1),
+        "w": max(max(f.sz_w() for f in functions.values()), 1),
+    }
+
+
+_FUNC_DEF = re.compile(
+    r"^((?:CASADI_SYMBOL_EXPORT )?(?:static )?int \w+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+    r"casadi_int\* iw, casadi_real\* w, int mem\)\s*\{)$", re.M)
+_RELEASE_DEF = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
+
+
+def _silence_unused(code: str) -> str:
+    code = _FUNC_DEF.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", code)
+    return _RELEASE_DEF.sub(r"\1\n  (void)mem;", code)
+
+
+def generate_kernels(model: Model, out_dir: Path) -> dict[str, ca.Function]:
+    """Write ``<robot>_kernels.c/.h`` into out_dir; return the kernel Functions."""
+    functions = kernel_functions(model)
+    name = f"{model.robot.name}_kernels"
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True, "casadi_real": "double",
+                                            "casadi_int": "long", "prefix": f"{name}_",
+                                            "verbose": False})
+        for f in functions.values():
+            cg.add(f)
+        cg.generate(tmp + "/")
+        c_code = Path(tmp, f"{name}.c").read_text()
+        h_code = Path(tmp, f"{name}.h").read_text()
+    (out_dir / f"{name}.c").write_text(_silence_unused(c_code))
+    (out_dir / f"{name}.h").write_text(h_code)
+    return functions

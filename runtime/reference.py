@@ -1,0 +1,145 @@
+"""Python evaluation of the generated control laws (the reference the C is tested against).
+
+:class:`ReferenceController` performs, in numpy with the model's CasADi
+functions evaluated from Python, exactly the sampled algorithm that
+:mod:`codegen.controller_c` emits (same equations, same discretization, same
+order of operations as documented in the generated header).  Tests require
+the compiled C to agree with it to ~1e-12; the benchmark times it against the C.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from codegen.laws import ADAPTATIONS
+from symbolic.model import Model
+
+
+def _mat(cfg, name, k):
+    return np.asarray(cfg.get(name, np.zeros(k * k)), dtype=float).reshape(k, k)
+
+
+class ReferenceController:
+    def __init__(self, model: Model, law: str, adaptation: str, config: dict, a0=None):
+        self.model, self.law, self.ad = model, law, ADAPTATIONS[adaptation]
+        n, m = model.n, model.m
+        self.n, self.m = n, m
+        c = dict(config)
+        self.dt = float(c["dt"])
+        self.Kp, self.Kd = _mat(c, "Kp", n), _mat(c, "Kd", n)
+        self.Lam, self.Lam2 = _mat(c, "Lambda", n), _mat(c, "Lambda2", n)
+        self.lam_h = float(c.get("lambda_h", 0.0))
+        mm = max(m, 1)
+        self.Gamma, self.Gamma1 = _mat(c, "Gamma", mm)[:m, :m], _mat(c, "Gamma1", mm)[:m, :m]
+        self.K0 = _mat(c, "K0", mm)[:m, :m]
+        self.lf, self.l0, self.k0 = float(c.get("lambda_f", 0)), float(c.get("lambda0", 0)), float(c.get("k0", 0))
+        self.k_end, self.k_tau = float(c.get("k_end", 0)), float(c.get("k_tau", 0))
+        self.dead = np.asarray(c.get("deadzone", np.zeros(n)), dtype=float)
+        self.stiction = np.asarray(c.get("stiction", np.zeros(n)), dtype=float)
+        self.use_bounds = bool(c.get("use_bounds", 0))
+        self.a_min = np.asarray(c.get("a_min", np.zeros(mm)), dtype=float)[:m]
+        self.a_max = np.asarray(c.get("a_max", np.zeros(mm)), dtype=float)[:m]
+        self.a = np.zeros(m) if a0 is None else np.array(a0, dtype=float)[:m]
+        self.a0 = self.a.copy()
+        self.P = self.Gamma.copy()
+        self.Q = np.linalg.inv(self.Gamma) if self.ad.gain in ("sls", "efls", "bgf", "cf") and m else None
+        self.K0inv = np.linalg.inv(self.K0) if self.ad.gain == "cf" and m else None
+        self.pv = np.full(m, 1 / np.sqrt(m)) if m else np.zeros(0)
+        self.pnorm = self._power()
+        self.lam = 0.0
+        self.z = np.zeros(n)
+        self.fYp, self.fYb = np.zeros((n, m)), np.zeros((n, m))
+        self.fp0, self.fb0, self.ftau = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.s, self.e = np.zeros(n), np.zeros(n)
+        self.k = 0
+        self.f = {k: model.function(k) for k in ("Y", "Ym", "Y1", "Yp", "Yb")}
+
+    def _power(self):
+        nrm = 0.0
+        for _ in range(30):
+            y = self.P @ self.pv
+            nrm = float(np.sqrt(y @ y))
+            if not nrm > 0:
+                return 0.0
+            self.pv = y / nrm
+        return nrm
+
+    def _call(self, name, *args):
+        Y, t0 = self.f[name](*args)
+        return np.array(Y).reshape(self.n, self.m), np.array(t0).ravel()
+
+    def step(self, t, q, qd, q_d, qd_d, qdd_d):
+        q, qd, q_d, qd_d, qdd_d = (np.asarray(x, dtype=float) for x in (q, qd, q_d, qd_d, qdd_d))
+        dt = self.dt
+        qt, qtd = q - q_d, qd - qd_d
+        qdr = qd_d - self.Lam @ qt
+        qddr = qdd_d - self.Lam @ qtd
+        if self.law == "slotine-li-integral":
+            qdr = qdr - self.Lam2 @ self.z
+            qddr = qddr - self.Lam2 @ qt
+            self.z = self.z + dt * qt
+        self.s = qd - qdr
+        Yr = None
+        if self.law == "pd":
+            tau = -(self.Kp @ qt) - (self.Kd @ qtd)
+        elif self.law == "computed-torque":
+            v = qdd_d - self.Kd @ qtd - self.Kp @ qt
+            Y1, t0 = self._call("Y1", q, qd, v)
+            tau = t0 + Y1 @ self.a
+        else:
+            if self.law == "slotine-li-lambda-h":
+                Yr, t0 = self._call("Ym", q, qd, qdr, qddr, self.lam_h)
+                fb = 0.0
+            else:
+                Yr, t0 = self._call("Y", q, qd, qdr, qddr)
+                fb = self.Kd @ self.s
+            if self.ad.pi_type:
+                self.a = self.a0 - self.Gamma1 @ (Yr.T @ self.s)
+            tau = t0 - fb + Yr @ self.a
+        tau = tau - self.stiction * np.sign(self.s)
+        drive = np.zeros(self.m)
+        if self.ad.tracking:
+            s_dead = np.where(np.abs(self.s) < self.dead, 0.0, self.s)
+            drive += Yr.T @ s_dead
+        W = None
+        if self.ad.prediction:
+            al, be = np.exp(-self.lf * dt), 1 - np.exp(-self.lf * dt)
+            Yp, p0 = self._call("Yp", q, qd)
+            Yb, b0 = self._call("Yb", q, qd)
+            if self.k == 0:
+                self.fYp, self.fp0 = Yp.copy(), p0.copy()
+            W = self.lf * (Yp - self.fYp) + self.fYb
+            y = self.ftau - (self.lf * (p0 - self.fp0) + self.fb0)
+            self.e = W @ self.a - y
+            drive += W.T @ self.e
+            self.fYp, self.fYb = al * self.fYp + be * Yp, al * self.fYb + be * Yb
+            self.fp0, self.fb0 = al * self.fp0 + be * p0, al * self.fb0 + be * b0
+            self.ftau = al * self.ftau + be * tau
+        if self.ad.tracking or self.ad.prediction:
+            adot = (self.Gamma if self.ad.pi_type else self.P) @ drive
+            target = self.a0 if self.ad.pi_type else self.a
+            for j in range(self.m):
+                r = -adot[j]
+                if self.use_bounds and ((target[j] >= self.a_max[j] and r > 0) or (target[j] <= self.a_min[j] and r < 0)):
+                    r = 0.0
+                target[j] += dt * r
+                if self.use_bounds:
+                    target[j] = min(max(target[j], self.a_min[j]), self.a_max[j])
+        if self.ad.prediction and self.ad.gain != "constant":
+            WW = W.T @ W
+            if self.ad.gain == "cf":
+                self.lam = self.l0
+                k_now = k_next = 1.0
+                if self.k_end != 1.0:
+                    k_now = self.k_end + (1 - self.k_end) * np.exp(-t / self.k_tau)
+                    k_next = self.k_end + (1 - self.k_end) * np.exp(-(t + dt) / self.k_tau)
+                f = np.exp(-self.lam * dt)
+                self.Q = self.K0inv / k_next + f * (self.Q - self.K0inv / k_now) + dt * WW
+            else:
+                self.lam = {"sls": 0.0, "efls": self.l0,
+                            "bgf": max(self.l0 * (1 - self.pnorm / self.k0), 0.0) if self.k0 else 0.0}[self.ad.gain]
+                self.Q = np.exp(-self.lam * dt) * self.Q + dt * WW
+            Pn = np.linalg.inv(self.Q)
+            self.P = 0.5 * (Pn + Pn.T)
+            self.pnorm = self._power()
+        self.k += 1
+        return tau
