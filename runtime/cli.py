@@ -9,6 +9,9 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
+
+import numpy as np
 
 from symbolic.base_parameters import format_expression
 from symbolic.description import DescriptionError, load
@@ -53,6 +56,62 @@ def _check(args) -> int:
     return 0 if ok else 1
 
 
+def _generate(args) -> int:
+    from codegen.generate import write_sources
+    from codegen.laws import LawError, check_combination
+    from symbolic.model import build_model
+
+    try:
+        check_combination(args.law, args.adaptation)
+    except LawError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if args.bundled:
+        return _generate_bundled(args)
+    robot = load(args.robot)
+    out = Path(args.out) if args.out else Path("generated") / robot.name
+    files = write_sources(build_model(robot), [(args.law, args.adaptation)], out)
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+def _generate_bundled(args) -> int:
+    from codegen.generate import BUNDLED_LAWS, write_sources
+    from symbolic.model import build_model
+
+    root = Path(args.root)
+    for path in sorted((root / "robots").glob("*.yaml")):
+        robot = load(path)
+        files = write_sources(build_model(robot), BUNDLED_LAWS, root / "generated" / robot.name)
+        print(f"{robot.name}: {len(files)} files")
+    return 0
+
+
+def _simulate(args) -> int:
+    from runtime import scenario as scenario_mod
+    from runtime.simulate import run
+
+    scn = scenario_mod.load(args.scenario)
+    res = run(scn, progress=sys.stderr.isatty() and not args.quiet)
+    m = res.metrics
+    if args.json:
+        Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
+    if args.log:
+        np.savez_compressed(args.log, **res.log)
+    if args.plot:
+        from runtime.plot import plot
+        plot(res.log, m, args.plot)
+    print(f"{scn.name}: {m['law']} / {m['adaptation']} on {m['robot']}, {m['duration']} s at {m['controller_hz']:g} Hz")
+    for j, name in enumerate(m["joints"]):
+        print(f"  {name}: peak error {m['peak_error_deg'][j]:+.3f} deg, rms {m['rms_error_deg'][j]:.3f} deg, "
+              f"final {m['final_error_deg'][j]:+.4f} deg, peak torque {m['peak_torque'][j]:.3f} N m")
+    if m["final_a_hat"]:
+        print("  final a_hat: " + ", ".join(f"{v:.4f}" for v in m["final_a_hat"]))
+        print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))
+        print(f"  |a_hat - a| = {m['final_param_error_norm']:.4g}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="roboadapt", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -60,10 +119,32 @@ def main(argv=None) -> int:
     p.add_argument("robot", help="robot description (YAML)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=_check)
+    from codegen.laws import ADAPTATIONS, CONTROL_LAWS
+    g = sub.add_parser("generate", help="emit C for a control law (and adaptation) into generated/<robot>/")
+    g.add_argument("robot", nargs="?", help="robot description (YAML)")
+    g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS))
+    g.add_argument("--adaptation", default="none", help="one of: " + ", ".join(ADAPTATIONS))
+    g.add_argument("--out", help="output directory (default generated/<robot>)")
+    g.add_argument("--bundled", action="store_true",
+                   help="regenerate generated/ for every robot in robots/ (the committed set)")
+    g.add_argument("--root", default=".", help="repository root for --bundled")
+    g.set_defaults(func=_generate)
+    s = sub.add_parser("simulate", help="compile the generated C and run a closed-loop scenario")
+    s.add_argument("scenario", help="scenario file (YAML)")
+    s.add_argument("--json", help="write metrics JSON here")
+    s.add_argument("--log", help="write the time histories (npz) here")
+    s.add_argument("--plot", help="write a figure (PNG) here")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_simulate)
     args = parser.parse_args(argv)
+    if args.command == "generate" and not args.bundled and not args.robot:
+        parser.error("generate needs ROBOT.yaml (or --bundled)")
     try:
         return args.func(args)
-    except DescriptionError as err:
+    except (DescriptionError, FileExistsError) as err:
+        if isinstance(err, FileExistsError):
+            print(f"error: {err}", file=sys.stderr)
+            return 2
         for path, reason in err.problems:
             print(f"error: {path}: {reason}" if path else f"error: {reason}", file=sys.stderr)
         return 2

@@ -41,10 +41,17 @@ class BaseParameters:
     nominal: np.ndarray
     method: str                   # "exact" or "sampled"
     numeric_rank: int
+    Minv: list | None = None      # adapted = reference set: Y_a = Y_B·M⁻¹ (None: identity)
+    automatic: "BaseParameters | None" = None  # the automatic set, when a reference set is adapted
 
     @property
     def m(self) -> int:
         return len(self.pivots)
+
+    def Minv_array(self) -> np.ndarray:
+        if self.Minv is None:
+            return np.eye(self.m)
+        return np.array([[float(x) for x in row] for row in self.Minv])
 
     def K_array(self) -> np.ndarray:
         return np.array([[float(x) for x in row] for row in self.K]) if self.K else np.zeros((0, len(self.unknown)))
@@ -162,3 +169,32 @@ def reference_map(robot, params, base: BaseParameters):
     M = sol.T.subs({t: 0 for t in params_free})
     invertible = M.shape[0] == M.shape[1] and M.det() != 0
     return M, invertible
+
+
+def adopt_reference(robot, params, base: BaseParameters) -> BaseParameters:
+    """Adapt the description's reference parameters r = M a instead of a (M exact, invertible).
+
+    Then a_r = (M K) π_U and the regressor columns are Y_B M⁻¹, so gains and
+    estimates mean what they mean in the publication the reference set comes from.
+    Returns ``base`` unchanged when there is no reference set or M is not invertible
+    (the check reports that).
+    """
+    from . import expressions as ex
+    from .kinematics import SYMPY_FUNCS, sympy_constants
+
+    if not robot.reference:
+        return base
+    M, invertible = reference_map(robot, params, base)
+    if M is None or not invertible:
+        return base
+    Minv = M.inv()
+    frac = lambda x: Fraction(int(sp.fraction(x)[0]), int(sp.fraction(x)[1]))  # noqa: E731
+    Kb = sp.Matrix([[sp.Rational(x.numerator, x.denominator) for x in row] for row in base.K])
+    K = M * Kb
+    env = {**sympy_constants(robot), **{k: sp.Symbol(k) for k in robot.parameters},
+           **{p.name: p.expr for p in params}}
+    exprs = [sp.expand(ex.evaluate(node, env, SYMPY_FUNCS, sp.Rational)) for node in robot.reference.values()]
+    nominal = np.array([[float(x) for x in M.row(i)] for i in range(M.shape[0])]) @ base.nominal
+    return BaseParameters(base.unknown, base.pivots, [[frac(K[i, j]) for j in range(K.shape[1])] for i in range(K.shape[0])],
+                          list(robot.reference), exprs, nominal, base.method, base.numeric_rank,
+                          [[frac(Minv[i, j]) for j in range(Minv.shape[1])] for i in range(Minv.shape[0])], base)

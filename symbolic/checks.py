@@ -55,13 +55,19 @@ class _Checker:
         self.beta = (ca.mtimes(self.Ksym[:model.base.m, :len(model.base.unknown)],
                                model.pi[model.base.unknown]) if model.base.m else ca.SX.zeros(0, 1))
         self.K_exact = [x for col in zip(*model.base.K) for x in col] if model.base.m else [Fraction(0)]
+        # reference parametrization: regressor columns Y_B M⁻¹ with M⁻¹ exact
+        mb = max(model.base.m, 1)
+        self.Minv_sym = ca.SX.sym("Minv", mb, mb)
+        Minv = model.base.Minv or [[Fraction(int(i == j)) for j in range(mb)] for i in range(mb)]
+        self.Minv_exact = [x for col in zip(*Minv) for x in col]
         self.n = n
 
     def exact_or_sampled(self, name, inputs, in_names, exprs, with_K=False) -> CheckResult:
         extra_in, extra_names, consts = [], [], {"kappa": self.m.kin.constants.exact}
         if with_K:
-            extra_in, extra_names = [self.Ksym], ["Kmat"]
+            extra_in, extra_names = [self.Ksym, self.Minv_sym], ["Kmat", "Minv"]
             consts["Kmat"] = self.K_exact
+            consts["Minv"] = self.Minv_exact
         fn = ca.Function(name, list(inputs) + [self.m.kappa] + extra_in,
                          [ca.vertcat(*[ca.vec(e) for e in exprs])],
                          list(in_names) + ["kappa"] + extra_names, ["r"])
@@ -87,6 +93,8 @@ class _Checker:
                     args.append(self.m.kappa_values)
                 elif nm == "Kmat":
                     args.append(np.array(self.K_exact, dtype=float).reshape(fn.size_in(i), order="F"))
+                elif nm == "Minv":
+                    args.append(np.array(self.Minv_exact, dtype=float).reshape(fn.size_in(i), order="F"))
                 elif nm == "q":
                     args.append(self.rng.uniform(-np.pi, np.pi, fn.nnz_in(i)))
                 else:
@@ -131,6 +139,8 @@ def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
     for nm, (ins, names, expr) in cases.items():
         Ystd = regressors.regressor(expr, pi)
         Ya = Ystd[:, [m.base.unknown[j] for j in m.base.pivots]] if m.base.m else ca.SX.zeros(m.n, 0)
+        if m.base.m:
+            Ya = ca.mtimes(Ya, ck.Minv_sym[:m.base.m, :m.base.m])
         lhs = (ca.mtimes(Ya, ck.beta) if m.base.m else 0) + (ca.mtimes(Ystd[:, known], pi[known]) if known else 0)
         timed(lambda ins=ins, names=names, lhs=lhs, expr=expr, nm=nm: ck.exact_or_sampled(
             f"linear_parametrization_{nm}", ins + [pi], names + ["pi"], [lhs - expr], with_K=True))
@@ -157,18 +167,20 @@ def _reference_check(m: Model) -> CheckResult:
     """The description's reference parameters r are r = M a with M exact and invertible."""
     from .base_parameters import reference_map
 
-    M, invertible = reference_map(m.robot, m.params, m.base)
+    auto = m.base.automatic or m.base
+    M, invertible = reference_map(m.robot, m.params, auto)
     names = list(m.robot.reference)
     if M is None:
         return CheckResult("reference_parameters_map", False, "exact",
                            f"({', '.join(names)}) is not a linear function of the base parameters")
     rows = []
     for i, nm in enumerate(names):
-        terms = [f"{format_expression(M[i, j])}*{m.base.names[j]}" for j in range(M.shape[1]) if M[i, j] != 0]
+        terms = [f"{format_expression(M[i, j])}*{auto.names[j]}" for j in range(M.shape[1]) if M[i, j] != 0]
         rows.append(f"ref.{nm} = {' + '.join(terms) or '0'}")
-    nominal = [float(sum(float(M[i, j]) * m.base.nominal[j] for j in range(M.shape[1]))) for i in range(len(names))]
+    nominal = [float(sum(float(M[i, j]) * auto.nominal[j] for j in range(M.shape[1]))) for i in range(len(names))]
+    adopted = "; adapted parameters a = the reference set" if m.base.automatic is not None else ""
     return CheckResult("reference_parameters_map", invertible, "exact",
-                       ("invertible" if invertible else "NOT invertible") + ": " + "; ".join(rows),
+                       ("invertible" if invertible else "NOT invertible") + ": " + "; ".join(rows) + adopted,
                        data={"map": [[str(x) for x in M.row(i)] for i in range(M.shape[0])],
                              "reference_nominal": dict(zip(names, nominal))})
 

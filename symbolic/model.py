@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from . import christoffel, friction, lagrangian, regressors
-from .base_parameters import BaseParameters, find_base_parameters, selection_order
+from .base_parameters import BaseParameters, adopt_reference, find_base_parameters, selection_order
 from .description import Robot
 from .kinematics import ConstantTable, Kinematics, forward_kinematics, point_position
 from .parameters import StandardParameter, standard_parameters
@@ -95,6 +95,8 @@ class Model:
         Ystd = regressors.regressor(expr, self.pi)
         U = self.base.unknown
         Ya = Ystd[:, [U[j] for j in self.base.pivots]] if self.base.m else ca.SX.zeros(expr.shape[0], 0)
+        if self.base.Minv is not None:
+            Ya = ca.mtimes(Ya, ca.DM(self.base.Minv_array()))
         known = self.known
         tau0 = ca.mtimes(Ystd[:, known], ca.DM(self.pi_nominal[known])) if known else ca.SX.zeros(expr.shape[0], 1)
         return Ya, tau0
@@ -198,4 +200,5 @@ def build_model(robot: Robot, seed: int = 0) -> Model:
     base = find_base_parameters(params, unknown, YU, [q, qd, qdr, qddr, kappa],
                                 ["q", "qd", "qdr", "qddr", "kappa"], {"q": True},
                                 {"kappa": table.exact}, sampler)
+    base = adopt_reference(robot, params, base)
     return Model(robot, params, kin, q, qd, qdd, qdr, qddr, lam, pi, kappa, T, G, H, C, g, F, base, loops)

@@ -195,12 +195,28 @@ def fourbar_Y(q, qd, qdr, qddr):
     return Y
 
 
-#: derived map a_thesis = T_FOURBAR a_model.  The model's base parameters are
-#: normalised on the pivot standard parameters Izz_link1, Izz_crank, mx_link2,
-#: my_link2 (coefficient 1), so a3_model = X2 - (r_a/l1) Xa = a3/l1 and
-#: a4_model = Y2 + (r_a/l1) Ya = -a4/l1:
-#: Y_model = Y_thesis T, T = diag(1, 1, l1, -l1).
-T_FOURBAR = np.diag([1.0, 1.0, L1, -L1])
+#: derived map a_thesis = T_FOURBAR a_model.  The description declares eq. 3-20 as its
+#: reference_parameters, which the model adapts, so the adapted a *is* the thesis a: T = I.
+#: The automatic base set (model.base.automatic) is normalised on the pivot standard
+#: parameters Izz_link1, Izz_crank, mx_link2, my_link2 (coefficient 1), so
+#: a3_auto = X2 - (r_a/l1) Xa = a3/l1 and a4_auto = Y2 + (r_a/l1) Ya = -a4/l1:
+#: a_thesis = T_AUTO a_auto, T_AUTO = diag(1, 1, l1, -l1)  (test_fourbar_automatic_base_map).
+T_FOURBAR = np.eye(4)
+T_AUTO = np.diag([1.0, 1.0, L1, -L1])
+
+
+def test_fourbar_automatic_base_map():
+    """The automatic base set relates to eq. 3-20 by T_AUTO = diag(1, 1, l1, -l1)."""
+    model = model_of("fourbar_arm")
+    auto = model.base.automatic
+    assert auto is not None
+    expected = np.array([0.15, 0.04, 0.03, 0.025])
+    assert_close(T_AUTO @ auto.nominal, expected, what="T_AUTO a_auto(nominal)")
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        pi = model.pi_nominal * rng.uniform(0.5, 1.5, model.pi_nominal.size)
+        a_auto = auto.K_array() @ pi[auto.unknown]
+        assert_close(T_AUTO @ a_auto, a_of(model, pi), what="thesis a = T_AUTO a_auto at random pi")
 
 
 def test_fourbar_nominal_thesis_parameters():
@@ -339,10 +355,13 @@ def test_two_link_eq_2_10():
 #: derived: with v = (a3 + l1^2 a1, a2, a4, m1 lc1 + m2 l1) (thesis a of §2.2D),
 #: the model's base parameters are a_model = P v with the permutation P below:
 #: a_model = (a3 + l1^2 a1, m1 lc1 + m2 l1, a4, a2).
-TL_P = np.array([[1.0, 0, 0, 0],
-                 [0, 0, 0, 1],
-                 [0, 0, 1, 0],
-                 [0, 1, 0, 0]])
+# The description declares v as its reference_parameters, which the model adapts: a = v (P = I).
+# The automatic base set is the permutation TL_P_AUTO v.
+TL_P = np.eye(4)
+TL_P_AUTO = np.array([[1.0, 0, 0, 0],
+                      [0, 0, 0, 1],
+                      [0, 0, 1, 0],
+                      [0, 1, 0, 0]])
 
 
 def test_two_link_base_parameters():
@@ -381,6 +400,9 @@ def test_two_link_base_parameters():
     expected = sp.Matrix(TL_P.astype(int).tolist()) * v
     for k, (e, x) in enumerate(zip(model.base.expressions, expected)):
         assert sp.expand(e - x) == 0, f"a{k + 1}: {e} != {x}"
+    expected = sp.Matrix(TL_P_AUTO.astype(int).tolist()) * v
+    for k, (e, x) in enumerate(zip(model.base.automatic.expressions, expected)):
+        assert sp.expand(e - x) == 0, f"automatic a{k + 1}: {e} != {x}"
 
 
 # =============================================================================
