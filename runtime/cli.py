@@ -92,7 +92,10 @@ def _simulate(args) -> int:
     from runtime.simulate import run
 
     scn = scenario_mod.load(args.scenario)
-    res = run(scn, progress=sys.stderr.isatty() and not args.quiet)
+    lib = None
+    if args.generated:
+        lib = _library_from(Path(args.generated), scn)
+    res = run(scn, progress=sys.stderr.isatty() and not args.quiet, lib=lib)
     m = res.metrics
     if args.json:
         Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
@@ -110,6 +113,23 @@ def _simulate(args) -> int:
         print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))
         print(f"  |a_hat - a| = {m['final_param_error_norm']:.4g}")
     return 0
+
+
+def _library_from(folder: Path, scn):
+    """The shared library built (by its Makefile) in a generated folder, or compiled here."""
+    from codegen.laws import c_name
+    from runtime.build import build_shared, load as load_lib
+
+    name = scn.robot.name
+    prefix = c_name(name, scn.law, scn.adaptation)
+    if not (folder / f"{prefix}.c").exists():
+        raise DescriptionError([("--generated", f"{folder} has no {prefix}.c (generate it with "
+                                 f"--law {scn.law} --adaptation {scn.adaptation})")])
+    lib_path = folder / f"lib{name}.so"
+    if not lib_path.exists():
+        lib_path = build_shared(folder, name)
+    print(f"using {lib_path}")
+    return load_lib(lib_path)
 
 
 def main(argv=None) -> int:
@@ -135,6 +155,7 @@ def main(argv=None) -> int:
     s.add_argument("--log", help="write the time histories (npz) here")
     s.add_argument("--plot", help="write a figure (PNG) here")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder")
     s.set_defaults(func=_simulate)
     args = parser.parse_args(argv)
     if args.command == "generate" and not args.bundled and not args.robot:
