@@ -56,7 +56,7 @@ HEADER_DOC = r"""
  *     F[p0] start at their first samples, which reproduces the initial-condition term of
  *     the partial integration (erratum 8) and gives W(0) = 0, y(0) = 0.  τ fed to y is the
  *     torque this controller commanded (erratum 11: the commanded torque, the only one a
- *     controller knows).
+ *     controller knows), unless @P@_set_measured_torque() supplies a measured one.
  *   - The gain P is kept in information form Q = P⁻¹ and advanced exactly for W held over
  *     the sample:  SLS  Q ← Q + Δ WᵀW (eq. 6-16);  EFLS Q ← e^{−λΔ}Q + Δ WᵀW (eq. 6-22,
  *     λ = λ₀);  BGF the same with λ = λ₀(1 − ‖P‖/k₀) ≥ 0 frozen over the sample
@@ -131,6 +131,8 @@ typedef struct {
   double fYp[@N@ * @MM@], fYb[@N@ * @MM@];  /* filter states F[Y_p], F[Y_b] (column-major) */
   double fp0[@N@], fb0[@N@], ftau[@N@];     /* F[p0], F[b0], F[τ] */
   double tau_prev[@N@];
+  double tau_meas[@N@];                   /* measured (delivered) torque, see _set_measured_torque */
+  int use_meas;
   double K0inv[@MM@ * @MM@];              /* CF: K₀⁻¹ */
   double W[@N@ * @MM@];                   /* last filtered regressor */
   long iw[@SZ_IW@];
@@ -146,6 +148,10 @@ const double *@P@_prediction_error(const @P@_state *st);
 const double *@P@_gain(const @P@_state *st);
 double @P@_gain_norm(const @P@_state *st);
 double @P@_forgetting(const @P@_state *st);
+/* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
+   instead of the commanded torque in the prediction error's filtered torque y from the next
+   step on (erratum 11); never called = the commanded torque is used */
+void @P@_set_measured_torque(@P@_state *st, const double *tau);
 /* sizes, for bindings */
 int @P@_n(void);
 int @P@_m(void);
@@ -259,6 +265,12 @@ const double *@P@_prediction_error(const @P@_state *st) { return st->e; }
 const double *@P@_gain(const @P@_state *st) { return st->P; }
 double @P@_gain_norm(const @P@_state *st) { return st->pnorm; }
 double @P@_forgetting(const @P@_state *st) { return st->lambda; }
+void @P@_set_measured_torque(@P@_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
 {
@@ -433,7 +445,7 @@ _PREDICTION = r"""  /* prediction-error drive Wᵀe (eq. 6-9, 7-1, 7-2) */
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }"""
 

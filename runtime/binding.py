@@ -81,6 +81,11 @@ class Controller:
             raise ValueError(f"controller init rejected the configuration (code {rc})")
         self.tau = np.zeros(self.n)
 
+    def set_measured_torque(self, tau):
+        f = getattr(self.lib, f"{self.p}_set_measured_torque")
+        f.argtypes = [ctypes.c_void_p, _DP]
+        f(self.state, _ptr(np.ascontiguousarray(tau, dtype=float)))
+
     def _vec(self, name, k):
         return np.ctypeslib.as_array(getattr(self.lib, f"{self.p}_{name}")(self.state), shape=(k,)).copy()
 

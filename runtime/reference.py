@@ -51,7 +51,11 @@ class ReferenceController:
         self.fp0, self.fb0, self.ftau = np.zeros(n), np.zeros(n), np.zeros(n)
         self.s, self.e = np.zeros(n), np.zeros(n)
         self.k = 0
+        self.tau_meas = None
         self.f = {k: model.function(k) for k in ("Y", "Ym", "Y1", "Yp", "Yb")}
+
+    def set_measured_torque(self, tau):
+        self.tau_meas = np.array(tau, dtype=float)
 
     def _power(self):
         nrm = 0.0
@@ -113,7 +117,7 @@ class ReferenceController:
             drive += W.T @ self.e
             self.fYp, self.fYb = al * self.fYp + be * Yp, al * self.fYb + be * Yb
             self.fp0, self.fb0 = al * self.fp0 + be * p0, al * self.fb0 + be * b0
-            self.ftau = al * self.ftau + be * tau
+            self.ftau = al * self.ftau + be * (tau if self.tau_meas is None else self.tau_meas)
         if self.ad.tracking or self.ad.prediction:
             adot = (self.Gamma if self.ad.pi_type else self.P) @ drive
             target = self.a0 if self.ad.pi_type else self.a

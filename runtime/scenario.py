@@ -58,6 +58,7 @@ class Trajectory(_S):
     move_time: float = 1.0
     rest_time: float = 1.0
     repeat: int = 1
+    closed: bool = True                    # A→B→…→A (true) or A→B then hold (false)
     q: Optional[list[str]] = None          # expressions in t
 
 
@@ -77,6 +78,7 @@ class Plant(_S):
     actuator_bandwidth: float = 0.0        # rad/s, 0 = ideal
     saturation: Union[bool, list[float]] = False   # true: the description's torque limits
     delay_samples: int = 0
+    prediction_torque: Literal["commanded", "delivered"] = "commanded"   # erratum 11
 
 
 class Sensors(_S):

@@ -47,7 +47,7 @@ def trajectory_of(scn: Scenario):
                         vals(tr.omega, [3.0, 5.0]))
     if tr.type == "point-to-point":
         wp = deg(tr.waypoints_deg) if tr.waypoints_deg else np.asarray(tr.waypoints, dtype=float)
-        return PointToPoint(wp, tr.move_time, tr.rest_time, tr.repeat)
+        return PointToPoint(wp, tr.move_time, tr.rest_time, tr.repeat, tr.closed)
     return Expression(tr.q)
 
 
@@ -186,6 +186,7 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     log = {k: [] for k in keys}
     queue = [np.zeros(n)] * doc.plant.delay_samples
     tach.update(qd0, h)
+    delivered = doc.plant.prediction_torque == "delivered"
     bar = None
     if progress:
         from tqdm import tqdm
@@ -195,6 +196,8 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
         qd_des = traj(t)
         q_m = enc(plant.q)
         qd_m = tach.read()
+        if delivered:
+            ctrl.set_measured_torque(plant.tau_delivered)
         tau = ctrl.step(t, q_m, qd_m, *qd_des)
         queue.append(tau)
         tau_app = queue.pop(0)

@@ -6,7 +6,9 @@
   (eq. 3-24 with erratum 4: zero velocity and acceleration at both ends) through
   the waypoints and back, each move taking ``move_time`` and followed by a
   ``rest_time`` rest (0 gives the polynomial trajectory of §3.4.6C), repeated
-  ``repeat`` times (the back-and-forth cycle of Fig. 3-12 is A→B, rest, B→A, rest).
+  ``repeat`` times (the back-and-forth cycle of Fig. 3-12 is A→B, rest, B→A, rest);
+  with ``closed: false`` the moves go through the waypoints once and then hold
+  (the experiments' A→B in 0.5 s and a 0.5 s rest, §5.2C).
 * ``expression`` — user-given q_d(t) per joint as expressions in ``t`` (whitelist
   grammar, :mod:`symbolic.expressions`); velocities and accelerations are the
   exact symbolic derivatives.
@@ -33,15 +35,18 @@ class Sinusoid:
 
 
 class PointToPoint:
-    def __init__(self, waypoints, move_time, rest_time, repeat=1):
+    def __init__(self, waypoints, move_time, rest_time, repeat=1, closed=True):
         self.P = np.asarray(waypoints, dtype=float)
         self.T, self.R, self.repeat = float(move_time), float(rest_time), int(repeat)
-        legs = len(self.P)  # a closed cycle: A→B→…→A
+        self.closed = closed
+        legs = len(self.P) if closed else len(self.P) - 1  # closed: A→B→…→A; open: A→B→…, then hold
         self.cycle = legs * (self.T + self.R)
         self.duration = self.cycle * self.repeat
 
     def __call__(self, t):
         legs = len(self.P)
+        if not self.closed:
+            return self._open(t)
         tc = min(max(t, 0.0), self.duration - 1e-12) % self.cycle if self.duration > 0 else 0.0
         i = int(tc // (self.T + self.R))
         tl = tc - i * (self.T + self.R)
@@ -50,6 +55,18 @@ class PointToPoint:
             return self.P[0].copy(), np.zeros_like(a), np.zeros_like(a)
         if tl >= self.T:
             return b.copy(), np.zeros_like(a), np.zeros_like(a)
+        return self._quintic(a, b, tl)
+
+    def _open(self, t):
+        i = min(int(max(t, 0.0) // (self.T + self.R)), len(self.P) - 2)
+        tl = t - i * (self.T + self.R)
+        a, b = self.P[i], self.P[i + 1]
+        if tl >= self.T or t >= self.duration:
+            end = self.P[-1] if t >= self.duration else b
+            return end.copy(), np.zeros_like(a), np.zeros_like(a)
+        return self._quintic(a, b, max(tl, 0.0))
+
+    def _quintic(self, a, b, tl):
         tau = tl / self.T
         d = b - a
         s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5

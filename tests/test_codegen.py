@@ -92,12 +92,18 @@ def test_c_matches_python_evaluation_for_every_law(robot, models):
         r = ReferenceController(model, law, adaptation, cfg, a0)
         for k in range(40):
             x = [rng.normal(size=n) for _ in range(5)]
+            if k >= 20:  # second half: the prediction error uses a measured torque (erratum 11)
+                tm = rng.normal(size=n)
+                c.set_measured_torque(tm)
+                r.set_measured_torque(tm)
             t_c, t_r = c.step(k * cfg["dt"], *x), r.step(k * cfg["dt"], *x)
             scale = max(1.0, np.abs(t_r).max())
             assert np.abs(t_c - t_r).max() <= 1e-12 * scale, (law, adaptation, k, t_c, t_r)
             assert np.allclose(c.estimates, r.a, rtol=1e-12, atol=1e-12), (law, adaptation, k)
             assert np.allclose(c.s, r.s, rtol=1e-12, atol=1e-12)
-            assert np.allclose(c.prediction_error, r.e, rtol=1e-12, atol=1e-12), (law, adaptation, k)
+            e_scale = max(1.0, np.abs(r.e).max())
+            assert np.abs(c.prediction_error - r.e).max() <= 1e-12 * e_scale, (law, adaptation, k,
+                                                                                c.prediction_error - r.e)
             if r.ad.gain != "constant":
                 assert np.allclose(c.gain, r.P, rtol=1e-10, atol=1e-14), (law, adaptation, k)
                 assert abs(c.gain_norm - r.pnorm) <= 1e-10 * max(1, r.pnorm)

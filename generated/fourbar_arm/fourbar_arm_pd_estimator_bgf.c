@@ -100,6 +100,12 @@ const double *fourbar_arm_pd_estimator_bgf_prediction_error(const fourbar_arm_pd
 const double *fourbar_arm_pd_estimator_bgf_gain(const fourbar_arm_pd_estimator_bgf_state *st) { return st->P; }
 double fourbar_arm_pd_estimator_bgf_gain_norm(const fourbar_arm_pd_estimator_bgf_state *st) { return st->pnorm; }
 double fourbar_arm_pd_estimator_bgf_forgetting(const fourbar_arm_pd_estimator_bgf_state *st) { return st->lambda; }
+void fourbar_arm_pd_estimator_bgf_set_measured_torque(fourbar_arm_pd_estimator_bgf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int fourbar_arm_pd_estimator_bgf_init(fourbar_arm_pd_estimator_bgf_state *st, const fourbar_arm_pd_estimator_bgf_config *cfg, const double *a0)
 {
@@ -194,7 +200,7 @@ int fourbar_arm_pd_estimator_bgf_step(fourbar_arm_pd_estimator_bgf_state *st, do
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

@@ -45,7 +45,7 @@
  *     F[p0] start at their first samples, which reproduces the initial-condition term of
  *     the partial integration (erratum 8) and gives W(0) = 0, y(0) = 0.  τ fed to y is the
  *     torque this controller commanded (erratum 11: the commanded torque, the only one a
- *     controller knows).
+ *     controller knows), unless fourbar_arm_slotine_li_composite_bgf_set_measured_torque() supplies a measured one.
  *   - The gain P is kept in information form Q = P⁻¹ and advanced exactly for W held over
  *     the sample:  SLS  Q ← Q + Δ WᵀW (eq. 6-16);  EFLS Q ← e^{−λΔ}Q + Δ WᵀW (eq. 6-22,
  *     λ = λ₀);  BGF the same with λ = λ₀(1 − ‖P‖/k₀) ≥ 0 frozen over the sample
@@ -99,6 +99,8 @@ typedef struct {
   double fYp[2 * 4], fYb[2 * 4];  /* filter states F[Y_p], F[Y_b] (column-major) */
   double fp0[2], fb0[2], ftau[2];     /* F[p0], F[b0], F[τ] */
   double tau_prev[2];
+  double tau_meas[2];                   /* measured (delivered) torque, see _set_measured_torque */
+  int use_meas;
   double K0inv[4 * 4];              /* CF: K₀⁻¹ */
   double W[2 * 4];                   /* last filtered regressor */
   long iw[1];
@@ -114,6 +116,10 @@ const double *fourbar_arm_slotine_li_composite_bgf_prediction_error(const fourba
 const double *fourbar_arm_slotine_li_composite_bgf_gain(const fourbar_arm_slotine_li_composite_bgf_state *st);
 double fourbar_arm_slotine_li_composite_bgf_gain_norm(const fourbar_arm_slotine_li_composite_bgf_state *st);
 double fourbar_arm_slotine_li_composite_bgf_forgetting(const fourbar_arm_slotine_li_composite_bgf_state *st);
+/* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
+   instead of the commanded torque in the prediction error's filtered torque y from the next
+   step on (erratum 11); never called = the commanded torque is used */
+void fourbar_arm_slotine_li_composite_bgf_set_measured_torque(fourbar_arm_slotine_li_composite_bgf_state *st, const double *tau);
 /* sizes, for bindings */
 int fourbar_arm_slotine_li_composite_bgf_n(void);
 int fourbar_arm_slotine_li_composite_bgf_m(void);

@@ -100,6 +100,12 @@ const double *fourbar_arm_slotine_li_composite_cg_prediction_error(const fourbar
 const double *fourbar_arm_slotine_li_composite_cg_gain(const fourbar_arm_slotine_li_composite_cg_state *st) { return st->P; }
 double fourbar_arm_slotine_li_composite_cg_gain_norm(const fourbar_arm_slotine_li_composite_cg_state *st) { return st->pnorm; }
 double fourbar_arm_slotine_li_composite_cg_forgetting(const fourbar_arm_slotine_li_composite_cg_state *st) { return st->lambda; }
+void fourbar_arm_slotine_li_composite_cg_set_measured_torque(fourbar_arm_slotine_li_composite_cg_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int fourbar_arm_slotine_li_composite_cg_init(fourbar_arm_slotine_li_composite_cg_state *st, const fourbar_arm_slotine_li_composite_cg_config *cfg, const double *a0)
 {
@@ -207,7 +213,7 @@ int fourbar_arm_slotine_li_composite_cg_step(fourbar_arm_slotine_li_composite_cg
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

@@ -100,6 +100,12 @@ const double *fourbar_arm_slotine_li_lambda_h_prediction_error(const fourbar_arm
 const double *fourbar_arm_slotine_li_lambda_h_gain(const fourbar_arm_slotine_li_lambda_h_state *st) { return st->P; }
 double fourbar_arm_slotine_li_lambda_h_gain_norm(const fourbar_arm_slotine_li_lambda_h_state *st) { return st->pnorm; }
 double fourbar_arm_slotine_li_lambda_h_forgetting(const fourbar_arm_slotine_li_lambda_h_state *st) { return st->lambda; }
+void fourbar_arm_slotine_li_lambda_h_set_measured_torque(fourbar_arm_slotine_li_lambda_h_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int fourbar_arm_slotine_li_lambda_h_init(fourbar_arm_slotine_li_lambda_h_state *st, const fourbar_arm_slotine_li_lambda_h_config *cfg, const double *a0)
 {

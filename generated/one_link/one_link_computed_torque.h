@@ -45,7 +45,7 @@
  *     F[p0] start at their first samples, which reproduces the initial-condition term of
  *     the partial integration (erratum 8) and gives W(0) = 0, y(0) = 0.  τ fed to y is the
  *     torque this controller commanded (erratum 11: the commanded torque, the only one a
- *     controller knows).
+ *     controller knows), unless one_link_computed_torque_set_measured_torque() supplies a measured one.
  *   - The gain P is kept in information form Q = P⁻¹ and advanced exactly for W held over
  *     the sample:  SLS  Q ← Q + Δ WᵀW (eq. 6-16);  EFLS Q ← e^{−λΔ}Q + Δ WᵀW (eq. 6-22,
  *     λ = λ₀);  BGF the same with λ = λ₀(1 − ‖P‖/k₀) ≥ 0 frozen over the sample
@@ -99,6 +99,8 @@ typedef struct {
   double fYp[1 * 1], fYb[1 * 1];  /* filter states F[Y_p], F[Y_b] (column-major) */
   double fp0[1], fb0[1], ftau[1];     /* F[p0], F[b0], F[τ] */
   double tau_prev[1];
+  double tau_meas[1];                   /* measured (delivered) torque, see _set_measured_torque */
+  int use_meas;
   double K0inv[1 * 1];              /* CF: K₀⁻¹ */
   double W[1 * 1];                   /* last filtered regressor */
   long iw[1];
@@ -114,6 +116,10 @@ const double *one_link_computed_torque_prediction_error(const one_link_computed_
 const double *one_link_computed_torque_gain(const one_link_computed_torque_state *st);
 double one_link_computed_torque_gain_norm(const one_link_computed_torque_state *st);
 double one_link_computed_torque_forgetting(const one_link_computed_torque_state *st);
+/* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
+   instead of the commanded torque in the prediction error's filtered torque y from the next
+   step on (erratum 11); never called = the commanded torque is used */
+void one_link_computed_torque_set_measured_torque(one_link_computed_torque_state *st, const double *tau);
 /* sizes, for bindings */
 int one_link_computed_torque_n(void);
 int one_link_computed_torque_m(void);

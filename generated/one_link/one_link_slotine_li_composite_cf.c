@@ -100,6 +100,12 @@ const double *one_link_slotine_li_composite_cf_prediction_error(const one_link_s
 const double *one_link_slotine_li_composite_cf_gain(const one_link_slotine_li_composite_cf_state *st) { return st->P; }
 double one_link_slotine_li_composite_cf_gain_norm(const one_link_slotine_li_composite_cf_state *st) { return st->pnorm; }
 double one_link_slotine_li_composite_cf_forgetting(const one_link_slotine_li_composite_cf_state *st) { return st->lambda; }
+void one_link_slotine_li_composite_cf_set_measured_torque(one_link_slotine_li_composite_cf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int one_link_slotine_li_composite_cf_init(one_link_slotine_li_composite_cf_state *st, const one_link_slotine_li_composite_cf_config *cfg, const double *a0)
 {
@@ -210,7 +216,7 @@ int one_link_slotine_li_composite_cf_step(one_link_slotine_li_composite_cf_state
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

@@ -100,6 +100,12 @@ const double *one_link_slotine_li_lambda_h_gradient_prediction_error(const one_l
 const double *one_link_slotine_li_lambda_h_gradient_gain(const one_link_slotine_li_lambda_h_gradient_state *st) { return st->P; }
 double one_link_slotine_li_lambda_h_gradient_gain_norm(const one_link_slotine_li_lambda_h_gradient_state *st) { return st->pnorm; }
 double one_link_slotine_li_lambda_h_gradient_forgetting(const one_link_slotine_li_lambda_h_gradient_state *st) { return st->lambda; }
+void one_link_slotine_li_lambda_h_gradient_set_measured_torque(one_link_slotine_li_lambda_h_gradient_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int one_link_slotine_li_lambda_h_gradient_init(one_link_slotine_li_lambda_h_gradient_state *st, const one_link_slotine_li_lambda_h_gradient_config *cfg, const double *a0)
 {

@@ -100,6 +100,12 @@ const double *planar_3link_pd_prediction_error(const planar_3link_pd_state *st) 
 const double *planar_3link_pd_gain(const planar_3link_pd_state *st) { return st->P; }
 double planar_3link_pd_gain_norm(const planar_3link_pd_state *st) { return st->pnorm; }
 double planar_3link_pd_forgetting(const planar_3link_pd_state *st) { return st->lambda; }
+void planar_3link_pd_set_measured_torque(planar_3link_pd_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int planar_3link_pd_init(planar_3link_pd_state *st, const planar_3link_pd_config *cfg, const double *a0)
 {

@@ -100,6 +100,12 @@ const double *planar_3link_pd_estimator_bgf_prediction_error(const planar_3link_
 const double *planar_3link_pd_estimator_bgf_gain(const planar_3link_pd_estimator_bgf_state *st) { return st->P; }
 double planar_3link_pd_estimator_bgf_gain_norm(const planar_3link_pd_estimator_bgf_state *st) { return st->pnorm; }
 double planar_3link_pd_estimator_bgf_forgetting(const planar_3link_pd_estimator_bgf_state *st) { return st->lambda; }
+void planar_3link_pd_estimator_bgf_set_measured_torque(planar_3link_pd_estimator_bgf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int planar_3link_pd_estimator_bgf_init(planar_3link_pd_estimator_bgf_state *st, const planar_3link_pd_estimator_bgf_config *cfg, const double *a0)
 {
@@ -194,7 +200,7 @@ int planar_3link_pd_estimator_bgf_step(planar_3link_pd_estimator_bgf_state *st, 
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

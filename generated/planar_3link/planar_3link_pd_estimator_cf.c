@@ -100,6 +100,12 @@ const double *planar_3link_pd_estimator_cf_prediction_error(const planar_3link_p
 const double *planar_3link_pd_estimator_cf_gain(const planar_3link_pd_estimator_cf_state *st) { return st->P; }
 double planar_3link_pd_estimator_cf_gain_norm(const planar_3link_pd_estimator_cf_state *st) { return st->pnorm; }
 double planar_3link_pd_estimator_cf_forgetting(const planar_3link_pd_estimator_cf_state *st) { return st->lambda; }
+void planar_3link_pd_estimator_cf_set_measured_torque(planar_3link_pd_estimator_cf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int planar_3link_pd_estimator_cf_init(planar_3link_pd_estimator_cf_state *st, const planar_3link_pd_estimator_cf_config *cfg, const double *a0)
 {
@@ -195,7 +201,7 @@ int planar_3link_pd_estimator_cf_step(planar_3link_pd_estimator_cf_state *st, do
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

@@ -100,6 +100,12 @@ const double *spatial_elbow_slotine_li_prediction_error(const spatial_elbow_slot
 const double *spatial_elbow_slotine_li_gain(const spatial_elbow_slotine_li_state *st) { return st->P; }
 double spatial_elbow_slotine_li_gain_norm(const spatial_elbow_slotine_li_state *st) { return st->pnorm; }
 double spatial_elbow_slotine_li_forgetting(const spatial_elbow_slotine_li_state *st) { return st->lambda; }
+void spatial_elbow_slotine_li_set_measured_torque(spatial_elbow_slotine_li_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int spatial_elbow_slotine_li_init(spatial_elbow_slotine_li_state *st, const spatial_elbow_slotine_li_config *cfg, const double *a0)
 {

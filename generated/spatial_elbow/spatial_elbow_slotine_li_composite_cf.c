@@ -100,6 +100,12 @@ const double *spatial_elbow_slotine_li_composite_cf_prediction_error(const spati
 const double *spatial_elbow_slotine_li_composite_cf_gain(const spatial_elbow_slotine_li_composite_cf_state *st) { return st->P; }
 double spatial_elbow_slotine_li_composite_cf_gain_norm(const spatial_elbow_slotine_li_composite_cf_state *st) { return st->pnorm; }
 double spatial_elbow_slotine_li_composite_cf_forgetting(const spatial_elbow_slotine_li_composite_cf_state *st) { return st->lambda; }
+void spatial_elbow_slotine_li_composite_cf_set_measured_torque(spatial_elbow_slotine_li_composite_cf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int spatial_elbow_slotine_li_composite_cf_init(spatial_elbow_slotine_li_composite_cf_state *st, const spatial_elbow_slotine_li_composite_cf_config *cfg, const double *a0)
 {
@@ -210,7 +216,7 @@ int spatial_elbow_slotine_li_composite_cf_step(spatial_elbow_slotine_li_composit
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

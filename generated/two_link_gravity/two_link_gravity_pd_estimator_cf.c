@@ -100,6 +100,12 @@ const double *two_link_gravity_pd_estimator_cf_prediction_error(const two_link_g
 const double *two_link_gravity_pd_estimator_cf_gain(const two_link_gravity_pd_estimator_cf_state *st) { return st->P; }
 double two_link_gravity_pd_estimator_cf_gain_norm(const two_link_gravity_pd_estimator_cf_state *st) { return st->pnorm; }
 double two_link_gravity_pd_estimator_cf_forgetting(const two_link_gravity_pd_estimator_cf_state *st) { return st->lambda; }
+void two_link_gravity_pd_estimator_cf_set_measured_torque(two_link_gravity_pd_estimator_cf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int two_link_gravity_pd_estimator_cf_init(two_link_gravity_pd_estimator_cf_state *st, const two_link_gravity_pd_estimator_cf_config *cfg, const double *a0)
 {
@@ -195,7 +201,7 @@ int two_link_gravity_pd_estimator_cf_step(two_link_gravity_pd_estimator_cf_state
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

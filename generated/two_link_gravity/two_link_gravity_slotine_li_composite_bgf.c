@@ -100,6 +100,12 @@ const double *two_link_gravity_slotine_li_composite_bgf_prediction_error(const t
 const double *two_link_gravity_slotine_li_composite_bgf_gain(const two_link_gravity_slotine_li_composite_bgf_state *st) { return st->P; }
 double two_link_gravity_slotine_li_composite_bgf_gain_norm(const two_link_gravity_slotine_li_composite_bgf_state *st) { return st->pnorm; }
 double two_link_gravity_slotine_li_composite_bgf_forgetting(const two_link_gravity_slotine_li_composite_bgf_state *st) { return st->lambda; }
+void two_link_gravity_slotine_li_composite_bgf_set_measured_torque(two_link_gravity_slotine_li_composite_bgf_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int two_link_gravity_slotine_li_composite_bgf_init(two_link_gravity_slotine_li_composite_bgf_state *st, const two_link_gravity_slotine_li_composite_bgf_config *cfg, const double *a0)
 {
@@ -209,7 +215,7 @@ int two_link_gravity_slotine_li_composite_bgf_step(two_link_gravity_slotine_li_c
     for (i = 0; i < N; ++i) {
       st->fp0[i] = al * st->fp0[i] + be * p0[i];
       st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * tau[i];
+      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
     }
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

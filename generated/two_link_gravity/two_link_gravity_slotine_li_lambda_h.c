@@ -100,6 +100,12 @@ const double *two_link_gravity_slotine_li_lambda_h_prediction_error(const two_li
 const double *two_link_gravity_slotine_li_lambda_h_gain(const two_link_gravity_slotine_li_lambda_h_state *st) { return st->P; }
 double two_link_gravity_slotine_li_lambda_h_gain_norm(const two_link_gravity_slotine_li_lambda_h_state *st) { return st->pnorm; }
 double two_link_gravity_slotine_li_lambda_h_forgetting(const two_link_gravity_slotine_li_lambda_h_state *st) { return st->lambda; }
+void two_link_gravity_slotine_li_lambda_h_set_measured_torque(two_link_gravity_slotine_li_lambda_h_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
 
 int two_link_gravity_slotine_li_lambda_h_init(two_link_gravity_slotine_li_lambda_h_state *st, const two_link_gravity_slotine_li_lambda_h_config *cfg, const double *a0)
 {
