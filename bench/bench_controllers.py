@@ -73,16 +73,20 @@ DT = 0.005  # 200 Hz, the thesis sample rate
 
 @dataclass(frozen=True)
 class Settings:
-    c_inputs: int          # samples in the C input buffer (one timed pass = this many steps)
-    c_min_seconds: float   # each C trial runs passes until at least this long
-    c_trials: int
-    py_steps: int          # steps per Python-side trial (and the verification length)
-    py_trials: int
+    rounds: int            # measurement rounds; each round times every implementation once
+    c_inputs: int          # samples in the C input buffer; one timed pass steps through all of them
+    c_seconds: float       # per round, the C harness runs passes until at least this long ...
+    c_passes: int          # ... and at least this many passes
+    py_steps: int          # per round, each Python-side implementation runs this many steps
+                           # (a fresh controller each round); also the verification length
+    py_chunk: int          # Python steps are timed in chunks of this many consecutive steps
     loop_repeats: int      # closed-loop runs per scenario
 
 
-QUICK = Settings(c_inputs=1000, c_min_seconds=0.02, c_trials=5, py_steps=200, py_trials=3, loop_repeats=2)
-FULL = Settings(c_inputs=2000, c_min_seconds=0.2, c_trials=7, py_steps=1000, py_trials=5, loop_repeats=5)
+QUICK = Settings(rounds=5, c_inputs=1000, c_seconds=0.01, c_passes=3, py_steps=200, py_chunk=20,
+                 loop_repeats=3)
+FULL = Settings(rounds=9, c_inputs=2000, c_seconds=0.05, c_passes=10, py_steps=1000, py_chunk=20,
+                loop_repeats=7)
 
 
 def law_config(n: int, m: int, law: str, adaptation: str) -> dict:
@@ -381,7 +385,7 @@ int main(int argc, char **argv)
   int rc, j;
   FILE *fp;
   if (argc < 4) {
-    fprintf(stderr, "usage: %s verify|time INPUTS K [MIN_SECONDS TRIALS]\n", argv[0]);
+    fprintf(stderr, "usage: %s verify|time INPUTS K [MIN_SECONDS MIN_PASSES]\n", argv[0]);
     return 2;
   }
   k = atol(argv[3]);
@@ -414,25 +418,22 @@ int main(int argc, char **argv)
       printf("\n");
     }
   } else {
-    double min_ns = 1e9 * (argc > 4 ? atof(argv[4]) : 0.1);
-    int trials = argc > 5 ? atoi(argv[5]) : 5, tr;
+    /* passes over the k inputs until at least MIN_SECONDS and MIN_PASSES; one line per pass */
+    double min_ns = 1e9 * (argc > 4 ? atof(argv[4]) : 0.1), elapsed = 0.0;
+    long passes = 0, min_passes = argc > 5 ? atol(argv[5]) : 5;
     st = st0;
     run_pass(x, k, tau);  /* warm-up */
     checksum += tau[0];
-    for (tr = 0; tr < trials; ++tr) {
-      double elapsed = 0.0;
-      long steps = 0;
-      while (elapsed < min_ns) {
-        double t0, t1;
-        memcpy(&st, &st0, sizeof(st));  /* every pass starts from the initial state (not timed) */
-        t0 = now_ns();
-        run_pass(x, k, tau);
-        t1 = now_ns();
-        elapsed += t1 - t0;
-        steps += k;
-        checksum += tau[0];
-      }
-      printf("trial %ld %.1f\n", steps, elapsed);
+    while (elapsed < min_ns || passes < min_passes) {
+      double t0, t1;
+      memcpy(&st, &st0, sizeof(st));  /* every pass starts from the initial state (not timed) */
+      t0 = now_ns();
+      run_pass(x, k, tau);
+      t1 = now_ns();
+      elapsed += t1 - t0;
+      passes += 1;
+      checksum += tau[0];
+      printf("pass %ld %.1f\n", k, t1 - t0);
     }
     printf("checksum %.17g\n", checksum);
   }
@@ -498,21 +499,29 @@ def run_sequence(ctrl, samples, estimates):
     return np.array(taus), np.array(ests)
 
 
-def time_python(make, samples, trials: int) -> list[float]:
-    """ns per step, one value per trial (a fresh controller per trial, built outside the timing)."""
+def time_python(make, samples, chunk: int) -> list[float]:
+    """One run through the samples with a fresh controller (built outside the timing):
+    ns per step of each chunk of ``chunk`` consecutive steps."""
     out = []
-    for _ in range(trials):
-        ctrl = make()
-        step = ctrl.step
-        t0 = time.perf_counter_ns()
-        for t, q, qd, q_d, qd_d, qdd_d in samples:
+    chunks = [samples[i:i + chunk] for i in range(0, len(samples), chunk)]
+    clock = time.perf_counter_ns
+    step = make().step
+    for part in chunks:
+        t0 = clock()
+        for t, q, qd, q_d, qd_d, qdd_d in part:
             step(t, q, qd, q_d, qd_d, qdd_d)
-        out.append((time.perf_counter_ns() - t0) / len(samples))
+        out.append((clock() - t0) / len(part))
     return out
 
 
-def summary(trials: list[float]) -> dict:
-    return {"median_ns": statistics.median(trials), "min_ns": min(trials), "trials_ns": trials}
+def summary(rounds: list[list[float]]) -> dict:
+    """``ns``: the lowest over the rounds of the round's median ns per step (per-pass for C,
+    per-chunk for Python).  A median discards short interruptions within a round; the best
+    round discards rounds spent entirely next to another busy process."""
+    meds = [statistics.median(r) for r in rounds]
+    pooled = [x for r in rounds for x in r]
+    return {"ns": min(meds), "round_medians_ns": meds, "pooled_median_ns": statistics.median(pooled),
+            "min_ns": min(pooled), "samples": len(pooled)}
 
 
 @dataclass
@@ -596,10 +605,10 @@ def c_verify(exe: Path, b: RobotBuild, k: int):
 
 
 def c_time(exe: Path, b: RobotBuild, s: Settings) -> list[float]:
-    out = run_cmd([str(exe), "time", str(b.inputs_file), str(s.c_inputs), str(s.c_min_seconds), str(s.c_trials)])
+    out = run_cmd([str(exe), "time", str(b.inputs_file), str(s.c_inputs), str(s.c_seconds), str(s.c_passes)])
     res = []
     for line in out.splitlines():
-        if line.startswith("trial "):
+        if line.startswith("pass "):
             _, steps, ns = line.split()
             res.append(float(ns) / int(steps))
     return res
@@ -613,10 +622,10 @@ def bench_controller(b: RobotBuild, law: str, ad: str, s: Settings, errors: list
     samples = split_inputs(b.inputs, n, s.py_steps)
     rec = {"robot": b.name, "law": law, "adaptation": ad, "prefix": p, "n": n, "m": m}
 
-    tau_c, a_c = c_verify(b.controllers[p], b, s.py_steps)
+    exe = b.controllers[p]
+    tau_c, a_c = c_verify(exe, b, s.py_steps)
     if not (np.all(np.isfinite(tau_c)) and np.all(np.isfinite(a_c))):
         errors.append(f"{p}: C produced non-finite values")
-    rec["c"] = summary(c_time(b.controllers[p], b, s))
 
     impls = {
         "ctypes": (lambda: Controller(b.lib, p, cfg, a0), lambda c: c.estimates),
@@ -633,13 +642,20 @@ def bench_controller(b: RobotBuild, law: str, ad: str, s: Settings, errors: list
         else:
             why = None
         rec["verification"][name] = d
-        if d <= TOL:
-            rec[name] = summary(time_python(make, samples, s.py_trials))
-        else:
+        if not d <= TOL:
+            del impls[name]
             rec[name] = None
             errors.append(f"{p}: {name} disagrees with the C (max rel diff {d:.3g})" + (f" [{why}]" if why else ""))
-    c_ns = rec["c"]["median_ns"]
-    rec["ratios"] = {f"{k}_over_c": (rec[k]["median_ns"] / c_ns if rec[k] else None)
+    # only verified implementations are timed; the rounds interleave all of them in time
+    times = {name: [] for name in ("c", *impls)}
+    for _ in range(s.rounds):
+        times["c"].append(c_time(exe, b, s))
+        for name, (make, _) in impls.items():
+            times[name].append(time_python(make, samples, s.py_chunk))
+    for name, rounds in times.items():
+        rec[name] = summary(rounds)
+    c_ns = rec["c"]["ns"]
+    rec["ratios"] = {f"{k}_over_c": (rec[k]["ns"] / c_ns if rec[k] else None)
                      for k in ("ctypes", "numpy", "python")}
     return rec
 
@@ -659,13 +675,13 @@ def closed_loop(paths, repeats: int, log) -> list[dict]:
             run(scn, model, lib=lib)
             walls.append(time.perf_counter() - t0)
         steps = int(round(scn.doc.duration * scn.doc.rates.controller_hz))
-        wall = statistics.median(walls)
+        wall = min(walls)
         out.append({"scenario": scn.name, "file": str(Path(path).relative_to(ROOT)), "law": scn.law,
                     "adaptation": scn.adaptation, "simulated_s": scn.doc.duration,
                     "controller_hz": scn.doc.rates.controller_hz, "plant_substeps": scn.doc.rates.plant_substeps,
-                    "wall_s_median": wall, "wall_s_min": min(walls), "wall_s_trials": walls,
+                    "wall_s": wall, "wall_s_median": statistics.median(walls), "wall_s_runs": walls,
                     "sim_s_per_wall_s": scn.doc.duration / wall,
-                    "sim_s_per_wall_s_best": scn.doc.duration / min(walls),
+                    "sim_s_per_wall_s_median": scn.doc.duration / statistics.median(walls),
                     "wall_us_per_controller_sample": wall / steps * 1e6})
         log(f"  closed loop {scn.name}: {scn.doc.duration / wall:.2f} simulated s per wall s")
     return out
@@ -692,8 +708,8 @@ def table(records, loops) -> str:
         v = r["verification"]
         worst = max(x for k, x in v.items() if k in ("ctypes", "python", "numpy"))
         rows.append((r["robot"], f"{r['law']} / {r['adaptation']}", str(r["n"]), str(r["m"]),
-                     fmt_ns(r["c"]["median_ns"]), fmt_ns(r["ctypes"] and r["ctypes"]["median_ns"]),
-                     fmt_ns(r["numpy"] and r["numpy"]["median_ns"]), fmt_ns(r["python"] and r["python"]["median_ns"]),
+                     fmt_ns(r["c"]["ns"]), fmt_ns(r["ctypes"] and r["ctypes"]["ns"]),
+                     fmt_ns(r["numpy"] and r["numpy"]["ns"]), fmt_ns(r["python"] and r["python"]["ns"]),
                      fmt_x(r["ratios"]["numpy_over_c"]), fmt_x(r["ratios"]["python_over_c"]),
                      "FAIL" if not worst <= TOL else f"{worst:.0e}"))
     w = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head)]
@@ -712,13 +728,24 @@ def table(records, loops) -> str:
         out += ["", "closed loop (runtime.simulate.run, C controller + C plant driven from Python):"]
         lh = ("scenario", "law / adaptation", "simulated s", "wall s", "sim s / wall s", "wall us / sample")
         lrows = [(x["scenario"], f"{x['law']} / {x['adaptation']}", f"{x['simulated_s']:g}",
-                  f"{x['wall_s_median']:.3f}", f"{x['sim_s_per_wall_s']:.2f}",
+                  f"{x['wall_s']:.3f}", f"{x['sim_s_per_wall_s']:.2f}",
                   f"{x['wall_us_per_controller_sample']:.0f}") for x in loops]
         lw = [max(len(h), *(len(r[i]) for r in lrows)) for i, h in enumerate(lh)]
         fmt = lambda cells: "  ".join(c.rjust(lw[i]) if i >= 2 else c.ljust(lw[i])  # noqa: E731
                                       for i, c in enumerate(cells)).rstrip()
         out += [fmt(lh), fmt(["-" * x for x in lw])] + [fmt(r) for r in lrows]
     return "\n".join(out)
+
+
+def json_safe(x):
+    """Non-finite floats (a failed verification) become strings, so the file stays strict JSON."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
 
 
 def machine_info(cc: str) -> dict:
@@ -742,7 +769,8 @@ def machine_info(cc: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="shorter trials (a run of about a minute)")
+    ap.add_argument("--quick", action="store_true",
+                    help="5 rounds of short measurements (about a minute on 2 cores) instead of 9 longer ones")
     ap.add_argument("--json", metavar="PATH", help="write every measurement to this JSON file")
     ap.add_argument("--robots", nargs="*", metavar="NAME", help="only these robots (file stems)")
     ap.add_argument("--laws", nargs="*", metavar="LAW/ADAPT",
@@ -768,6 +796,9 @@ def main(argv=None) -> int:
     work = Path(args.work_dir) if args.work_dir else Path(tempfile.mkdtemp(prefix="roboadapt-bench-"))
     work.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    load_start = os.getloadavg()
+    if load_start[0] > 0.5:
+        log(f"note: load average {load_start[0]:.2f} at start; other processes share the CPUs")
     errors: list[str] = []
     try:
         log(f"building in {work} ({'quick' if args.quick else 'full'} settings)")
@@ -779,6 +810,8 @@ def main(argv=None) -> int:
             if not b.reg_check <= TOL:
                 errors.append(f"{b.name}: lambdified regressors disagree with CasADi ({b.reg_check:.3g})")
         log("  lambdified the numpy regressors")
+        # one discarded measurement first, so that no record pays for first-call effects
+        bench_controller(builds[0], *laws[0], s, [])
         records = []
         for b in builds:
             for law, ad in laws:
@@ -792,14 +825,19 @@ def main(argv=None) -> int:
             shutil.rmtree(work, ignore_errors=True)
 
     print(table(records, loops))
-    print(f"\nns per controller step, median of trials; ratios are median/median from this run. "
-          f"'max diff' is the largest |x - x_C| / max(1, |x_C|) of tau and a_hat over {s.py_steps} samples, "
-          f"over the ctypes, numpy and Python implementations (tolerance {TOL:g}).")
+    print(f"\nns per controller step: the best of {s.rounds} interleaved rounds of each round's median "
+          f"(C: per pass of {s.c_inputs} steps, timed in C; ctypes/numpy/Python: per chunk of {s.py_chunk} "
+          f"steps, timed in Python); ratios are of these numbers, all from this run.  'max diff' is the "
+          f"largest |x - x_C| / max(1, |x_C|) of tau and a_hat over {s.py_steps} consecutive samples, over "
+          f"the ctypes, numpy and Python implementations, checked before timing (tolerance {TOL:g}).  "
+          f"Closed loop: best of {s.loop_repeats} runs.")
     if errors:
         print("\nPROBLEMS:\n  " + "\n  ".join(errors))
     info = machine_info(compiler())
+    info["loadavg_start"], info["loadavg_end"] = list(load_start), list(os.getloadavg())
     print(f"\n{info['cpu']} ({info['cpus']} cpus), {info['cc_version']}, CFLAGS {CFLAGS}; "
           f"python {info['python']}, numpy {info['numpy']}, casadi {info['casadi']}; "
+          f"load average {load_start[0]:.2f} at start, {info['loadavg_end'][0]:.2f} at end; "
           f"{'quick' if args.quick else 'full'} run took {time.perf_counter() - t_start:.0f} s")
     if args.json:
         doc = {"settings": {"mode": "quick" if args.quick else "full", **s.__dict__, "dt": DT, "seed": args.seed,
@@ -808,7 +846,7 @@ def main(argv=None) -> int:
                "numpy_regressor_check": {b.name: b.reg_check for b in builds},
                "controllers": records, "closed_loop": loops, "problems": errors,
                "elapsed_s": time.perf_counter() - t_start}
-        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+        Path(args.json).write_text(json.dumps(json_safe(doc), indent=2, allow_nan=False) + "\n")
     return 1 if errors else 0
 
 

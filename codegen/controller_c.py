@@ -48,10 +48,15 @@ HEADER_DOC = r"""
  *
  * Discretization (sample period Δ = cfg.dt, zero-order hold on τ):
  *   - â (and â₀, z) are integrated by forward Euler: â ← â + Δ·â̇, using the signals of the
- *     current sample; with cfg.use_bounds, after each step â_j is clamped to
+ *     current sample — except that, in the laws with a prediction error, the stiff term
+ *     −PWᵀWã is taken implicitly (backward Euler): Δâ = −Δ(P⁻¹ + ΔWᵀW)⁻¹(Yᵀs_Δ + Wᵀe), an SPD
+ *     solve by Cholesky, stable for any gain and sample period (explicit Euler diverges when
+ *     Δ·λ_max(PWᵀW) > 2, e.g. composite CG with P₀ = 0.4 I at 200 Hz); with cfg.use_bounds, after each step â_j is clamped to
  *     [a_min_j, a_max_j] and its rate is zeroed when it points out of the box (§5.4).
- *   - Filters F = λ_f/(p + λ_f) (eq. 7-2) are discretized exactly for an input held over
- *     the sample: x ← e^{−λ_fΔ} x + (1 − e^{−λ_fΔ}) u.  W = λ_f(Y_p − F[Y_p]) + F[Y_b] and
+ *   - Filters F = λ_f/(p + λ_f) (eq. 7-2): F[τ] is exact for the torque held over the sample,
+ *     x ← αx + (1 − α)τ, α = e^{−λ_fΔ}; F[Y_p], F[Y_b], F[p0], F[b0] of the continuous signals
+ *     are exact for a first-order hold between samples (second-order accurate):
+ *     x_k = αx_{k−1} + (1 − (1−α)/(λ_fΔ)) u_k + ((1−α)/(λ_fΔ) − α) u_{k−1}.  W = λ_f(Y_p − F[Y_p]) + F[Y_b] and
  *     y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]) (the known part), so that y = W a; F[Y_p] and
  *     F[p0] start at their first samples, which reproduces the initial-condition term of
  *     the partial integration (erratum 8) and gives W(0) = 0, y(0) = 0.  τ fed to y is the
@@ -66,7 +71,9 @@ HEADER_DOC = r"""
  *     triangles are written) and positive definite (a sum of positive definite and
  *     semidefinite terms), and P = Q⁻¹ is recomputed by Cholesky factorization.
  *     CG/gradient: P = Γ (= P0) constant.
- *   - ‖P‖₂ = λ_max(P) by 30 power iterations warm-started from the previous sample's vector.
+ *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to rounding), recomputed after every gain
+ *     update; with it the BGF update keeps ‖P‖ ≤ k₀ exactly in the discretization too,
+ *     since ‖P⁺‖ ≤ e^{λΔ}‖P‖ and p·e^{λ₀Δ(1 − p/k₀)} ≤ k₀ for p ≤ k₀ (λ₀Δ < 1).
 """
 
 # ---------------------------------------------------------------------------- header
@@ -124,16 +131,17 @@ typedef struct {
   double a0[@MM@];                        /* PI-type integral part â₀ */
   double P[@MM@ * @MM@];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[@MM@ * @MM@];                  /* information matrix P⁻¹ (LS types) */
-  double pv[@MM@];                        /* power-iteration vector for ‖P‖ */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   double z[@N@];                          /* ∫q̃ (integral law) */
   double s[@N@], e[@N@];                  /* diagnostics */
   double fYp[@N@ * @MM@], fYb[@N@ * @MM@];  /* filter states F[Y_p], F[Y_b] (column-major) */
   double fp0[@N@], fb0[@N@], ftau[@N@];     /* F[p0], F[b0], F[τ] */
+  double pYp[@N@ * @MM@], pYb[@N@ * @MM@], pp0[@N@], pb0[@N@];  /* previous samples (first-order hold) */
   double tau_prev[@N@];
   double tau_meas[@N@];                   /* measured (delivered) torque, see _set_measured_torque */
   int use_meas;
   double K0inv[@MM@ * @MM@];              /* CF: K₀⁻¹ */
+  double Ginv[@MM@ * @MM@];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[@N@ * @MM@];                   /* last filtered regressor */
   long iw[@SZ_IW@];
   double w[@SZ_W@];                       /* kernel work array */
@@ -238,19 +246,63 @@ static int spd_inverse(int n, const double *A, double *L, double *Ainv)
   return 0;
 }
 
+/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
+static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+{
+  int i, k;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (i = 0; i < n; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  return 0;
+}
+
+/* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
+   power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
 static double power_norm(@P@_state *st)
 {
-  int it, i;
-  double nrm = 0.0, y[M];
-  for (it = 0; it < 30; ++it) {
-    double s2 = 0.0;
-    matvec(MR, MR, st->P, st->pv, y);
-    for (i = 0; i < MR; ++i) s2 += y[i] * y[i];
-    nrm = sqrt(s2);
-    if (!(nrm > 0.0)) return 0.0;
-    for (i = 0; i < MR; ++i) st->pv[i] = y[i] / nrm;
+  double A[M * M];
+  int sweep, p, q, i;
+  double best;
+  memcpy(A, st->P, sizeof(A));
+  for (sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (p = 0; p < MR; ++p) {
+      diag += A[p * MR + p] * A[p * MR + p];
+      for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
+    }
+    if (!(off > 1e-30 * diag)) break;
+    for (p = 0; p < MR; ++p)
+      for (q = p + 1; q < MR; ++q) {
+        double apq = A[p * MR + q], theta, t, cs, sn;
+        if (apq == 0.0) continue;
+        theta = (A[q * MR + q] - A[p * MR + p]) / (2.0 * apq);
+        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        cs = 1.0 / sqrt(t * t + 1.0);
+        sn = t * cs;
+        for (i = 0; i < MR; ++i) {          /* A ← A J (columns p, q) */
+          double aip = A[i * MR + p], aiq = A[i * MR + q];
+          A[i * MR + p] = cs * aip - sn * aiq;
+          A[i * MR + q] = sn * aip + cs * aiq;
+        }
+        for (i = 0; i < MR; ++i) {          /* A ← Jᵀ A (rows p, q) */
+          double api = A[p * MR + i], aqi = A[q * MR + i];
+          A[p * MR + i] = cs * api - sn * aqi;
+          A[q * MR + i] = sn * api + cs * aqi;
+        }
+      }
   }
-  return nrm;
+  best = 0.0;
+  for (i = 0; i < MR; ++i) if (A[i * MR + i] > best) best = A[i * MR + i];
+  return best;
 }
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
@@ -283,11 +335,10 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
   for (i = 0; i < MR; ++i) {
     st->a[i] = a0 ? a0[i] : 0.0;
     st->a0[i] = st->a[i];
-    st->pv[i] = 1.0 / sqrt((double)MR);
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 @INIT_GAIN@
-  (void)L; (void)spd_inverse; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -414,19 +465,35 @@ _PREDICTION = r"""  /* prediction-error drive Wᵀe (eq. 6-9, 7-1, 7-2) */
   {
     double Yp[N * M], p0[N], Yb[N * M], b0[N], y[N];
     double *W = st->W;
-    const double al = exp(-c->lambda_f * dt), be = 1.0 - exp(-c->lambda_f * dt);
+    const double al = exp(-c->lambda_f * dt);
+    const double b_now = 1.0 - (1.0 - al) / (c->lambda_f * dt), b_prev = (1.0 - al) / (c->lambda_f * dt) - al;
     arg[0] = q; arg[1] = qd;
     res[0] = Yp; res[1] = p0;
     kernel(@ROBOT@_Yp, arg, res, st);
     res[0] = Yb; res[1] = b0;
     kernel(@ROBOT@_Yb, arg, res, st);
-    if (st->k == 0) {             /* F[Y_p], F[p0] start at their first samples */
-      for (i = 0; i < N * MR; ++i) st->fYp[i] = Yp[i];
-      for (i = 0; i < N; ++i) st->fp0[i] = p0[i];
+    if (st->k == 0) {             /* F[Y_p], F[p0] start at their first samples, F[Y_b], F[b0] at 0 */
+      for (i = 0; i < N * MR; ++i) { st->fYp[i] = Yp[i]; st->fYb[i] = 0.0; }
+      for (i = 0; i < N; ++i) { st->fp0[i] = p0[i]; st->fb0[i] = 0.0; }
+    } else {                      /* first-order hold between the previous and this sample */
+      for (i = 0; i < N * MR; ++i) {
+        st->fYp[i] = al * st->fYp[i] + b_now * Yp[i] + b_prev * st->pYp[i];
+        st->fYb[i] = al * st->fYb[i] + b_now * Yb[i] + b_prev * st->pYb[i];
+      }
+      for (i = 0; i < N; ++i) {
+        st->fp0[i] = al * st->fp0[i] + b_now * p0[i] + b_prev * st->pp0[i];
+        st->fb0[i] = al * st->fb0[i] + b_now * b0[i] + b_prev * st->pb0[i];
+      }
     }
-    for (i = 0; i < N * MR; ++i) W[i] = c->lambda_f * (Yp[i] - st->fYp[i]) + st->fYb[i];
+    for (i = 0; i < N * MR; ++i) {
+      st->pYp[i] = Yp[i];
+      st->pYb[i] = Yb[i];
+      W[i] = c->lambda_f * (Yp[i] - st->fYp[i]) + st->fYb[i];
+    }
     for (i = 0; i < N; ++i) {
       double e;
+      st->pp0[i] = p0[i];
+      st->pb0[i] = b0[i];
       y[i] = st->ftau[i] - (c->lambda_f * (p0[i] - st->fp0[i]) + st->fb0[i]);
       e = -y[i];
       for (j = 0; j < MR; ++j) e += W[i + N * j] * st->a[j];
@@ -437,16 +504,9 @@ _PREDICTION = r"""  /* prediction-error drive Wᵀe (eq. 6-9, 7-1, 7-2) */
       for (i = 0; i < N; ++i) acc += W[i + N * j] * st->e[i];
       drive[j] += acc;
     }
-    /* advance the filters with this sample's inputs held over the period */
-    for (i = 0; i < N * MR; ++i) {
-      st->fYp[i] = al * st->fYp[i] + be * Yp[i];
-      st->fYb[i] = al * st->fYb[i] + be * Yb[i];
-    }
-    for (i = 0; i < N; ++i) {
-      st->fp0[i] = al * st->fp0[i] + be * p0[i];
-      st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
-    }
+    /* F[τ]: the torque is held over the sample (zero-order hold), filtered exactly */
+    for (i = 0; i < N; ++i)
+      st->ftau[i] = al * st->ftau[i] + (1.0 - al) * (st->use_meas ? st->tau_meas[i] : tau[i]);
   }"""
 
 # gain updates in information form, run after the drive is formed with the current P
@@ -501,8 +561,22 @@ _INFO_UPDATE = r"""    {
       st->pnorm = power_norm(st);
     }"""
 
+# prediction-error laws: the stiff term −PWᵀWã is integrated implicitly (backward Euler), i.e.
+# Δâ = −Δ (P⁻¹ + Δ WᵀW)⁻¹ (Yᵀs + Wᵀe), an SPD solve; stable for any gain and sample period
+_ADOT_IMPLICIT = r"""  {
+    double A[M * M], L[M * M];
+    const double *W = st->W;
+    for (i = 0; i < MR; ++i)
+      for (j = 0; j < MR; ++j) {
+        double ww = 0.0;
+        for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
+        A[i * MR + j] = @PINV@[i * MR + j] + dt * ww;
+      }
+    if (spd_solve(MR, A, L, drive, adot) != 0) matvec(MR, MR, st->P, drive, adot);
+  }"""
+
 _UPDATE = r"""  /* â ← â + Δ·(−P drive), with the bounds of §5.4 */
-  matvec(MR, MR, @PMAT@, drive, adot);
+@ADOT@
   for (j = 0; j < MR; ++j) {
     double r = -adot[j];
     double *aj = @ATARGET@ + j;
@@ -529,13 +603,16 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
     init_gain = ""
     if a.gain in ("sls", "efls", "bgf", "cf"):
         init_gain = "  if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;\n"
+    if a.prediction and a.gain == "constant":
+        init_gain += "  if (spd_inverse(MR, cfg->Gamma, L, st->Ginv) != 0) return -4;\n"
     if a.gain == "cf":
         init_gain += "  if (spd_inverse(MR, cfg->K0, L, st->K0inv) != 0) return -5;\n"
         init_checks.append("  if (cfg->k_end != 1.0 && !(cfg->k_tau > 0.0)) return -6;")
     update = ""
     if a.tracking or a.prediction:
-        update = _UPDATE.replace("@PMAT@", "c->Gamma" if a.pi_type else "st->P").replace(
-            "@ATARGET@", "st->a0" if a.pi_type else "st->a")
+        adot = _ADOT_IMPLICIT.replace("@PINV@", "st->Q" if a.gain != "constant" else "st->Ginv") if a.prediction \
+            else "  matvec(MR, MR, @PMAT@, drive, adot);".replace("@PMAT@", "c->Gamma" if a.pi_type else "st->P")
+        update = _UPDATE.replace("@ADOT@", adot).replace("@ATARGET@", "st->a0" if a.pi_type else "st->a")
     control = _CONTROL[law].replace("@PI_ESTIMATE@", _PI_ESTIMATE if a.pi_type else "")
     subs = {
         "@CONTROL@": control,

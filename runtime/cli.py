@@ -105,6 +105,8 @@ def _simulate(args) -> int:
         from runtime.plot import plot
         plot(res.log, m, args.plot)
     print(f"{scn.name}: {m['law']} / {m['adaptation']} on {m['robot']}, {m['duration']} s at {m['controller_hz']:g} Hz")
+    if m.get("diverged_at") is not None:
+        print(f"  DIVERGED at t = {m['diverged_at']:.3f} s ({m['diverged_reason']}); metrics cover the run up to then")
     for j, name in enumerate(m["joints"]):
         print(f"  {name}: peak error {m['peak_error_deg'][j]:+.3f} deg, rms {m['rms_error_deg'][j]:.3f} deg, "
               f"final {m['final_error_deg'][j]:+.4f} deg, peak torque {m['peak_torque'][j]:.3f} N m")
@@ -112,6 +114,22 @@ def _simulate(args) -> int:
         print("  final a_hat: " + ", ".join(f"{v:.4f}" for v in m["final_a_hat"]))
         print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))
         print(f"  |a_hat - a| = {m['final_param_error_norm']:.4g}")
+    return 0
+
+
+def _reproduce(args) -> int:
+    from runtime.reproduce import reproduce
+
+    t0 = time.perf_counter()
+    try:
+        summary = reproduce(Path(args.out), args.only, workers=args.workers)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    n_claims = sum(len(s["claims"]) for s in summary["studies"].values())
+    n_hold = sum(c["holds"] for s in summary["studies"].values() for c in s["claims"])
+    print(f"wrote {Path(args.out) / 'report.md'} ({len(summary['runs'])} runs, {n_hold}/{n_claims} claims hold, "
+          f"{time.perf_counter() - t0:.0f} s)")
     return 0
 
 
@@ -157,6 +175,11 @@ def main(argv=None) -> int:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder")
     s.set_defaults(func=_simulate)
+    r = sub.add_parser("reproduce", help="run the thesis studies and write figures and a report")
+    r.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
+    r.add_argument("--only", help="one study, e.g. 3.4.4, 3.4.5, 5.3-5.5, 6.6, 7.3 (prefix match)")
+    r.add_argument("--workers", type=int, help="parallel processes (default: the number of cores)")
+    r.set_defaults(func=_reproduce)
     args = parser.parse_args(argv)
     if args.command == "generate" and not args.bundled and not args.robot:
         parser.error("generate needs ROBOT.yaml (or --bundled)")

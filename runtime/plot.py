@@ -30,7 +30,7 @@ def plot(log: dict, metrics: dict, path: str | Path, title: str = "") -> Path:
             line, = axes[2].plot(t, log["a_hat"][:, i], lw=1, label=metrics["base_parameters"][i])
             if a_true.size:
                 axes[2].axhline(a_true[i], color=line.get_color(), lw=0.6, ls=":")
-        axes[2].set_ylabel("estimated parameters")
+        axes[2].set_ylabel("estimates â (SI units)")
         axes[2].legend(loc="best", fontsize=7, ncol=4)
     axes[-1].set_xlabel("time (s)")
     for ax in axes:

@@ -43,7 +43,7 @@ class ReferenceController:
         self.P = self.Gamma.copy()
         self.Q = np.linalg.inv(self.Gamma) if self.ad.gain in ("sls", "efls", "bgf", "cf") and m else None
         self.K0inv = np.linalg.inv(self.K0) if self.ad.gain == "cf" and m else None
-        self.pv = np.full(m, 1 / np.sqrt(m)) if m else np.zeros(0)
+        self.Ginv = np.linalg.inv(self.Gamma) if self.ad.prediction and self.ad.gain == "constant" and m else None
         self.pnorm = self._power()
         self.lam = 0.0
         self.z = np.zeros(n)
@@ -58,14 +58,8 @@ class ReferenceController:
         self.tau_meas = np.array(tau, dtype=float)
 
     def _power(self):
-        nrm = 0.0
-        for _ in range(30):
-            y = self.P @ self.pv
-            nrm = float(np.sqrt(y @ y))
-            if not nrm > 0:
-                return 0.0
-            self.pv = y / nrm
-        return nrm
+        """‖P‖₂ = λ_max(P) (the C uses Jacobi rotations; both are exact to rounding)."""
+        return float(np.linalg.eigvalsh(self.P)[-1]) if self.m else 0.0
 
     def _call(self, name, *args):
         Y, t0 = self.f[name](*args)
@@ -106,20 +100,30 @@ class ReferenceController:
             drive += Yr.T @ s_dead
         W = None
         if self.ad.prediction:
-            al, be = np.exp(-self.lf * dt), 1 - np.exp(-self.lf * dt)
+            al = np.exp(-self.lf * dt)
+            b_now, b_prev = 1 - (1 - al) / (self.lf * dt), (1 - al) / (self.lf * dt) - al
             Yp, p0 = self._call("Yp", q, qd)
             Yb, b0 = self._call("Yb", q, qd)
             if self.k == 0:
                 self.fYp, self.fp0 = Yp.copy(), p0.copy()
+                self.fYb, self.fb0 = np.zeros_like(Yb), np.zeros_like(b0)
+            else:
+                self.fYp = al * self.fYp + b_now * Yp + b_prev * self.pYp
+                self.fYb = al * self.fYb + b_now * Yb + b_prev * self.pYb
+                self.fp0 = al * self.fp0 + b_now * p0 + b_prev * self.pp0
+                self.fb0 = al * self.fb0 + b_now * b0 + b_prev * self.pb0
+            self.pYp, self.pYb, self.pp0, self.pb0 = Yp, Yb, p0, b0
             W = self.lf * (Yp - self.fYp) + self.fYb
             y = self.ftau - (self.lf * (p0 - self.fp0) + self.fb0)
             self.e = W @ self.a - y
             drive += W.T @ self.e
-            self.fYp, self.fYb = al * self.fYp + be * Yp, al * self.fYb + be * Yb
-            self.fp0, self.fb0 = al * self.fp0 + be * p0, al * self.fb0 + be * b0
-            self.ftau = al * self.ftau + be * (tau if self.tau_meas is None else self.tau_meas)
-        if self.ad.tracking or self.ad.prediction:
+            self.ftau = al * self.ftau + (1 - al) * (tau if self.tau_meas is None else self.tau_meas)
+        if self.ad.prediction:
+            Pinv = self.Q if self.ad.gain != "constant" else self.Ginv
+            adot = np.linalg.solve(Pinv + dt * (W.T @ W), drive)   # backward Euler in the −PWᵀWã term
+        elif self.ad.tracking:
             adot = (self.Gamma if self.ad.pi_type else self.P) @ drive
+        if self.ad.tracking or self.ad.prediction:
             target = self.a0 if self.ad.pi_type else self.a
             for j in range(self.m):
                 r = -adot[j]

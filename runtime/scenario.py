@@ -77,7 +77,7 @@ class Plant(_S):
     viscous: Optional[Gain] = None
     actuator_bandwidth: float = 0.0        # rad/s, 0 = ideal
     saturation: Union[bool, list[float]] = False   # true: the description's torque limits
-    delay_samples: int = 0
+    delay_samples: float = 0.0            # computation delay in samples; a fraction = within the sample
     prediction_torque: Literal["commanded", "delivered"] = "commanded"   # erratum 11
 
 
@@ -99,7 +99,8 @@ class Document(_S):
     law: str
     adaptation: str = "none"
     gains: Gains = Gains()
-    initial_estimates: Union[Literal["zero", "nominal"], list[float]] = "zero"
+    # zero | nominal | [a1, ...] | {from_scenario: other.yaml} (its final estimates; §5.5 second run)
+    initial_estimates: Union[Literal["zero", "nominal"], list[float], dict[str, str]] = "zero"
     trajectory: Trajectory = Trajectory()
     initial_state: Optional[dict[str, list[float]]] = None
     plant: Plant = Plant()
@@ -244,6 +245,14 @@ def load(path: str | Path) -> Scenario:
         problems.append(("sensors", "tachometer_poles >= 0 and tachometer_cutoff_hz > 0 required"))
     if doc.plant.payload is not None and doc.plant.payload.body not in [b.name for b in robot.bodies]:
         problems.append(("plant.payload.body", f"unknown body {doc.plant.payload.body!r}"))
+    ie = doc.initial_estimates
+    if isinstance(ie, dict):
+        if set(ie) != {"from_scenario"}:
+            problems.append(("initial_estimates", "a mapping must be {from_scenario: FILE}"))
+        elif not (path.parent / ie["from_scenario"]).exists():
+            problems.append(("initial_estimates.from_scenario", f"no such file {ie['from_scenario']!r}"))
+        elif (path.parent / ie["from_scenario"]).resolve() == path.resolve():
+            problems.append(("initial_estimates.from_scenario", "a scenario cannot start from itself"))
     if problems:
         raise DescriptionError(problems)
     return Scenario(doc.name or path.stem, path, robot_path, robot, doc, doc.law, doc.adaptation)

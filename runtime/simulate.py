@@ -4,17 +4,19 @@ Per controller sample k (period Δ = 1/controller_hz), with zero-order hold:
 
 1. measure: q_m = encoder(q), q̇_m = tachometer(q̇) (filtered over the plant substeps);
 2. τ_k = controller.step(t_k, q_m, q̇_m, q_d(t_k), q̇_d(t_k), q̈_d(t_k));
-3. the plant receives τ_{k−d} (d = ``delay_samples``; zeros before the first) and is
+3. the plant receives τ_{k−d} (d = ``delay_samples``; zeros before the first; a fractional
+   part f means the newest torque arrives f·Δ into the sample, at substep resolution —
+   the computation time of a controller that finishes within its period) and is
    integrated over [t_k, t_k + Δ] by RK4 with ``plant_substeps`` substeps (in C), with
    its saturation, actuator dynamics and unmodeled friction.
 
-The initial state defaults to zero tracking error, q(0) = q_d(0), q̇(0) = q̇_d(0)
+Logged rows are the sample instants t_k; ``a_hat`` in row k is the estimate *after* the
+k-th update (the one used from t_{k+1} on).  The initial state defaults to zero tracking error, q(0) = q_d(0), q̇(0) = q̇_d(0)
 (erratum 9).  The true base parameters used for ‖â − a‖ are a = K π_U of the
 plant's standard parameters (payload included).
 """
 from __future__ import annotations
 
-import hashlib
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,6 +127,10 @@ def controller_config(scn: Scenario, model: Model) -> tuple[dict, np.ndarray]:
         a0 = np.zeros(m)
     elif ie == "nominal":
         a0 = model.base.nominal.copy()
+    elif isinstance(ie, dict):
+        from .scenario import load as load_scenario
+        first = load_scenario(scn.path.parent / ie["from_scenario"])
+        a0 = np.asarray(run(first).metrics["final_a_hat"], dtype=float)
     else:
         a0 = np.asarray(ie, dtype=float)
         if a0.size != m:
@@ -138,14 +144,18 @@ _SOURCES: dict = {}
 
 
 def compiled_library(model: Model, law: str, adaptation: str, sanitize: bool = False):
-    """Generate the sources for (law, adaptation) into a cache folder and compile them."""
+    """Generate the sources for (law, adaptation) into a private temporary folder and compile them.
+
+    The compiled library is cached by the hash of its sources (runtime.build), so concurrent
+    processes never share a source folder and the same sources are compiled once.
+    """
     key = (model.robot.source, model.robot.name, law, adaptation, sanitize)
     if key not in _SOURCES:
-        h = hashlib.sha256(repr(key[:4]).encode()).hexdigest()[:16]
-        out = Path(tempfile.gettempdir()) / "roboadapt-src" / f"{model.robot.name}-{h}"
-        write_sources(model, [(law, adaptation)], out)
-        flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g") if sanitize else ()
-        _SOURCES[key] = build_shared(out, model.robot.name, flags)
+        with tempfile.TemporaryDirectory(prefix="roboadapt-src-") as tmp:
+            out = Path(tmp) / model.robot.name
+            write_sources(model, [(law, adaptation)], out)
+            flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g") if sanitize else ()
+            _SOURCES[key] = build_shared(out, model.robot.name, flags)
     return load_lib(_SOURCES[key])
 
 
@@ -184,9 +194,12 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     a_true = model.base.K_array() @ pi_true[model.base.unknown] if model.m else np.zeros(0)
     keys = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "a_hat", "s", "e", "gain_norm", "forgetting")
     log = {k: [] for k in keys}
-    queue = [np.zeros(n)] * doc.plant.delay_samples
+    whole = int(np.floor(doc.plant.delay_samples))
+    late = int(round((doc.plant.delay_samples - whole) * nsub))  # substeps before the new torque arrives
+    queue = [np.zeros(n)] * (whole + (1 if late else 0))
     tach.update(qd0, h)
     delivered = doc.plant.prediction_torque == "delivered"
+    diverged = None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -201,21 +214,32 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
         tau = ctrl.step(t, q_m, qd_m, *qd_des)
         queue.append(tau)
         tau_app = queue.pop(0)
+        tau_next = queue[0] if late else tau_app
         for name, v in (("t", t), ("q", plant.q), ("qd", plant.qd), ("q_d", qd_des[0]), ("qd_d", qd_des[1]),
                         ("tau", tau), ("tau_applied", tau_app), ("a_hat", ctrl.estimates), ("s", ctrl.s),
                         ("e", ctrl.prediction_error), ("gain_norm", ctrl.gain_norm),
                         ("forgetting", ctrl.forgetting)):
             log[name].append(v)
-        for _ in range(nsub):
-            plant.advance(tau_app, h, 1)
-            tach.update(plant.qd, h)
+        try:
+            for j in range(nsub):
+                plant.advance(tau_app if j < late or not late else tau_next, h, 1)
+                tach.update(plant.qd, h)
+            if not np.all(np.isfinite(plant.q)) or np.abs(plant.qd).max() > 1e4:
+                raise RuntimeError("plant state diverged")
+        except RuntimeError as err:
+            diverged = (t + dt, str(err))
+            break
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
     out = {k: np.asarray(v) for k, v in log.items()}
     out["a_true"] = a_true
-    return Result(out, metrics(out, model, scn, a_true))
+    met = metrics(out, model, scn, a_true)
+    met["diverged_at"] = None if diverged is None else diverged[0]
+    if diverged is not None:
+        met["diverged_reason"] = diverged[1]
+    return Result(out, met)
 
 
 def metrics(log: dict, model: Model, scn: Scenario, a_true) -> dict:

@@ -37,10 +37,15 @@
  *
  * Discretization (sample period Δ = cfg.dt, zero-order hold on τ):
  *   - â (and â₀, z) are integrated by forward Euler: â ← â + Δ·â̇, using the signals of the
- *     current sample; with cfg.use_bounds, after each step â_j is clamped to
+ *     current sample — except that, in the laws with a prediction error, the stiff term
+ *     −PWᵀWã is taken implicitly (backward Euler): Δâ = −Δ(P⁻¹ + ΔWᵀW)⁻¹(Yᵀs_Δ + Wᵀe), an SPD
+ *     solve by Cholesky, stable for any gain and sample period (explicit Euler diverges when
+ *     Δ·λ_max(PWᵀW) > 2, e.g. composite CG with P₀ = 0.4 I at 200 Hz); with cfg.use_bounds, after each step â_j is clamped to
  *     [a_min_j, a_max_j] and its rate is zeroed when it points out of the box (§5.4).
- *   - Filters F = λ_f/(p + λ_f) (eq. 7-2) are discretized exactly for an input held over
- *     the sample: x ← e^{−λ_fΔ} x + (1 − e^{−λ_fΔ}) u.  W = λ_f(Y_p − F[Y_p]) + F[Y_b] and
+ *   - Filters F = λ_f/(p + λ_f) (eq. 7-2): F[τ] is exact for the torque held over the sample,
+ *     x ← αx + (1 − α)τ, α = e^{−λ_fΔ}; F[Y_p], F[Y_b], F[p0], F[b0] of the continuous signals
+ *     are exact for a first-order hold between samples (second-order accurate):
+ *     x_k = αx_{k−1} + (1 − (1−α)/(λ_fΔ)) u_k + ((1−α)/(λ_fΔ) − α) u_{k−1}.  W = λ_f(Y_p − F[Y_p]) + F[Y_b] and
  *     y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]) (the known part), so that y = W a; F[Y_p] and
  *     F[p0] start at their first samples, which reproduces the initial-condition term of
  *     the partial integration (erratum 8) and gives W(0) = 0, y(0) = 0.  τ fed to y is the
@@ -55,7 +60,9 @@
  *     triangles are written) and positive definite (a sum of positive definite and
  *     semidefinite terms), and P = Q⁻¹ is recomputed by Cholesky factorization.
  *     CG/gradient: P = Γ (= P0) constant.
- *   - ‖P‖₂ = λ_max(P) by 30 power iterations warm-started from the previous sample's vector. */
+ *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to rounding), recomputed after every gain
+ *     update; with it the BGF update keeps ‖P‖ ≤ k₀ exactly in the discretization too,
+ *     since ‖P⁺‖ ≤ e^{λΔ}‖P‖ and p·e^{λ₀Δ(1 − p/k₀)} ≤ k₀ for p ≤ k₀ (λ₀Δ < 1). */
 #ifndef FOURBAR_ARM_SLOTINE_LI_LAMBDA_H_GRADIENT_H
 #define FOURBAR_ARM_SLOTINE_LI_LAMBDA_H_GRADIENT_H
 
@@ -92,16 +99,17 @@ typedef struct {
   double a0[4];                        /* PI-type integral part â₀ */
   double P[4 * 4];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[4 * 4];                  /* information matrix P⁻¹ (LS types) */
-  double pv[4];                        /* power-iteration vector for ‖P‖ */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   double z[2];                          /* ∫q̃ (integral law) */
   double s[2], e[2];                  /* diagnostics */
   double fYp[2 * 4], fYb[2 * 4];  /* filter states F[Y_p], F[Y_b] (column-major) */
   double fp0[2], fb0[2], ftau[2];     /* F[p0], F[b0], F[τ] */
+  double pYp[2 * 4], pYb[2 * 4], pp0[2], pb0[2];  /* previous samples (first-order hold) */
   double tau_prev[2];
   double tau_meas[2];                   /* measured (delivered) torque, see _set_measured_torque */
   int use_meas;
   double K0inv[4 * 4];              /* CF: K₀⁻¹ */
+  double Ginv[4 * 4];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[2 * 4];                   /* last filtered regressor */
   long iw[1];
   double w[154];                       /* kernel work array */

@@ -73,19 +73,63 @@ static int spd_inverse(int n, const double *A, double *L, double *Ainv)
   return 0;
 }
 
+/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
+static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+{
+  int i, k;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (i = 0; i < n; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  return 0;
+}
+
+/* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
+   power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
 static double power_norm(one_link_slotine_li_gradient_state *st)
 {
-  int it, i;
-  double nrm = 0.0, y[M];
-  for (it = 0; it < 30; ++it) {
-    double s2 = 0.0;
-    matvec(MR, MR, st->P, st->pv, y);
-    for (i = 0; i < MR; ++i) s2 += y[i] * y[i];
-    nrm = sqrt(s2);
-    if (!(nrm > 0.0)) return 0.0;
-    for (i = 0; i < MR; ++i) st->pv[i] = y[i] / nrm;
+  double A[M * M];
+  int sweep, p, q, i;
+  double best;
+  memcpy(A, st->P, sizeof(A));
+  for (sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (p = 0; p < MR; ++p) {
+      diag += A[p * MR + p] * A[p * MR + p];
+      for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
+    }
+    if (!(off > 1e-30 * diag)) break;
+    for (p = 0; p < MR; ++p)
+      for (q = p + 1; q < MR; ++q) {
+        double apq = A[p * MR + q], theta, t, cs, sn;
+        if (apq == 0.0) continue;
+        theta = (A[q * MR + q] - A[p * MR + p]) / (2.0 * apq);
+        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        cs = 1.0 / sqrt(t * t + 1.0);
+        sn = t * cs;
+        for (i = 0; i < MR; ++i) {          /* A ← A J (columns p, q) */
+          double aip = A[i * MR + p], aiq = A[i * MR + q];
+          A[i * MR + p] = cs * aip - sn * aiq;
+          A[i * MR + q] = sn * aip + cs * aiq;
+        }
+        for (i = 0; i < MR; ++i) {          /* A ← Jᵀ A (rows p, q) */
+          double api = A[p * MR + i], aqi = A[q * MR + i];
+          A[p * MR + i] = cs * api - sn * aqi;
+          A[q * MR + i] = sn * api + cs * aqi;
+        }
+      }
   }
-  return nrm;
+  best = 0.0;
+  for (i = 0; i < MR; ++i) if (A[i * MR + i] > best) best = A[i * MR + i];
+  return best;
 }
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
@@ -118,11 +162,10 @@ int one_link_slotine_li_gradient_init(one_link_slotine_li_gradient_state *st, co
   for (i = 0; i < MR; ++i) {
     st->a[i] = a0 ? a0[i] : 0.0;
     st->a0[i] = st->a[i];
-    st->pv[i] = 1.0 / sqrt((double)MR);
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 
-  (void)L; (void)spd_inverse; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;

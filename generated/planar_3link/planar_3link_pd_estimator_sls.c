@@ -73,19 +73,63 @@ static int spd_inverse(int n, const double *A, double *L, double *Ainv)
   return 0;
 }
 
+/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
+static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+{
+  int i, k;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (i = 0; i < n; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  return 0;
+}
+
+/* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
+   power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
 static double power_norm(planar_3link_pd_estimator_sls_state *st)
 {
-  int it, i;
-  double nrm = 0.0, y[M];
-  for (it = 0; it < 30; ++it) {
-    double s2 = 0.0;
-    matvec(MR, MR, st->P, st->pv, y);
-    for (i = 0; i < MR; ++i) s2 += y[i] * y[i];
-    nrm = sqrt(s2);
-    if (!(nrm > 0.0)) return 0.0;
-    for (i = 0; i < MR; ++i) st->pv[i] = y[i] / nrm;
+  double A[M * M];
+  int sweep, p, q, i;
+  double best;
+  memcpy(A, st->P, sizeof(A));
+  for (sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (p = 0; p < MR; ++p) {
+      diag += A[p * MR + p] * A[p * MR + p];
+      for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
+    }
+    if (!(off > 1e-30 * diag)) break;
+    for (p = 0; p < MR; ++p)
+      for (q = p + 1; q < MR; ++q) {
+        double apq = A[p * MR + q], theta, t, cs, sn;
+        if (apq == 0.0) continue;
+        theta = (A[q * MR + q] - A[p * MR + p]) / (2.0 * apq);
+        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        cs = 1.0 / sqrt(t * t + 1.0);
+        sn = t * cs;
+        for (i = 0; i < MR; ++i) {          /* A ← A J (columns p, q) */
+          double aip = A[i * MR + p], aiq = A[i * MR + q];
+          A[i * MR + p] = cs * aip - sn * aiq;
+          A[i * MR + q] = sn * aip + cs * aiq;
+        }
+        for (i = 0; i < MR; ++i) {          /* A ← Jᵀ A (rows p, q) */
+          double api = A[p * MR + i], aqi = A[q * MR + i];
+          A[p * MR + i] = cs * api - sn * aqi;
+          A[q * MR + i] = sn * api + cs * aqi;
+        }
+      }
   }
-  return nrm;
+  best = 0.0;
+  for (i = 0; i < MR; ++i) if (A[i * MR + i] > best) best = A[i * MR + i];
+  return best;
 }
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
@@ -118,12 +162,11 @@ int planar_3link_pd_estimator_sls_init(planar_3link_pd_estimator_sls_state *st, 
   for (i = 0; i < MR; ++i) {
     st->a[i] = a0 ? a0[i] : 0.0;
     st->a0[i] = st->a[i];
-    st->pv[i] = 1.0 / sqrt((double)MR);
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
   if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;
 
-  (void)L; (void)spd_inverse; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -168,19 +211,35 @@ int planar_3link_pd_estimator_sls_step(planar_3link_pd_estimator_sls_state *st, 
   {
     double Yp[N * M], p0[N], Yb[N * M], b0[N], y[N];
     double *W = st->W;
-    const double al = exp(-c->lambda_f * dt), be = 1.0 - exp(-c->lambda_f * dt);
+    const double al = exp(-c->lambda_f * dt);
+    const double b_now = 1.0 - (1.0 - al) / (c->lambda_f * dt), b_prev = (1.0 - al) / (c->lambda_f * dt) - al;
     arg[0] = q; arg[1] = qd;
     res[0] = Yp; res[1] = p0;
     kernel(planar_3link_Yp, arg, res, st);
     res[0] = Yb; res[1] = b0;
     kernel(planar_3link_Yb, arg, res, st);
-    if (st->k == 0) {             /* F[Y_p], F[p0] start at their first samples */
-      for (i = 0; i < N * MR; ++i) st->fYp[i] = Yp[i];
-      for (i = 0; i < N; ++i) st->fp0[i] = p0[i];
+    if (st->k == 0) {             /* F[Y_p], F[p0] start at their first samples, F[Y_b], F[b0] at 0 */
+      for (i = 0; i < N * MR; ++i) { st->fYp[i] = Yp[i]; st->fYb[i] = 0.0; }
+      for (i = 0; i < N; ++i) { st->fp0[i] = p0[i]; st->fb0[i] = 0.0; }
+    } else {                      /* first-order hold between the previous and this sample */
+      for (i = 0; i < N * MR; ++i) {
+        st->fYp[i] = al * st->fYp[i] + b_now * Yp[i] + b_prev * st->pYp[i];
+        st->fYb[i] = al * st->fYb[i] + b_now * Yb[i] + b_prev * st->pYb[i];
+      }
+      for (i = 0; i < N; ++i) {
+        st->fp0[i] = al * st->fp0[i] + b_now * p0[i] + b_prev * st->pp0[i];
+        st->fb0[i] = al * st->fb0[i] + b_now * b0[i] + b_prev * st->pb0[i];
+      }
     }
-    for (i = 0; i < N * MR; ++i) W[i] = c->lambda_f * (Yp[i] - st->fYp[i]) + st->fYb[i];
+    for (i = 0; i < N * MR; ++i) {
+      st->pYp[i] = Yp[i];
+      st->pYb[i] = Yb[i];
+      W[i] = c->lambda_f * (Yp[i] - st->fYp[i]) + st->fYb[i];
+    }
     for (i = 0; i < N; ++i) {
       double e;
+      st->pp0[i] = p0[i];
+      st->pb0[i] = b0[i];
       y[i] = st->ftau[i] - (c->lambda_f * (p0[i] - st->fp0[i]) + st->fb0[i]);
       e = -y[i];
       for (j = 0; j < MR; ++j) e += W[i + N * j] * st->a[j];
@@ -191,19 +250,22 @@ int planar_3link_pd_estimator_sls_step(planar_3link_pd_estimator_sls_state *st, 
       for (i = 0; i < N; ++i) acc += W[i + N * j] * st->e[i];
       drive[j] += acc;
     }
-    /* advance the filters with this sample's inputs held over the period */
-    for (i = 0; i < N * MR; ++i) {
-      st->fYp[i] = al * st->fYp[i] + be * Yp[i];
-      st->fYb[i] = al * st->fYb[i] + be * Yb[i];
-    }
-    for (i = 0; i < N; ++i) {
-      st->fp0[i] = al * st->fp0[i] + be * p0[i];
-      st->fb0[i] = al * st->fb0[i] + be * b0[i];
-      st->ftau[i] = al * st->ftau[i] + be * (st->use_meas ? st->tau_meas[i] : tau[i]);
-    }
+    /* F[τ]: the torque is held over the sample (zero-order hold), filtered exactly */
+    for (i = 0; i < N; ++i)
+      st->ftau[i] = al * st->ftau[i] + (1.0 - al) * (st->use_meas ? st->tau_meas[i] : tau[i]);
   }
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */
-  matvec(MR, MR, st->P, drive, adot);
+  {
+    double A[M * M], L[M * M];
+    const double *W = st->W;
+    for (i = 0; i < MR; ++i)
+      for (j = 0; j < MR; ++j) {
+        double ww = 0.0;
+        for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
+        A[i * MR + j] = st->Q[i * MR + j] + dt * ww;
+      }
+    if (spd_solve(MR, A, L, drive, adot) != 0) matvec(MR, MR, st->P, drive, adot);
+  }
   for (j = 0; j < MR; ++j) {
     double r = -adot[j];
     double *aj = st->a + j;

@@ -1,0 +1,14 @@
+# §3.4.7B, Fig. 3-21: first-order actuators 30/(p+30), sinusoid
+name: s3_4_7_actuator_sin
+robot: ../../fourbar_arm.yaml
+law: slotine-li
+adaptation: gradient
+gains: {Kd: 3, Lambda: 10, Gamma: 0.03}
+trajectory:
+  type: sinusoid
+  offset: [pi/4, pi/6]
+  amplitude: [2, 1]
+  omega: [3, 5]
+duration: 3.0
+rates: {controller_hz: 1000, plant_substeps: 4}   # the thesis simulations are continuous-time
+plant: {actuator_bandwidth: 30}

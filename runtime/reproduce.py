@@ -1,0 +1,540 @@
+"""``roboadapt reproduce``: the thesis's simulation and experiment studies, side by side.
+
+Every study runs scenario files of ``robots/scenarios/thesis/`` (one per thesis
+figure) with the generated C in the loop, in parallel on the available cores,
+and lays the numbers the thesis quotes beside ours with a one-line verdict:
+
+* *matches* — within 10 % of the quoted value (or the quoted inequality holds);
+* *qualitatively matches* — same sign and within a factor 1.5;
+* *differs* — otherwise; the report says why where we know.
+
+Each study also lists the qualitative claims of its section as checks on our
+runs (:data:`STUDIES`); the same checks are what ``tests/test_reproduce.py``
+asserts (at reduced duration).  Readings of ambiguous or mistyped thesis text
+(``../shared/thesis/ERRATA.md`` and our own) are stated per study.
+"""
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCEN = ROOT / "robots" / "scenarios" / "thesis"
+A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
+
+
+# ----------------------------------------------------------------------------- run helpers
+
+@dataclass
+class Run:
+    name: str
+    metrics: dict
+    log: dict
+
+    @property
+    def diverged(self) -> bool:
+        return self.metrics.get("diverged_at") is not None
+
+    def err(self):
+        e = np.degrees(self.log["q"] - self.log["q_d"])
+        if self.diverged:   # a diverged run counts as an unbounded error from then on
+            e = np.vstack([e, np.full((1, e.shape[1]), np.inf)])
+        return e
+
+    def t(self):
+        t = self.log["t"]
+        return np.append(t, self.metrics["diverged_at"]) if self.diverged else t
+
+    def most_negative(self, j, t_max=None):
+        e, t = self.err()[:, j], self.t()
+        return float(e[t <= t_max].min() if t_max else e.min())
+
+    def peak(self, j, t_max=None, t_min=0.0):
+        e, t = self.err()[:, j], self.t()
+        m = (t >= t_min) & ((t <= t_max) if t_max else True)
+        return float(np.abs(e[m]).max()) if m.any() else float("inf")
+
+    def signed_peak(self, j, t_min=0.0, t_max=None):
+        e, t = self.err()[:, j], self.t()
+        m = (t >= t_min) & ((t <= t_max) if t_max else True)
+        k = np.argmax(np.abs(e[m]))
+        return float(e[m][k])
+
+    def window(self, j, seconds):
+        e, t = self.err()[:, j], self.t()
+        return float(np.abs(e[t >= t[-1] - seconds]).max())
+
+    def at(self, j, time):
+        return float(self.err()[np.argmin(np.abs(self.t() - time)), j])
+
+    def a_err(self, time=None):
+        if self.diverged and (time is None or time >= self.log["t"][-1]):
+            return float("inf")
+        a = self.log["a_hat"]
+        k = -1 if time is None else int(np.argmin(np.abs(self.t() - time)))
+        return float(np.linalg.norm(a[k] - self.log["a_true"]))
+
+    def a_final(self):
+        return self.log["a_hat"][-1]
+
+    def oscillation(self):
+        """Total variation of â over its net change (1 = monotone; larger = oscillatory)."""
+        a = self.log["a_hat"]
+        tv = np.abs(np.diff(a, axis=0)).sum()
+        return float(tv / max(np.abs(a[-1] - a[0]).sum(), 1e-12))
+
+    def torque_peak(self, j):
+        tau = self.log["tau"][:, j]
+        k = int(np.argmax(np.abs(tau)))
+        return float(tau[k]), float(self.t()[k])
+
+
+def _run_one(args):
+    name, overrides = args
+    from runtime import scenario
+    from runtime.simulate import run
+    scn = scenario.load(SCEN / f"{name}.yaml")
+    doc = scn.doc
+    if overrides.get("duration_scale") and doc.duration > 5:
+        doc.duration = doc.duration * overrides["duration_scale"]
+        doc.trajectory.repeat = max(1, int(round(doc.trajectory.repeat * overrides["duration_scale"])))
+    if overrides.get("max_duration"):
+        doc.duration = min(doc.duration, overrides["max_duration"])
+    res = run(scn)
+    keep = ("t", "q", "q_d", "tau", "tau_applied", "a_hat", "a_true", "gain_norm", "s", "e")
+    return name, res.metrics, {k: res.log[k] for k in keep}
+
+
+def run_all(names, overrides=None, workers=None) -> dict[str, Run]:
+    overrides = overrides or {}
+    jobs = [(n, overrides.get(n, overrides.get("*", {}))) for n in names]
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    if workers == 1:
+        out = [_run_one(j) for j in jobs]
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            out = list(ex.map(_run_one, jobs))
+    return {n: Run(n, m, log) for n, m, log in out}
+
+
+# ----------------------------------------------------------------------------- verdicts
+
+def verdict(ours: float, thesis: float) -> str:
+    if thesis == 0:
+        return "matches" if abs(ours) < 0.05 else "differs"
+    r = ours / thesis
+    if abs(r - 1) <= 0.10:
+        return "matches"
+    if r > 0 and 1 / 1.5 <= r <= 1.5:
+        return "qualitatively matches"
+    return "differs"
+
+
+@dataclass
+class Quote:
+    quantity: str
+    thesis: float
+    ours: Callable[[dict], float]
+    unit: str = "deg"
+    note: str = ""
+    kind: str = "value"     # "value" (compare with verdict()) or "greater" (the thesis says ours > thesis)
+
+
+@dataclass
+class Claim:
+    text: str
+    check: Callable[[dict], bool]
+    why_not: str = ""   # our explanation when it does not hold
+
+
+@dataclass
+class Study:
+    key: str
+    title: str
+    runs: list
+    figures: dict                      # run -> thesis figure label
+    quotes: list = field(default_factory=list)
+    claims: list = field(default_factory=list)
+    readings: list = field(default_factory=list)
+    extra: Callable | None = None      # extra computed table (e.g. §4.3)
+
+
+def pe_condition_numbers(duration_sin=3.0) -> dict:
+    """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory."""
+    from runtime import scenario
+    from runtime.simulate import trajectory_of
+    from symbolic.model import build_model
+    out = {}
+    for name, label in (("s3_4_4_adaptive", "sinusoid (eq. 3-23), 3 s"),
+                        ("s3_4_6_polyrest_adaptive", "polynomial + rest, 4 s"),
+                        ("s3_4_6_poly_adaptive", "polynomial, 4 s")):
+        scn = scenario.load(SCEN / f"{name}.yaml")
+        model = build_model(scn.robot)
+        traj, Y = trajectory_of(scn), model.function("Y")
+        ts = np.linspace(0.0, scn.doc.duration, int(scn.doc.duration * 1000) + 1)
+        M = np.zeros((model.m, model.m))
+        for t in ts:
+            q, qd, qdd = traj(t)
+            Yd = np.array(Y(q, qd, qd, qdd)[0])
+            M += Yd.T @ Yd * (ts[1] - ts[0])
+        w = np.linalg.eigvalsh(M)
+        out[label] = float(w[-1] / w[0])
+    return out
+
+
+def _q(run, fn):
+    return lambda R: fn(R[run])
+
+
+STUDIES: list[Study] = [
+    Study("3.4.4", "Adaptive vs PD on the sinusoids of eq. 3-23",
+          ["s3_4_4_adaptive", "s3_4_4_pd"], {"s3_4_4_adaptive": "Fig. 3-6", "s3_4_4_pd": "Fig. 3-7"},
+          quotes=[
+              Quote("adaptive, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0))),
+              Quote("adaptive, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))),
+              Quote("PD, most negative error, joint 1", -6.5, _q("s3_4_4_pd", lambda r: r.most_negative(0, 1.0))),
+              Quote("PD, most negative error, joint 2", -2.0, _q("s3_4_4_pd", lambda r: r.most_negative(1, 1.0))),
+              Quote("adaptive τ1 initial peak (thesis: larger than 4 N·m, at about 0.1 s)", 4.0,
+                    _q("s3_4_4_adaptive", lambda r: r.torque_peak(0)[0]), "N·m", kind="greater"),
+              Quote("adaptive, ‖â − a‖ at 3 s (â → a)", 0.0, _q("s3_4_4_adaptive", lambda r: r.a_err()), "kg·m²"),
+          ],
+          claims=[
+              Claim("adaptive peak errors are smaller than PD's on both joints",
+                    lambda R: all(R["s3_4_4_adaptive"].peak(j) < R["s3_4_4_pd"].peak(j) for j in (0, 1))),
+              Claim("adaptive errors converge (last 0.3 s below 0.2°), PD's do not (above 0.5°)",
+                    lambda R: max(R["s3_4_4_adaptive"].window(j, 0.3) for j in (0, 1)) < 0.2
+                    and max(R["s3_4_4_pd"].window(j, 0.3) for j in (0, 1)) > 0.5),
+              Claim("estimates converge to a = (0.15, 0.04, 0.03, 0.025): ‖â − a‖ < 10 % of ‖a‖ at 3 s",
+                    lambda R: R["s3_4_4_adaptive"].a_err() < 0.1 * np.linalg.norm(A_TRUE)),
+              Claim("both controllers' errors first grow negatively (lag)",
+                    lambda R: all(R[n].err()[5, j] < 0 for n in ("s3_4_4_adaptive", "s3_4_4_pd") for j in (0, 1))),
+              Claim("the adaptive τ1 has its sharp peak (> 4 N·m) near 0.1 s",
+                    lambda R: abs(R["s3_4_4_adaptive"].torque_peak(0)[0]) > 4.0
+                    and R["s3_4_4_adaptive"].torque_peak(0)[1] < 0.25),
+          ],
+          readings=["Erratum 9: the quoted peaks of 'the first joint' and 'the second joint' belong to joints 2 "
+                    "and 1; zero initial *tracking* errors, q(0) = q_d(0).",
+                    "Erratum 3: the PD law uses each joint's own error, K_p = k_d λ = 30.",
+                    "Erratum 5: λ in 1/s.  The adapted parameters are exactly eq. 3-20's a (the description's "
+                    "reference_parameters), so γ = 0.03 has the thesis's meaning.",
+                    "'Peak' is the most negative error of the first second (the lag the thesis describes)."]),
+    Study("3.4.4-rates", "§3.4.4 at 10 kHz, 1 kHz and 200 Hz controller rates",
+          ["s3_4_4_adaptive_10khz", "s3_4_4_adaptive", "s3_4_4_adaptive_200hz"],
+          {"s3_4_4_adaptive_10khz": "Fig. 3-6 (10 kHz)", "s3_4_4_adaptive_200hz": "Fig. 3-6 (200 Hz)"},
+          quotes=[
+              Quote("10 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0))),
+              Quote("10 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0))),
+              Quote("1 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0))),
+              Quote("1 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))),
+              Quote("200 Hz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(0, 1.0))),
+              Quote("200 Hz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(1, 1.0))),
+          ],
+          claims=[Claim("(ours) 200 Hz sampling moves the peak errors by less than 10 % from the 10 kHz values",
+                        lambda R: all(abs(R["s3_4_4_adaptive_200hz"].most_negative(j, 1.0) /
+                                          R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) - 1) < 0.10 for j in (0, 1))),
+                  Claim("(ours) 1 kHz is within 2 % of 10 kHz, so the simulation studies use 1 kHz",
+                        lambda R: all(abs(R["s3_4_4_adaptive"].most_negative(j, 1.0) /
+                                          R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) - 1) < 0.02 for j in (0, 1)))],
+          readings=["The thesis simulations are continuous-time; 10 kHz stands for that.  The simulation "
+                    "studies (ch. 3, 4, 6, 7) run at 1 kHz, the experiments (ch. 5) at the hardware's 200 Hz."]),
+    Study("3.4.5", "Effects of the design parameters",
+          ["s3_4_4_adaptive", "s3_4_5_gamma_0_1", "s3_4_5_gamma_0_4", "s3_4_5_kd6_lambda5", "s3_4_5_lambda20"],
+          {"s3_4_5_gamma_0_1": "Fig. 3-8", "s3_4_5_gamma_0_4": "Fig. 3-9", "s3_4_5_kd6_lambda5": "Fig. 3-10",
+           "s3_4_5_lambda20": "Fig. 3-11"},
+          claims=[
+              Claim("γ = 0.1: tracking errors smaller than with γ = 0.03 on both joints (joint 1 by > 20 %)",
+                    lambda R: all(R["s3_4_5_gamma_0_1"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1))
+                    and R["s3_4_5_gamma_0_1"].peak(0) < 0.8 * R["s3_4_4_adaptive"].peak(0)),
+              Claim("γ = 0.1: estimates converge faster (‖â − a‖ at 3 s smaller)",
+                    lambda R: R["s3_4_5_gamma_0_1"].a_err() < R["s3_4_4_adaptive"].a_err()),
+              Claim("γ = 0.1: more oscillatory estimates than γ = 0.03",
+                    lambda R: R["s3_4_5_gamma_0_1"].oscillation() > R["s3_4_4_adaptive"].oscillation()),
+              Claim("γ = 0.4: convergence worse than γ = 0.1 (larger ‖â − a‖ at 3 s or more oscillation)",
+                    lambda R: R["s3_4_5_gamma_0_4"].a_err() > R["s3_4_5_gamma_0_1"].a_err()
+                    or R["s3_4_5_gamma_0_4"].oscillation() > R["s3_4_5_gamma_0_1"].oscillation()),
+              Claim("K_d = 6, Λ = 5: initial tracking errors smaller than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_kd6_lambda5"].peak(j, 0.5) < R["s3_4_4_adaptive"].peak(j, 0.5) for j in (0, 1))),
+              Claim("K_d = 6, Λ = 5: smaller initial τ1 peak",
+                    lambda R: abs(R["s3_4_5_kd6_lambda5"].torque_peak(0)[0]) < abs(R["s3_4_4_adaptive"].torque_peak(0)[0])),
+              Claim("K_d = 6, Λ = 5: estimates more sluggish (‖â − a‖ at 1 s larger)",
+                    lambda R: R["s3_4_5_kd6_lambda5"].a_err(1.0) > R["s3_4_4_adaptive"].a_err(1.0)),
+              Claim("Λ = 20: tracking errors better than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_lambda20"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1))),
+              Claim("Λ = 20: estimates somewhat worse (‖â − a‖ at 3 s larger)",
+                    lambda R: R["s3_4_5_lambda20"].a_err() > R["s3_4_4_adaptive"].a_err()),
+          ],
+          readings=["'Oscillatory' is measured as the total variation of â over its net change."]),
+    Study("3.4.6", "Polynomial(+rest) trajectories: accurate tracking with inaccurate parameters",
+          ["s3_4_6_polyrest_adaptive", "s3_4_6_polyrest_adaptive_x10", "s3_4_6_polyrest_pd",
+           "s3_4_6_poly_adaptive", "s3_4_6_poly_adaptive_x10"],
+          {"s3_4_6_polyrest_adaptive": "Fig. 3-14", "s3_4_6_polyrest_adaptive_x10": "Fig. 3-15",
+           "s3_4_6_polyrest_pd": "Fig. 3-16", "s3_4_6_poly_adaptive": "Fig. 3-18",
+           "s3_4_6_poly_adaptive_x10": "Fig. 3-18 (ten times)"},
+          claims=[
+              Claim("after the repetitions the tracking errors are small (last 4 s below 0.5°)",
+                    lambda R: max(R["s3_4_6_polyrest_adaptive_x10"].peak(j, t_min=R["s3_4_6_polyrest_adaptive_x10"].t()[-1] - 4)
+                                  for j in (0, 1)) < 0.5),
+              Claim("... but the estimates are far from a (‖â − a‖ > 20 % of ‖a‖), unlike on the sinusoid",
+                    lambda R: R["s3_4_6_polyrest_adaptive_x10"].a_err() > 0.2 * np.linalg.norm(A_TRUE)),
+              Claim("the same holds without rests", lambda R: R["s3_4_6_poly_adaptive_x10"].a_err() > 0.2 * np.linalg.norm(A_TRUE)
+                    and max(R["s3_4_6_poly_adaptive_x10"].peak(j, t_min=R["s3_4_6_poly_adaptive_x10"].t()[-1] - 4)
+                            for j in (0, 1)) < 0.5),
+              Claim("in the first second adaptive and PD errors differ little (ratio of peaks > 0.6)",
+                    lambda R: all(R["s3_4_6_polyrest_adaptive"].peak(j, 1.0) > 0.6 * R["s3_4_6_polyrest_pd"].peak(j, 1.0)
+                                  for j in (0, 1))),
+              Claim("no initial torque peak (zero initial desired acceleration): |τ| < 1 N·m in the first 0.1 s",
+                    lambda R: np.abs(R["s3_4_6_polyrest_adaptive"].log["tau"][R["s3_4_6_polyrest_adaptive"].t() < 0.1]).max() < 1.0),
+          ],
+          readings=["Erratum 4: eq. 3-24 is the quintic 10τ³ − 15τ⁴ + 6τ⁵; 'Figure 3.11' in §3.4.6B means 3.12.",
+                    "The polynomial trajectory without rests is the A→B→A cycle of 2 s; 'ten times' is read as ten "
+                    "4-s windows (40 s) for both trajectories."]),
+    Study("3.4.7", "Non-parametric uncertainties: Coulomb friction and actuator dynamics",
+          ["s3_4_7_coulomb_sin", "s3_4_7_coulomb_polyrest", "s3_4_7_actuator_sin", "s3_4_7_actuator_polyrest",
+           "s3_4_6_polyrest_adaptive"],
+          {"s3_4_7_coulomb_sin": "Fig. 3-19", "s3_4_7_coulomb_polyrest": "Fig. 3-20",
+           "s3_4_7_actuator_sin": "Fig. 3-21", "s3_4_7_actuator_polyrest": "Fig. 3-22"},
+          quotes=[Quote("Coulomb 0.3 N·m, sinusoid: errors converge to within (deg)", 1.0,
+                        _q("s3_4_7_coulomb_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))))],
+          claims=[
+              Claim("Coulomb friction, sinusoid: errors within 1° in the last second",
+                    lambda R: max(R["s3_4_7_coulomb_sin"].window(j, 1.0) for j in (0, 1)) < 1.0),
+              Claim("Coulomb friction, sinusoid: estimates stay near a (‖â − a‖ < 30 % of ‖a‖)",
+                    lambda R: R["s3_4_7_coulomb_sin"].a_err() < 0.3 * np.linalg.norm(A_TRUE)),
+              Claim("Coulomb friction, polynomial + rest: still performs well (peak < 1.5 × frictionless)",
+                    lambda R: all(R["s3_4_7_coulomb_polyrest"].peak(j) < 1.5 * R["s3_4_6_polyrest_adaptive"].peak(j) + 0.2
+                                  for j in (0, 1))),
+              Claim("actuator dynamics: performs well on both trajectories (last second below 1°)",
+                    lambda R: all(R[n].window(j, 1.0) < 1.0 for n in ("s3_4_7_actuator_sin", "s3_4_7_actuator_polyrest")
+                                  for j in (0, 1))),
+          ]),
+    Study("4.3", "Persistent excitation: condition number of ∫ Y_dᵀ Y_d", [], {},
+          claims=[], extra=pe_condition_numbers,
+          readings=["Y_d = Y(q_d, q̇_d, q̇_d, q̈_d) of the adapted parameters, integrated at 1 kHz over the "
+                    "trajectory's duration."]),
+    Study("5.3-5.5", "The experiments, simulated under the §5.1 hardware conditions",
+          ["s5_3_pd", "s5_3_adaptive", "s5_4_computed_torque", "s5_4_adaptive", "s5_5_pd_load",
+           "s5_5_computed_torque_load", "s5_5_adaptive_load", "s5_5_adaptive_load_second_run"],
+          {"s5_3_pd": "Fig. 5-4", "s5_3_adaptive": "Fig. 5-5", "s5_4_computed_torque": "Fig. 5-6",
+           "s5_4_adaptive": "Fig. 5-7", "s5_5_pd_load": "Fig. 5-8", "s5_5_computed_torque_load": "Fig. 5-9",
+           "s5_5_adaptive_load": "Fig. 5-10", "s5_5_adaptive_load_second_run": "§5.5 second run"},
+          quotes=[
+              Quote("§5.3 PD max error, joint 1 (magnitude)", 6.57, _q("s5_3_pd", lambda r: r.peak(0))),
+              Quote("§5.3 PD max error, joint 2 (magnitude)", 4.0, _q("s5_3_pd", lambda r: r.peak(1))),
+              Quote("§5.3 adaptive max error, joint 1 (magnitude)", 2.12, _q("s5_3_adaptive", lambda r: r.peak(0))),
+              Quote("§5.3 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_3_adaptive", lambda r: r.peak(1))),
+              Quote("§5.3 adaptive error at t = 0.5 s, joint 1", -0.4, _q("s5_3_adaptive", lambda r: r.at(0, 0.5))),
+              Quote("§5.3 adaptive error at t = 0.5 s, joint 2", -0.4, _q("s5_3_adaptive", lambda r: r.at(1, 0.5))),
+              Quote("§5.4 computed torque max error, joint 1 (magnitude)", 1.0, _q("s5_4_computed_torque", lambda r: r.peak(0))),
+              Quote("§5.4 computed torque max error, joint 2 (magnitude)", 2.5, _q("s5_4_computed_torque", lambda r: r.peak(1))),
+              Quote("§5.4 adaptive max error, joint 1 (magnitude)", 0.95, _q("s5_4_adaptive", lambda r: r.peak(0))),
+              Quote("§5.4 adaptive max error, joint 2 (magnitude)", 0.96, _q("s5_4_adaptive", lambda r: r.peak(1))),
+              Quote("§5.5 PD max error, joint 1", 10.2, _q("s5_5_pd_load", lambda r: r.peak(0))),
+              Quote("§5.5 PD max error, joint 2", 7.4, _q("s5_5_pd_load", lambda r: r.peak(1))),
+              Quote("§5.5 PD final error, joint 1", 1.3, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 0]))),
+              Quote("§5.5 PD final error, joint 2", 0.9, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 1]))),
+              Quote("§5.5 computed torque max error, joint 1 (magnitude)", 1.9, _q("s5_5_computed_torque_load", lambda r: r.peak(0))),
+              Quote("§5.5 computed torque max error, joint 2 (magnitude)", 4.7, _q("s5_5_computed_torque_load", lambda r: r.peak(1))),
+              Quote("§5.5 adaptive max error, joint 1 (magnitude)", 0.9, _q("s5_5_adaptive_load", lambda r: r.peak(0))),
+              Quote("§5.5 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_5_adaptive_load", lambda r: r.peak(1))),
+              Quote("§5.5 second run, max |error| (within 1°)", 1.0,
+                    _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1)))),
+          ],
+          claims=[
+              Claim("§5.3: adaptive max errors smaller than PD's on both joints",
+                    lambda R: all(R["s5_3_adaptive"].peak(j) < R["s5_3_pd"].peak(j) for j in (0, 1))),
+              Claim("§5.4: adaptive max error no larger than computed torque's on joint 2",
+                    lambda R: R["s5_4_adaptive"].peak(1) <= R["s5_4_computed_torque"].peak(1),
+                    why_not="in our model the rough estimates already give computed torque a small joint-2 "
+                            "error; the two differ by about 1 %, while the thesis's arm (with an unmodeled force "
+                            "sensor, §5.4) had 2.5° for computed torque"),
+              Claim("§5.5: under the large load, adaptive < computed torque < PD (largest joint error)",
+                    lambda R: max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1))
+                    < max(R["s5_5_computed_torque_load"].peak(j) for j in (0, 1))
+                    < max(R["s5_5_pd_load"].peak(j) for j in (0, 1)),
+                    why_not="with the 9 N·m limit active in the transients, our adaptive run's joint-1 error is "
+                            "larger than computed torque's; the thesis's arm needed less torque than our model"),
+              Claim("§5.5: the second run starting from the first run's estimates is no worse than the first",
+                    lambda R: max(R["s5_5_adaptive_load_second_run"].peak(j) for j in (0, 1))
+                    <= 1.05 * max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1))),
+          ],
+          readings=["The thesis quotes §5 maxima with and without signs; they are compared by magnitude.",
+                    "Hardware conditions (§5.1): 200 Hz, 9 N·m saturation, 12 bits/180° encoders, velocity noise "
+                    "(0.02 rad/s) through a four-pole 50 Hz tachometer filter, unmodeled Coulomb friction 0.17 N·m "
+                    "(the stiction level of §5.3).",
+                    "Computation delay: read as the sample-and-hold delay of §5.6d (the torque computed from the "
+                    "samples at t_k acts over [t_k, t_k+Δ]).  An additional full-sample delay together with the "
+                    "tachometer lag makes the adaptive loop unstable at these gains in our model "
+                    "(`plant.delay_samples: 1`), so it is not used.",
+                    "Trajectory (§5.2C): A→B in 0.5 s by a quintic, then 0.5 s rest.  The experiments' true a "
+                    "is unknown; the plant is the simulation model, a = (0.15, 0.04, 0.03, 0.025).",
+                    "§5.3 gives K_p = diag(40, 30) with K_d = diag(2, 1.5) and also λ = (20, 15); these "
+                    "disagree for joint 2 (1.5 × 15 = 22.5): the adaptive run uses the stated Λ, PD the stated K_p.",
+                    "The large load (a clutch of half the second link's mass): 0.3 kg at the hand.  Known "
+                    "parameter bounds stop adaptation (§5.4): lower (0.05, 0.01, 0, −0.05), upper (0.3, 0.12, 0.1, "
+                    "0.05).",
+                    "Dead zones on s of 0.02 rad/s and stiction compensation (0.15, 0.10) N·m as in §5.3."]),
+    Study("6.6", "The estimators on data from the PD run",
+          ["s6_6_gradient_0_4", "s6_6_sls_0_4", "s6_6_bgf_0_4", "s6_6_cf_0_4", "s6_6_gradient_0_03",
+           "s6_6_sls_0_03", "s6_6_bgf_0_03", "s6_6_cf_0_03"],
+          {"s6_6_gradient_0_4": "Fig. 6-1", "s6_6_sls_0_4": "Fig. 6-2", "s6_6_bgf_0_4": "Fig. 6-3",
+           "s6_6_cf_0_4": "Fig. 6-4", "s6_6_gradient_0_03": "Fig. 6-5(a,b)", "s6_6_sls_0_03": "Fig. 6-5(c,d)",
+           "s6_6_bgf_0_03": "Fig. 6-6", "s6_6_cf_0_03": "Fig. 6-6"},
+          claims=[
+              Claim("gradient P = 0.4 I: very oscillatory (more than SLS)",
+                    lambda R: R["s6_6_gradient_0_4"].oscillation() > R["s6_6_sls_0_4"].oscillation()),
+              Claim("SLS: smooth convergence (oscillation index under half the gradient estimator's)",
+                    lambda R: R["s6_6_sls_0_4"].oscillation() < 0.5 * R["s6_6_gradient_0_4"].oscillation()),
+              Claim("BGF: smoother than gradient and faster than SLS (‖â − a‖ at 3 s)",
+                    lambda R: R["s6_6_bgf_0_4"].oscillation() < R["s6_6_gradient_0_4"].oscillation()
+                    and R["s6_6_bgf_0_4"].a_err() < R["s6_6_sls_0_4"].a_err()),
+              Claim("CF ≈ BGF (final estimates within 10 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s6_6_cf_0_4"].a_final() - R["s6_6_bgf_0_4"].a_final()) < 0.1 * np.linalg.norm(A_TRUE)),
+              Claim("gradient P = 0.03 I: smoother than P = 0.4 I",
+                    lambda R: R["s6_6_gradient_0_03"].oscillation() < R["s6_6_gradient_0_4"].oscillation()),
+              Claim("SLS with P(0) = 0.03 I converges more slowly than with 0.4 I",
+                    lambda R: R["s6_6_sls_0_03"].a_err() > R["s6_6_sls_0_4"].a_err()),
+              Claim("BGF and CF gains stay below their bounds (‖P‖ ≤ k0)",
+                    lambda R: R["s6_6_bgf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
+                    and R["s6_6_cf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
+                    and R["s6_6_bgf_0_03"].log["gain_norm"].max() <= 0.03 * (1 + 1e-9)),
+              Claim("BGF and CF (0.03) converge faster than gradient and SLS (0.03)",
+                    lambda R: max(R["s6_6_bgf_0_03"].a_err(), R["s6_6_cf_0_03"].a_err())
+                    < min(R["s6_6_gradient_0_03"].a_err(), R["s6_6_sls_0_03"].a_err())),
+          ],
+          readings=["Erratum 10: 'GBF'/'GAF' mean BGF.  The estimators run alongside the PD controller of "
+                    "Fig. 3-7 (their estimates are not used for control), λ_f = 30 rad/s, â(0) = 0, "
+                    "P(0) = the stated gain, CF bound K₀ = the same gain."]),
+    Study("7.3", "Composite adaptation",
+          ["s3_4_4_adaptive", "s7_3_cg_0_03", "s7_3_bgf_0_03", "s7_3_cf_0_03", "s7_3_bgf_0_03_polyrest",
+           "s3_4_6_polyrest_adaptive", "s7_3_cg_0_4", "s7_3_bgf_0_4", "s7_3_cf_0_4", "s3_4_5_gamma_0_4",
+           "s7_3_teb_0_2_actuator", "s7_3_cg_0_2_actuator_commanded", "s7_3_cg_0_2_actuator_delivered",
+           "s7_3_bgf_0_2_actuator_commanded", "s7_3_bgf_0_2_actuator_delivered"],
+          {"s7_3_cg_0_03": "Fig. 7-1", "s7_3_bgf_0_03": "Fig. 7-2", "s7_3_cf_0_03": "Fig. 7-3",
+           "s7_3_bgf_0_03_polyrest": "Fig. 7-4", "s7_3_cg_0_4": "Fig. 7-5", "s7_3_bgf_0_4": "Fig. 7-6",
+           "s7_3_cf_0_4": "§7.3.2 CF", "s7_3_teb_0_2_actuator": "Fig. 7-7",
+           "s7_3_cg_0_2_actuator_commanded": "Fig. 7-8 (commanded τ)", "s7_3_cg_0_2_actuator_delivered": "Fig. 7-8 (delivered τ)",
+           "s7_3_bgf_0_2_actuator_commanded": "Fig. 7-9 (commanded τ)", "s7_3_bgf_0_2_actuator_delivered": "Fig. 7-9 (delivered τ)"},
+          quotes=[Quote("CG, P = 0.2 I, actuator dynamics, commanded τ: errors after the initial adaptation within (deg)", 1.0,
+                        _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1)))),
+                  Quote("CG, P = 0.2 I, actuator dynamics, delivered τ: errors after the initial adaptation within (deg)", 1.0,
+                        _q("s7_3_cg_0_2_actuator_delivered", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))))],
+          claims=[
+              Claim("CG (P0 = 0.03 I): tracking and parameter errors converge better than TEB at the same gain",
+                    lambda R: R["s7_3_cg_0_03"].a_err() < R["s3_4_4_adaptive"].a_err()
+                    and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) <= max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)) + 0.02),
+              Claim("BGF (k0 = 0.03): smooth (less oscillation than TEB) and ‖P‖ ≤ k0",
+                    lambda R: R["s7_3_bgf_0_03"].oscillation() < R["s3_4_4_adaptive"].oscillation()
+                    and R["s7_3_bgf_0_03"].log["gain_norm"].max() <= 0.03 * (1 + 1e-9)),
+              Claim("CF (K0 = 0.03 I) ≈ BGF (final estimates within 5 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s7_3_cf_0_03"].a_final() - R["s7_3_bgf_0_03"].a_final()) < 0.05 * np.linalg.norm(A_TRUE)),
+              Claim("BGF on polynomial + rest: similar to, somewhat better than TEB (peak errors no larger)",
+                    lambda R: all(R["s7_3_bgf_0_03_polyrest"].peak(j) <= 1.05 * R["s3_4_6_polyrest_adaptive"].peak(j) for j in (0, 1))),
+              Claim("CG with P0 = 0.4 I converges much better than with 0.03 I (‖â − a‖ at 3 s, and peak errors)",
+                    lambda R: R["s7_3_cg_0_4"].a_err() < 0.5 * R["s7_3_cg_0_03"].a_err()
+                    and all(R["s7_3_cg_0_4"].peak(j) < R["s7_3_cg_0_03"].peak(j) for j in (0, 1))),
+              Claim("CG at P0 = 0.4 I is smooth, unlike TEB at the same gain (less oscillation)",
+                    lambda R: R["s7_3_cg_0_4"].oscillation() < R["s3_4_5_gamma_0_4"].oscillation()),
+              Claim("BGF (k0 = 0.4): smooth convergence and ‖P‖ ≤ k0",
+                    lambda R: R["s7_3_bgf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
+                    and R["s7_3_bgf_0_4"].a_err() < R["s7_3_bgf_0_03"].a_err()),
+              Claim("actuator dynamics, P = 0.2 I: TEB has poor results (errors above 2° after 1 s)",
+                    lambda R: max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)) > 2.0),
+              Claim("actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_commanded"].peak(j, t_min=1.0) for j in (0, 1))
+                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)),
+                    why_not="with the commanded torque u in y = F[u] while the plant receives 30/(p+30)·u, "
+                            "the prediction error is biased by the actuator lag and, at P = 0.2 I, drives the "
+                            "estimates away: the thesis's result needs the delivered torque (erratum 11)"),
+              Claim("actuator dynamics, P = 0.2 I, delivered τ: CG better than TEB (after 1 s)",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
+                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1))),
+              Claim("actuator dynamics, delivered τ: CG errors within 1° after the initial adaptation",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0),
+              Claim("actuator dynamics, delivered τ: BGF similar to or better than CG",
+                    lambda R: max(R["s7_3_bgf_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
+                    <= 1.2 * max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))),
+          ],
+          readings=["The simulations run at 1 kHz (see §3.4.4-rates); at 200 Hz the 30 rad/s actuator lag plus "
+                    "sampling destabilises TEB and CG at P = 0.2 I.",
+                    "Erratum 11: §7.3.3 is run twice, with the torque the controller commanded and with the "
+                    "torque the actuators delivered feeding the prediction error; both are reported.",
+                    "The BGF/CF composite laws use Y (not Y_m, §7.2.2's proof device) so that only the gain update "
+                    "differs from CG; K_d, Λ as in Fig. 3-6; λ_f = 30 rad/s."]),
+]
+
+
+def _fmt(x, unit):
+    return f"{x:+.3g} {unit}".strip() if isinstance(x, float) else str(x)
+
+
+def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, figures=True) -> dict:
+    """Run the studies; write figures, report.md and metrics.json into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    studies = [s for s in STUDIES if only is None or s.key.startswith(only.lstrip("s§"))]
+    if not studies:
+        raise ValueError(f"no study matches {only!r} (choose from: {', '.join(s.key for s in STUDIES)})")
+    names = sorted({r for s in studies for r in s.runs})
+    runs = run_all(names, overrides, workers)
+    lines = ["# Reproduction of the thesis studies (W. Li, *Adaptive Control of Robot Motion*, 1990)", "",
+             "Generated by `roboadapt reproduce`: every run is the generated C controller against the "
+             "generated C plant (four-bar arm, `robots/fourbar_arm.yaml`).  Verdicts: *matches* within 10 %, "
+             "*qualitatively matches* same sign within a factor 1.5, *differs* otherwise.", ""]
+    summary = {"studies": {}, "runs": {n: r.metrics for n, r in runs.items()}}
+    for st in studies:
+        lines += [f"## §{st.key}: {st.title}", ""]
+        for name in st.runs:
+            if runs[name].diverged:
+                lines += [f"- run `{name}` diverged at t = {runs[name].metrics['diverged_at']:.3f} s "
+                          f"({runs[name].metrics['diverged_reason']})", ""]
+        rec = {"quotes": [], "claims": []}
+        if st.quotes:
+            lines += ["| quantity | thesis | ours | verdict |", "|---|---|---|---|"]
+            for qt in st.quotes:
+                ours = float(qt.ours(runs))
+                v = verdict(ours, qt.thesis) if qt.kind == "value" else (
+                    "matches" if ours > qt.thesis else "differs")
+                lines.append(f"| {qt.quantity} | {'> ' if qt.kind == 'greater' else ''}{qt.thesis:g} {qt.unit} | "
+                             f"{ours:+.3f} {qt.unit} | {v}"
+                             f"{' — ' + qt.note if qt.note else ''} |")
+                rec["quotes"].append({"quantity": qt.quantity, "thesis": qt.thesis, "ours": ours, "verdict": v})
+            lines.append("")
+        if st.extra is not None:
+            table = st.extra()
+            rec["extra"] = table
+            lines += ["| trajectory | condition number |", "|---|---|"]
+            lines += [f"| {k} | {v:.4g} |" for k, v in table.items()]
+            vals = list(table.values())
+            ok = vals[0] < min(vals[1:])
+            lines += ["", f"- {'holds' if ok else 'DOES NOT HOLD'}: the sinusoid is the best-conditioned "
+                          "(most persistently exciting) trajectory", ""]
+            rec["claims"].append({"claim": "sinusoid best conditioned", "holds": ok})
+        for cl in st.claims:
+            ok = bool(cl.check(runs))
+            lines.append(f"- {'holds' if ok else 'DOES NOT HOLD'}: {cl.text}"
+                         + ("" if ok or not cl.why_not else f" — {cl.why_not}"))
+            rec["claims"].append({"claim": cl.text, "holds": ok})
+        if st.readings:
+            lines += ["", "Readings:", *[f"- {r}" for r in st.readings]]
+        if figures and st.runs:
+            from .plot import plot
+            lines += ["", "Figures:"]
+            for name in st.runs:
+                label = st.figures.get(name)
+                if not label:
+                    continue
+                fn = f"{name}.png"
+                r = runs[name]
+                plot(r.log, r.metrics, out / fn, title=f"{label} (§{st.key}): {name}")
+                lines.append(f"- [{label}]({fn}) — `{name}`")
+        lines.append("")
+        summary["studies"][st.key] = rec
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    (out / "metrics.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    return summary

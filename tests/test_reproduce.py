@@ -1,0 +1,66 @@
+"""The thesis studies: each section's qualitative claims hold in our runs (reduced duration).
+
+Runs come from robots/scenarios/thesis/ (the same files `roboadapt reproduce` uses); the long
+repetition runs are shortened to 3 cycles and the 10 kHz run to 1 s so the set stays within a
+couple of minutes on two cores.  Claims our runs do not reproduce are listed in KNOWN_DIFFERENCES
+with the reason (also printed in the report) and are asserted to *fail* — so a change that makes
+them hold, or breaks another claim, is noticed.
+"""
+import numpy as np
+import pytest
+
+from runtime.reproduce import STUDIES, run_all
+
+KNOWN_DIFFERENCES = {
+    "§5.4: adaptive max error no larger than computed torque's on joint 2",
+    "actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
+}
+OVERRIDES = {"*": {"duration_scale": 0.3}, "s3_4_4_adaptive_10khz": {"max_duration": 1.0}}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    names = sorted({r for s in STUDIES for r in s.runs})
+    return run_all(names, OVERRIDES, workers=2)
+
+
+@pytest.mark.parametrize("study", [s for s in STUDIES if s.claims], ids=lambda s: s.key)
+def test_study_claims(study, runs):
+    failed = [c.text for c in study.claims if not c.check(runs)]
+    assert set(failed) == {c.text for c in study.claims} & KNOWN_DIFFERENCES, failed
+
+
+def test_thesis_numbers_of_3_4_4(runs):
+    """§3.4.4 (erratum 9): adaptive −3.1°, −0.7°; PD −6.5°, −2° — within 10 %."""
+    a, p = runs["s3_4_4_adaptive"], runs["s3_4_4_pd"]
+    for ours, thesis in ((a.most_negative(0, 1.0), -3.1), (a.most_negative(1, 1.0), -0.7),
+                         (p.most_negative(0, 1.0), -6.5), (p.most_negative(1, 1.0), -2.0)):
+        assert abs(ours / thesis - 1) < 0.10, (ours, thesis)
+
+
+def test_erratum_11_both_readings(runs):
+    """§7.3.3 with 30 rad/s actuators at P = 0.2 I: with the delivered torque in the prediction
+    error, CG stays within 1° after the initial adaptation and beats TEB; with the commanded
+    torque the biased prediction error drives CG unstable (diverges or ends far worse)."""
+    teb, cmd, dlv = (runs[n] for n in ("s7_3_teb_0_2_actuator", "s7_3_cg_0_2_actuator_commanded",
+                                         "s7_3_cg_0_2_actuator_delivered"))
+    late = lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))  # noqa: E731
+    assert late(dlv) < 1.0 and late(dlv) < late(teb)
+    assert cmd.diverged or late(cmd) > 5 * late(dlv)
+
+
+def test_pe_condition_numbers():
+    from runtime.reproduce import pe_condition_numbers
+    c = pe_condition_numbers()
+    vals = list(c.values())
+    assert np.all(np.isfinite(vals)) and vals[0] < min(vals[1:])
+
+
+def test_reproduce_writes_report_and_figures(tmp_path):
+    from runtime.reproduce import reproduce
+    summary = reproduce(tmp_path, only="3.4.5", workers=2)
+    text = (tmp_path / "report.md").read_text()
+    assert "§3.4.5" in text and "Fig. 3-8" in text
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert len(pngs) == 4 and all(p.stat().st_size > 20_000 for p in pngs)
+    assert summary["studies"]["3.4.5"]["claims"]
