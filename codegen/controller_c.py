@@ -187,6 +187,15 @@ static void kernel(int (*f)(const double **, double **, long *, double *, int),
   (void)f(arg, res, st->iw, st->w, 0);
 }
 
+/* Yᵀs (or Y_mᵀs for the K_d = λĤ law) by one reverse-mode pass, never forming Y */
+static void yts(@P@_state *st, const double *q, const double *qd, const double *qdr,
+                const double *qddr, const double *s, double *out)
+{
+  const double *arg[@SZ_ARG@];
+  double *res[@SZ_RES@];
+@YTS_BODY@
+}
+
 /* y = A x, A row-major r×c */
 static void matvec(int r, int c, const double *A, const double *x, double *y)
 {
@@ -338,7 +347,7 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 @INIT_GAIN@
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -352,9 +361,9 @@ int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
   const double *arg[@SZ_ARG@];
   double *res[@SZ_RES@];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
-  double Yr[N * M], tau0[N], drive[M], adot[M];
+  double drive[M], adot[M];
   int i, j, k;
-  (void)arg; (void)res; (void)Yr; (void)tau0; (void)drive; (void)adot; (void)k; (void)tmp2;
+  (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
   (void)dt; (void)qddr; (void)qdr; (void)j;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];
@@ -396,37 +405,20 @@ _CONTROL = {
     matvec(N, N, c->Kp, qt, tmp);
     matvec(N, N, c->Kd, qtd, tmp2);
     for (i = 0; i < N; ++i) v[i] = qdd_d[i] - tmp2[i] - tmp[i];
-    arg[0] = q; arg[1] = qd; arg[2] = v;
-    res[0] = Yr; res[1] = tau0;
-    kernel(@ROBOT@_Y1, arg, res, st);
-    for (i = 0; i < N; ++i) {
-      double acc = tau0[i];
-      for (j = 0; j < MR; ++j) acc += Yr[i + N * j] * st->a[j];
-      tau[i] = acc;
-    }
+    arg[0] = q; arg[1] = qd; arg[2] = qd; arg[3] = v; arg[4] = st->a;
+    res[0] = tau;
+    kernel(@ROBOT@_tau_hat, arg, res, st);
   }""",
-    "slotine-li": r"""  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr;
-  res[0] = Yr; res[1] = tau0;
-  kernel(@ROBOT@_Y, arg, res, st);
-@PI_ESTIMATE@
+    "slotine-li": r"""@PI_ESTIMATE@
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = st->a;
+  res[0] = tau;
+  kernel(@ROBOT@_tau_hat, arg, res, st);
   matvec(N, N, c->Kd, st->s, tmp);
-  for (i = 0; i < N; ++i) {
-    double acc = tau0[i] - tmp[i];
-    for (j = 0; j < MR; ++j) acc += Yr[i + N * j] * st->a[j];
-    tau[i] = acc;
-  }""",
-    "slotine-li-lambda-h": r"""  {
-    double lam = c->lambda_h;
-    arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &lam;
-    res[0] = Yr; res[1] = tau0;
-    kernel(@ROBOT@_Ym, arg, res, st);
-  }
-@PI_ESTIMATE@
-  for (i = 0; i < N; ++i) {
-    double acc = tau0[i];
-    for (j = 0; j < MR; ++j) acc += Yr[i + N * j] * st->a[j];
-    tau[i] = acc;
-  }""",
+  for (i = 0; i < N; ++i) tau[i] -= tmp[i];""",
+    "slotine-li-lambda-h": r"""@PI_ESTIMATE@
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &c->lambda_h; arg[5] = st->a;
+  res[0] = tau;
+  kernel(@ROBOT@_tau_hat_m, arg, res, st);""",
 }
 _CONTROL["slotine-li-integral"] = _CONTROL["slotine-li"]
 
@@ -442,23 +434,17 @@ _INTEGRAL = r"""  /* integral feedback in q̇_r (eq. 3-36): z = ∫q̃ by forwar
 _PI_ESTIMATE = r"""  /* PI-type adaptation (eq. 3-35): â = â₀ − Γ₁Yᵀs */
   {
     double ys[M], g1[M];
-    for (j = 0; j < MR; ++j) {
-      double acc = 0.0;
-      for (i = 0; i < N; ++i) acc += Yr[i + N * j] * st->s[i];
-      ys[j] = acc;
-    }
+    yts(st, q, qd, qdr, qddr, st->s, ys);
     matvec(MR, MR, c->Gamma1, ys, g1);
     for (j = 0; j < MR; ++j) st->a[j] = st->a0[j] - g1[j];
   }"""
 
 _TRACKING = r"""  /* tracking-error drive Yᵀs_Δ (eq. 3-12 / 3-33), dead zone on s (§5.3) */
-  for (j = 0; j < MR; ++j) {
-    double acc = 0.0;
-    for (i = 0; i < N; ++i) {
-      double si = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
-      acc += Yr[i + N * j] * si;
-    }
-    drive[j] += acc;
+  {
+    double sd[N], ys[M];
+    for (i = 0; i < N; ++i) sd[i] = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
+    yts(st, q, qd, qdr, qddr, sd, ys);
+    for (j = 0; j < MR; ++j) drive[j] += ys[j];
   }"""
 
 _PREDICTION = r"""  /* prediction-error drive Wᵀe (eq. 6-9, 7-1, 7-2) */
@@ -614,7 +600,14 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
             else "  matvec(MR, MR, @PMAT@, drive, adot);".replace("@PMAT@", "c->Gamma" if a.pi_type else "st->P")
         update = _UPDATE.replace("@ADOT@", adot).replace("@ATARGET@", "st->a0" if a.pi_type else "st->a")
     control = _CONTROL[law].replace("@PI_ESTIMATE@", _PI_ESTIMATE if a.pi_type else "")
+    if law == "slotine-li-lambda-h":
+        yts_body = ("  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &st->cfg.lambda_h; arg[5] = s;\n"
+                    "  res[0] = out;\n  kernel(@ROBOT@_Ymts, arg, res, st);")
+    else:
+        yts_body = ("  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = s;\n"
+                    "  res[0] = out;\n  kernel(@ROBOT@_Yts, arg, res, st);")
     subs = {
+        "@YTS_BODY@": yts_body,
         "@CONTROL@": control,
         "@INTEGRAL@": _INTEGRAL if law == "slotine-li-integral" else "",
         "@TRACKING@": _TRACKING if a.tracking else "",

@@ -1,19 +1,24 @@
 """CasADi-generated C kernels of a robot model: ``<robot>_kernels.c`` and ``.h``.
 
 The kernels are the numeric model functions of :class:`symbolic.model.Model`,
-with dense outputs stored column-major (CasADi's layout):
+with dense outputs stored column-major (CasADi's layout).  The control laws never
+form the dense regressor: they evaluate the torque at the estimates and Yᵀs by one
+recursive Newton–Euler pass each (:mod:`symbolic.newton_euler`):
 
-=================  ===================================  ====================================
-kernel             inputs                               outputs
-=================  ===================================  ====================================
-``<r>_Y``          q, qd, qdr, qddr                     Y (n×m), tau0 (n)
-``<r>_Ym``         q, qd, qdr, qddr, lam                Ym (n×m), tau0 (n)
-``<r>_Y1``         q, qd, qdd                           Y1 (n×m), tau0 (n)
-``<r>_Yp``         q, qd                                Yp (n×m), p0 (n)
-``<r>_Yb``         q, qd                                Yb (n×m), b0 (n)
-``<r>_plant_H``    q, pi                                H (n×n)            (plant side)
-``<r>_plant_bias`` q, qd, pi                            C q̇ + g + F (n)    (plant side)
-=================  ===================================  ====================================
+=====================  ===================================  ===========================================
+kernel                 inputs                               outputs
+=====================  ===================================  ===========================================
+``<r>_tau_hat``        q, qd, qdr, qddr, a                  τ = H q̈_r + C q̇_r + g + F at â (= Y â + tau0)
+``<r>_Yts``            q, qd, qdr, qddr, s                  Yᵀs (m), by reverse-mode differentiation
+``<r>_tau_hat_m``      q, qd, qdr, qddr, lam, a             the same with q̈_r − λs (Y_m â, §3.6A)
+``<r>_Ymts``           q, qd, qdr, qddr, lam, s             Y_mᵀs
+``<r>_Yp``             q, qd                                Y_p (n×m), p0 (n): H q̇ = Y_p a + p0
+``<r>_Yb``             q, qd                                Y_b, b0: −Cᵀq̇ + g + F = Y_b a + b0
+``<r>_plant_H``        q, pi                                H (n×n)            (plant side)
+``<r>_plant_bias``     q, qd, pi                            C q̇ + g + F (n)    (plant side)
+=====================  ===================================  ===========================================
+
+(computed torque calls ``tau_hat`` with q̇_r = q̇ and q̈_r = its commanded acceleration.)
 
 CasADi 3.8.2 (pinned) writes every kernel with the generic signature
 ``int f(const double** arg, double** res, long* iw, double* w, int mem)``;
@@ -33,23 +38,18 @@ import casadi as ca
 
 from symbolic.model import Model
 
-CONTROLLER_KERNELS = ("Y", "Ym", "Y1", "Yp", "Yb")
+CONTROLLER_KERNELS = ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")
+PLANT_KERNELS = ("plant_H", "plant_bias")
 
 
 def kernel_functions(model: Model) -> dict[str, ca.Function]:
     """Name -> dense numeric CasADi Function, named ``<robot>_<kernel>``."""
     r = model.robot.name
     out = {}
-    for k in CONTROLLER_KERNELS:
+    for k in CONTROLLER_KERNELS + PLANT_KERNELS:
         f = model.function(k)
         outs = [ca.densify(o) for o in f.call(f.sx_in())]
         out[k] = ca.Function(f"{r}_{k}", f.sx_in(), outs, f.name_in(), f.name_out())
-    q, qd, pi = model.q, model.qd, model.pi
-    H = model.numeric(model.H)
-    bias = model.numeric(ca.mtimes(model.C, qd) + model.g + model.F)
-    out["plant_H"] = ca.Function(f"{r}_plant_H", [q, pi], [ca.densify(H)], ["q", "pi"], ["H"])
-    out["plant_bias"] = ca.Function(f"{r}_plant_bias", [q, qd, pi], [ca.densify(bias)],
-                                    ["q", "qd", "pi"], ["bias"])
     return out
 
 

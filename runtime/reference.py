@@ -52,7 +52,7 @@ class ReferenceController:
         self.s, self.e = np.zeros(n), np.zeros(n)
         self.k = 0
         self.tau_meas = None
-        self.f = {k: model.function(k) for k in ("Y", "Ym", "Y1", "Yp", "Yb")}
+        self.f = {k: model.function(k) for k in ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")}
 
     def set_measured_torque(self, tau):
         self.tau_meas = np.array(tau, dtype=float)
@@ -76,28 +76,30 @@ class ReferenceController:
             qddr = qddr - self.Lam2 @ qt
             self.z = self.z + dt * qt
         self.s = qd - qdr
-        Yr = None
+        lam_h = self.law == "slotine-li-lambda-h"
+
+        def yts(sv):
+            if lam_h:
+                return np.array(self.f["Ymts"](q, qd, qdr, qddr, self.lam_h, sv)).ravel()
+            return np.array(self.f["Yts"](q, qd, qdr, qddr, sv)).ravel()
+
         if self.law == "pd":
             tau = -(self.Kp @ qt) - (self.Kd @ qtd)
         elif self.law == "computed-torque":
             v = qdd_d - self.Kd @ qtd - self.Kp @ qt
-            Y1, t0 = self._call("Y1", q, qd, v)
-            tau = t0 + Y1 @ self.a
+            tau = np.array(self.f["tau_hat"](q, qd, qd, v, self.a)).ravel()
         else:
-            if self.law == "slotine-li-lambda-h":
-                Yr, t0 = self._call("Ym", q, qd, qdr, qddr, self.lam_h)
-                fb = 0.0
-            else:
-                Yr, t0 = self._call("Y", q, qd, qdr, qddr)
-                fb = self.Kd @ self.s
             if self.ad.pi_type:
-                self.a = self.a0 - self.Gamma1 @ (Yr.T @ self.s)
-            tau = t0 - fb + Yr @ self.a
+                self.a = self.a0 - self.Gamma1 @ yts(self.s)
+            if lam_h:
+                tau = np.array(self.f["tau_hat_m"](q, qd, qdr, qddr, self.lam_h, self.a)).ravel()
+            else:
+                tau = np.array(self.f["tau_hat"](q, qd, qdr, qddr, self.a)).ravel() - self.Kd @ self.s
         tau = tau - self.stiction * np.sign(self.s)
         drive = np.zeros(self.m)
         if self.ad.tracking:
             s_dead = np.where(np.abs(self.s) < self.dead, 0.0, self.s)
-            drive += Yr.T @ s_dead
+            drive += yts(s_dead)
         W = None
         if self.ad.prediction:
             al = np.exp(-self.lf * dt)

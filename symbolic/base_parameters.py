@@ -79,7 +79,7 @@ def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs):
 
 def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca.SX],
                          input_names: list[str], angle_inputs: dict, constant_inputs: dict,
-                         sampler) -> BaseParameters:
+                         sampler, exact: bool = True) -> BaseParameters:
     """Base parameters of the columns ``Y_U`` (ordered as ``unknown``)."""
     nU = len(unknown)
     fn = ca.Function("YU", inputs, [Y_U], input_names, ["Y"])
@@ -92,6 +92,8 @@ def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca
         numeric_rank = 0
     method = "exact"
     try:
+        if not exact:
+            raise NotExact("exact elimination not attempted for this robot size")
         keys, entries = _exact_columns(fn, Y_U, angle_inputs, constant_inputs)
         mat = [[QQ(0)] * nU for _ in range(len(keys))]
         for (k, c), v in entries.items():

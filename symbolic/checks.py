@@ -153,6 +153,12 @@ def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
     timed(lambda: ck.exact_or_sampled("Y1_equals_dYp_dt_plus_Yb", [q, qd, qdd], ["q", "qd", "qdd"],
                                       [Y1 - Ypdot - Yb]))
 
+    # the recursive Newton–Euler form used by the generated code equals the Lagrangian definition
+    if m.rnea is not None:
+        lag = regressors.slotine_li_torque(H, C, g, F, qdr, qddr)
+        timed(lambda: ck.exact_or_sampled("newton_euler_equals_lagrangian", [q, qd, qdr, qddr, pi],
+                                          ["q", "qd", "qdr", "qddr", "pi"], [m.rnea - lag]))
+
     for name, resid in m.loop_residuals():
         timed(lambda name=name, resid=resid: ck.exact_or_sampled(f"loop_closure_{name}", [q], ["q"], [resid]))
 

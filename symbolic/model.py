@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from . import christoffel, friction, lagrangian, regressors
+from . import christoffel, friction, newton_euler, regressors
+from . import lagrangian as lagrangian_mod
 from .base_parameters import BaseParameters, adopt_reference, find_base_parameters, selection_order
 from .description import Robot
 from .kinematics import ConstantTable, Kinematics, forward_kinematics, point_position
@@ -58,6 +59,9 @@ class Model:
     F: ca.SX
     base: BaseParameters
     loops: list
+    rnea: ca.SX | None = None     # H q̈_r + C q̇_r + g + F by one Newton–Euler pass (None: relations not affine)
+    lagrangian: bool = True       # H, C, g are the Lagrangian definitions (else: from the recursive pass)
+    h_times: ca.SX | None = None  # H(q, π) q̈_r by the recursive pass (no velocity, gravity, friction)
     _fcache: dict = field(default_factory=dict)
 
     @property
@@ -108,33 +112,80 @@ class Model:
         return ca.substitute(expr, self.kappa, ca.DM(self.kappa_values))
 
     # ---------------------------------------------------------------- expressions
+    def pi_of(self, a: ca.SX) -> ca.SX:
+        """Standard parameters whose base projection is a: known ones at nominal, the unknown
+        base parameters placed on their pivot columns (a = K π_U holds since K[:, pivots] = I)."""
+        known = np.array(self.pi_nominal)
+        known[self.base.unknown] = 0.0
+        if not self.base.m:
+            return ca.DM(known)
+        E = np.zeros((len(self.params), self.base.m))
+        for r, j in enumerate(self.base.pivots):
+            E[self.base.unknown[j], r] = 1.0
+        return ca.DM(known) + ca.mtimes(ca.DM(E @ self.base.Minv_array()), a)
+
+    def torque_forms(self) -> dict:
+        """The torques the laws need, each linear in π: recursive where possible, else Lagrangian."""
+        H, C, g, F, s = self.H, self.C, self.g, self.F, self.qd - self.qdr
+        sub = ca.substitute
+        if self.rnea is not None:
+            r = self.rnea
+            lhs_1 = sub(sub(r, self.qdr, self.qd), self.qddr, self.qdd)
+            w = ca.SX.sym("w", self.n)
+            Hw = sub(self.h_times, self.qddr, w)
+            hdot_qd = sub(ca.jtimes(Hw, self.q, self.qd), w, self.qd)          # Ḣ q̇
+            c_qd = sub(sub(r, self.qdr, self.qd), self.qddr, ca.SX.zeros(self.n, 1))   # C q̇ + g + F
+            return {"r": r, "m": sub(r, self.qddr, self.qddr - self.lam * s), "1": lhs_1,
+                    "p": sub(self.h_times, self.qddr, self.qd), "b": c_qd - hdot_qd}
+        return {"r": regressors.slotine_li_torque(H, C, g, F, self.qdr, self.qddr),
+                "m": regressors.slotine_li_torque(H, C, g, F, self.qdr, self.qddr - self.lam * s),
+                "1": regressors.slotine_li_torque(H, C, g, F, self.qd, self.qdd),
+                "p": regressors.momentum_torque(H, self.qd),
+                "b": regressors.transposed_coriolis_torque(C, g, F, self.qd)}
+
     def expressions(self) -> dict:
-        """Symbolic (kappa still symbolic) expressions of every named function."""
+        """Symbolic (kappa still symbolic) expressions of every named function.
+
+        ``tau_hat`` (τ at the estimates, τ = Y â + tau0) and ``Yts`` (Yᵀs, one reverse-mode
+        derivative) are what the generated control laws call; the dense regressors are
+        for the prediction-error filters and for analysis.
+        """
         H, C, g, F = self.H, self.C, self.g, self.F
-        lhs_r = regressors.slotine_li_torque(H, C, g, F, self.qdr, self.qddr)
-        s = self.qd - self.qdr
-        lhs_m = regressors.slotine_li_torque(H, C, g, F, self.qdr, self.qddr - self.lam * s)
-        lhs_1 = regressors.slotine_li_torque(H, C, g, F, self.qd, self.qdd)
+        tf = self.torque_forms()
+        a, sv = ca.SX.sym("a", self.m), ca.SX.sym("s", self.n)
+        pi_hat = self.pi_of(a)
+        tau_hat = ca.substitute(tf["r"], self.pi, pi_hat)
+        tau_hat_m = ca.substitute(tf["m"], self.pi, pi_hat)
+        grad = (lambda e: ca.gradient(ca.dot(sv, e), a)) if self.m else (lambda e: ca.SX.zeros(0, 1))
+        q4 = [self.q, self.qd, self.qdr, self.qddr]
+        n4 = ["q", "qd", "qdr", "qddr"]
         return {
             "H": ([self.q, self.pi], ["q", "pi"], [H], ["H"]),
             "C": ([self.q, self.qd, self.pi], ["q", "qd", "pi"], [C], ["C"]),
             "g": ([self.q, self.pi], ["q", "pi"], [g], ["g"]),
             "F": ([self.qd, self.pi], ["qd", "pi"], [F], ["F"]),
-            "Y": ([self.q, self.qd, self.qdr, self.qddr], ["q", "qd", "qdr", "qddr"],
-                  list(self.split(lhs_r)), ["Y", "tau0"]),
-            "Ym": ([self.q, self.qd, self.qdr, self.qddr, self.lam], ["q", "qd", "qdr", "qddr", "lam"],
-                   list(self.split(lhs_m)), ["Ym", "tau0"]),
-            "Y1": ([self.q, self.qd, self.qdd], ["q", "qd", "qdd"], list(self.split(lhs_1)), ["Y1", "tau0"]),
-            "Yp": ([self.q, self.qd], ["q", "qd"], list(self.split(regressors.momentum_torque(H, self.qd))),
-                   ["Yp", "p0"]),
-            "Yb": ([self.q, self.qd], ["q", "qd"],
-                   list(self.split(regressors.transposed_coriolis_torque(C, g, F, self.qd))), ["Yb", "b0"]),
+            "Y": (q4, n4, list(self.split(tf["r"])), ["Y", "tau0"]),
+            "Ym": (q4 + [self.lam], n4 + ["lam"], list(self.split(tf["m"])), ["Ym", "tau0"]),
+            "Y1": ([self.q, self.qd, self.qdd], ["q", "qd", "qdd"], list(self.split(tf["1"])), ["Y1", "tau0"]),
+            "Yp": ([self.q, self.qd], ["q", "qd"], list(self.split(tf["p"])), ["Yp", "p0"]),
+            "Yb": ([self.q, self.qd], ["q", "qd"], list(self.split(tf["b"])), ["Yb", "b0"]),
+            "tau_hat": (q4 + [a], n4 + ["a"], [tau_hat], ["tau"]),
+            "Yts": (q4 + [sv], n4 + ["s"], [grad(tau_hat)], ["Yts"]),
+            "tau_hat_m": (q4 + [self.lam, a], n4 + ["lam", "a"], [tau_hat_m], ["tau"]),
+            "Ymts": (q4 + [self.lam, sv], n4 + ["lam", "s"], [grad(tau_hat_m)], ["Ymts"]),
+            "plant_H": ([self.q, self.pi], ["q", "pi"],
+                        [ca.jacobian(self.h_times, self.qddr) if self.h_times is not None else H], ["H"]),
+            "plant_bias": ([self.q, self.qd, self.pi], ["q", "qd", "pi"],
+                           [ca.substitute(ca.substitute(tf["r"], self.qdr, self.qd), self.qddr,
+                                          ca.SX.zeros(self.n, 1))], ["bias"]),
         }
 
     def function(self, name: str) -> ca.Function:
         """Numeric CasADi function (kinematic constants substituted)."""
         if name not in self._fcache:
-            ins, in_names, outs, out_names = self.expressions()[name]
+            if "_expr" not in self._fcache:
+                self._fcache["_expr"] = self.expressions()
+            ins, in_names, outs, out_names = self._fcache["_expr"][name]
             self._fcache[name] = ca.Function(f"{self.robot.name}_{name}", ins,
                                              [self.numeric(o) for o in outs], in_names, out_names)
         return self._fcache[name]
@@ -162,8 +213,18 @@ def _pi_by_body(robot: Robot, params, pi: ca.SX):
     return by, fv, fc
 
 
-def build_model(robot: Robot, seed: int = 0) -> Model:
-    """Derive the full symbolic model of a validated robot description."""
+#: robots with more coordinates than this skip the Lagrangian construction (its H, ∂H/∂q grow
+#: like n³); their H, C, g come from the Newton–Euler pass, proven equal to the Lagrangian
+#: definition on every robot small enough to build both (see ``newton_euler_equals_lagrangian``)
+LAGRANGIAN_MAX_DOF = 4
+
+
+def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> Model:
+    """Derive the full symbolic model of a validated robot description.
+
+    ``lagrangian``: build T, H = ∂²T/∂q̇², C (eq. 2-4), g = ∂G/∂q (default: when n ≤
+    LAGRANGIAN_MAX_DOF, or when a joint relation is not affine).
+    """
     n = robot.n
     sym = lambda nm: ca.SX.sym(nm, n)  # noqa: E731
     q, qd, qdd, qdr, qddr = sym("q"), sym("qd"), sym("qdd"), sym("qdr"), sym("qddr")
@@ -173,11 +234,28 @@ def build_model(robot: Robot, seed: int = 0) -> Model:
     table = ConstantTable()
     kin = forward_kinematics(robot, q, table)
     by_body, fv, fc = _pi_by_body(robot, params, pi)
-    T, G = lagrangian.energies(robot, kin, qd, by_body)
-    H = lagrangian.inertia_matrix(T, qd)
-    g = lagrangian.gravity_vector(G, q)
-    C = christoffel.coriolis_matrix(H, q, qd)
     F = friction.friction_torque(qd, fv, fc)
+    try:
+        steps = newton_euler.body_steps(robot, q, table)
+        gvec = ca.vertcat(*[table.get(float(x)) for x in robot.gravity])
+        rnea = newton_euler.slotine_li_torque(robot, steps, qd, qdr, qddr, by_body, gvec) + F
+    except newton_euler.NotAffine:
+        rnea = None
+    if lagrangian is None:
+        lagrangian = n <= LAGRANGIAN_MAX_DOF or rnea is None
+    if lagrangian:
+        T, G = lagrangian_mod.energies(robot, kin, qd, by_body)
+        H = lagrangian_mod.inertia_matrix(T, qd)
+        g = lagrangian_mod.gravity_vector(G, q)
+        C = christoffel.coriolis_matrix(H, q, qd)
+    else:   # from the recursive pass: H e_j, C = ∂(C q̇_r)/∂q̇_r, g
+        T = G = None
+        zero = ca.SX.zeros(n, 1)
+        rn = newton_euler.slotine_li_torque
+        H = ca.horzcat(*[rn(robot, steps, zero, zero, ca.DM.eye(n)[:, j], by_body, ca.SX.zeros(3, 1))
+                         for j in range(n)])
+        g = rn(robot, steps, zero, zero, zero, by_body, gvec)
+        C = ca.jacobian(rn(robot, steps, qd, qdr, zero, by_body, ca.SX.zeros(3, 1)), qdr)
     loops = []
     for lp in robot.loops:
         pa = point_position(kin, robot, lp.body_a, lp.point_a)
@@ -186,7 +264,7 @@ def build_model(robot: Robot, seed: int = 0) -> Model:
     kappa = table.vector  # after every constant has been registered
 
     # base parameters of the unknown columns of the Slotine–Li regressor
-    lhs = regressors.slotine_li_torque(H, C, g, F, qdr, qddr)
+    lhs = rnea if rnea is not None else regressors.slotine_li_torque(H, C, g, F, qdr, qddr)
     unknown = selection_order(params, [i for i, p in enumerate(params) if p.unknown],
                               [b.name for b in robot.bodies])
     Ystd = regressors.regressor(lhs, pi)
@@ -199,6 +277,11 @@ def build_model(robot: Robot, seed: int = 0) -> Model:
 
     base = find_base_parameters(params, unknown, YU, [q, qd, qdr, qddr, kappa],
                                 ["q", "qd", "qdr", "qddr", "kappa"], {"q": True},
-                                {"kappa": table.exact}, sampler)
+                                {"kappa": table.exact}, sampler, exact=lagrangian)
     base = adopt_reference(robot, params, base)
-    return Model(robot, params, kin, q, qd, qdd, qdr, qddr, lam, pi, kappa, T, G, H, C, g, F, base, loops)
+    h_times = None
+    if rnea is not None:
+        zero = ca.SX.zeros(n, 1)
+        h_times = newton_euler.slotine_li_torque(robot, steps, zero, zero, qddr, by_body, ca.SX.zeros(3, 1))
+    return Model(robot, params, kin, q, qd, qdd, qdr, qddr, lam, pi, kappa, T, G, H, C, g, F, base, loops,
+                 rnea, lagrangian, h_times)

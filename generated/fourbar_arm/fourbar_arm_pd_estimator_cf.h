@@ -112,7 +112,7 @@ typedef struct {
   double Ginv[4 * 4];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[2 * 4];                   /* last filtered regressor */
   long iw[1];
-  double w[154];                       /* kernel work array */
+  double w[45];                       /* kernel work array */
 } fourbar_arm_pd_estimator_cf_state;
 
 int fourbar_arm_pd_estimator_cf_init(fourbar_arm_pd_estimator_cf_state *st, const fourbar_arm_pd_estimator_cf_config *cfg, const double *a0);

@@ -36,6 +36,7 @@ extern "C" {
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sign CASADI_PREFIX(sign)
@@ -69,220 +70,65 @@ CASADI_SYMBOL_EXPORT int one_link_kernels__casadi_real_size(void) { return (int)
 static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {6, 1, 1};
 
-/* one_link_Y:(q,qd,qdr,qddr)->(Y,tau0) */
+/* one_link_tau_hat:(q,qd,qdr,qddr,a)->(tau) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=sin(a0);
-  a3=arg[1]? arg[1][0] : 0;
-  a4=5.0000000000000000e-01;
-  a5=arg[2]? arg[2][0] : 0;
-  a4=(a4*a5);
-  a3=(a3*a4);
-  a4=(a2*a3);
-  a1=(a1*a4);
-  a4=sin(a0);
-  a5=cos(a0);
-  a6=(a5*a3);
-  a4=(a4*a6);
-  a1=(a1-a4);
-  a4=sin(a0);
-  a6=cos(a0);
-  a6=(a6*a3);
-  a7=arg[3]? arg[3][0] : 0;
-  a2=(a2*a7);
-  a6=(a6+a2);
-  a4=(a4*a6);
-  a1=(a1+a4);
-  a4=cos(a0);
-  a5=(a5*a7);
-  a0=sin(a0);
-  a0=(a0*a3);
-  a5=(a5-a0);
-  a4=(a4*a5);
-  a1=(a1+a4);
-  if (res[0]!=0) res[0][0]=a1;
-  a1=0.;
-  if (res[1]!=0) res[1][0]=a1;
+  casadi_real a0, a1;
+  a0=arg[4]? arg[4][0] : 0;
+  a1=arg[3]? arg[3][0] : 0;
+  a0=(a0*a1);
+  if (res[0]!=0) res[0][0]=a0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int one_link_tau_hat(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y_checkout(void) {
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y_release(int mem) {
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y_incref(void) {
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y_decref(void) {
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int one_link_Y_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int one_link_tau_hat_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int one_link_Y_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int one_link_tau_hat_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real one_link_Y_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real one_link_tau_hat_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* one_link_Y_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* one_link_tau_hat_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
     case 2: return "qdr";
     case 3: return "qddr";
+    case 4: return "a";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* one_link_Y_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* one_link_tau_hat_name_out(casadi_int i) {
   switch (i) {
-    case 0: return "Y";
-    case 1: return "tau0";
+    case 0: return "tau";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Y_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    case 3: return casadi_s0;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Y_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int one_link_Y_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int one_link_Y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
-  return 0;
-}
-
-/* one_link_Ym:(q,qd,qdr,qddr,lam)->(Ym,tau0) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
-  a00=arg[0]? arg[0][0] : 0;
-  a01=cos(a00);
-  a02=sin(a00);
-  a03=arg[1]? arg[1][0] : 0;
-  a04=5.0000000000000000e-01;
-  a05=arg[2]? arg[2][0] : 0;
-  a04=(a04*a05);
-  a04=(a03*a04);
-  a06=(a02*a04);
-  a01=(a01*a06);
-  a06=sin(a00);
-  a07=cos(a00);
-  a08=(a07*a04);
-  a06=(a06*a08);
-  a01=(a01-a06);
-  a06=sin(a00);
-  a08=cos(a00);
-  a08=(a08*a04);
-  a09=arg[3]? arg[3][0] : 0;
-  a10=arg[4]? arg[4][0] : 0;
-  a03=(a03-a05);
-  a10=(a10*a03);
-  a09=(a09-a10);
-  a02=(a02*a09);
-  a08=(a08+a02);
-  a06=(a06*a08);
-  a01=(a01+a06);
-  a06=cos(a00);
-  a07=(a07*a09);
-  a00=sin(a00);
-  a00=(a00*a04);
-  a07=(a07-a00);
-  a06=(a06*a07);
-  a01=(a01+a06);
-  if (res[0]!=0) res[0][0]=a01;
-  a01=0.;
-  if (res[1]!=0) res[1][0]=a01;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int one_link_Ym(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f1(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int one_link_Ym_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void one_link_Ym_release(int mem) {
-  (void)mem;
-}
-
-CASADI_SYMBOL_EXPORT void one_link_Ym_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void one_link_Ym_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int one_link_Ym_n_in(void) { return 5;}
-
-CASADI_SYMBOL_EXPORT casadi_int one_link_Ym_n_out(void) { return 2;}
-
-CASADI_SYMBOL_EXPORT casadi_real one_link_Ym_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* one_link_Ym_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    case 1: return "qd";
-    case 2: return "qdr";
-    case 3: return "qddr";
-    case 4: return "lam";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* one_link_Ym_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "Ym";
-    case 1: return "tau0";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Ym_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_tau_hat_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -293,150 +139,323 @@ CASADI_SYMBOL_EXPORT const casadi_int* one_link_Ym_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Ym_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_tau_hat_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Ym_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5;
-  if (sz_res) *sz_res = 2;
+  if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Ym_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* one_link_Y1:(q,qd,qdd)->(Y1,tau0) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* one_link_Yts:(q,qd,qdr,qddr,s)->(Yts) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=sin(a0);
-  a3=arg[1]? arg[1][0] : 0;
-  a4=5.0000000000000000e-01;
-  a4=(a4*a3);
-  a3=(a3*a4);
-  a4=(a2*a3);
-  a1=(a1*a4);
-  a4=sin(a0);
-  a5=cos(a0);
-  a6=(a5*a3);
-  a4=(a4*a6);
-  a1=(a1-a4);
-  a4=sin(a0);
-  a6=cos(a0);
-  a6=(a6*a3);
-  a7=arg[2]? arg[2][0] : 0;
-  a2=(a2*a7);
-  a6=(a6+a2);
-  a4=(a4*a6);
-  a1=(a1+a4);
-  a4=cos(a0);
-  a5=(a5*a7);
-  a0=sin(a0);
-  a0=(a0*a3);
-  a5=(a5-a0);
-  a4=(a4*a5);
-  a1=(a1+a4);
-  if (res[0]!=0) res[0][0]=a1;
-  a1=0.;
-  if (res[1]!=0) res[1][0]=a1;
+  casadi_real a0, a1;
+  a0=arg[3]? arg[3][0] : 0;
+  a1=arg[4]? arg[4][0] : 0;
+  a0=(a0*a1);
+  if (res[0]!=0) res[0][0]=a0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int one_link_Yts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f2(arg, res, iw, w, mem);
+  return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y1_checkout(void) {
+CASADI_SYMBOL_EXPORT int one_link_Yts_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y1_release(int mem) {
+CASADI_SYMBOL_EXPORT void one_link_Yts_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y1_incref(void) {
+CASADI_SYMBOL_EXPORT void one_link_Yts_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void one_link_Y1_decref(void) {
+CASADI_SYMBOL_EXPORT void one_link_Yts_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int one_link_Y1_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int one_link_Yts_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int one_link_Y1_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int one_link_Yts_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real one_link_Y1_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real one_link_Yts_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* one_link_Y1_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* one_link_Yts_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
-    case 2: return "qdd";
+    case 2: return "qdr";
+    case 3: return "qddr";
+    case 4: return "s";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* one_link_Y1_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* one_link_Yts_name_out(casadi_int i) {
   switch (i) {
-    case 0: return "Y1";
-    case 1: return "tau0";
+    case 0: return "Yts";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Y1_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_Yts_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
     case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* one_link_Y1_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_Yts_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y1_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 2;
+CASADI_SYMBOL_EXPORT int one_link_Yts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int one_link_Y1_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+CASADI_SYMBOL_EXPORT int one_link_Yts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* one_link_tau_hat_m:(q,qd,qdr,qddr,lam,a)->(tau) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2, a3, a4;
+  a0=arg[5]? arg[5][0] : 0;
+  a1=arg[3]? arg[3][0] : 0;
+  a2=arg[4]? arg[4][0] : 0;
+  a3=arg[1]? arg[1][0] : 0;
+  a4=arg[2]? arg[2][0] : 0;
+  a3=(a3-a4);
+  a2=(a2*a3);
+  a1=(a1-a2);
+  a0=(a0*a1);
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_m(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_m_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_m_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_m_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void one_link_tau_hat_m_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_tau_hat_m_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_tau_hat_m_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real one_link_tau_hat_m_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_tau_hat_m_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qdr";
+    case 3: return "qddr";
+    case 4: return "lam";
+    case 5: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_tau_hat_m_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_tau_hat_m_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_tau_hat_m_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_m_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_tau_hat_m_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* one_link_Ymts:(q,qd,qdr,qddr,lam,s)->(Ymts) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2, a3;
+  a0=arg[3]? arg[3][0] : 0;
+  a1=arg[4]? arg[4][0] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a3=arg[2]? arg[2][0] : 0;
+  a2=(a2-a3);
+  a1=(a1*a2);
+  a0=(a0-a1);
+  a1=arg[5]? arg[5][0] : 0;
+  a0=(a0*a1);
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_Ymts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int one_link_Ymts_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_Ymts_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_Ymts_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void one_link_Ymts_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_Ymts_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_Ymts_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real one_link_Ymts_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_Ymts_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qdr";
+    case 3: return "qddr";
+    case 4: return "lam";
+    case 5: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_Ymts_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Ymts";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_Ymts_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_Ymts_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int one_link_Ymts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_Ymts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
 /* one_link_Yp:(q,qd)->(Yp,p0) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0;
   a0=arg[1]? arg[1][0] : 0;
@@ -448,7 +467,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int one_link_Yp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int one_link_Yp_checkout(void) {
@@ -524,42 +543,18 @@ CASADI_SYMBOL_EXPORT int one_link_Yp_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* one_link_Yb:(q,qd)->(Yb,b0) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=sin(a0);
-  a2=cos(a0);
-  a3=arg[1]? arg[1][0] : 0;
-  a4=5.0000000000000000e-01;
-  a4=(a4*a3);
-  a3=(a3*a4);
-  a2=(a2*a3);
-  a1=(a1*a2);
-  a2=cos(a0);
-  a4=sin(a0);
-  a4=(a4*a3);
-  a2=(a2*a4);
-  a1=(a1+a2);
-  a2=cos(a0);
-  a4=sin(a0);
-  a4=(a4*a3);
-  a2=(a2*a4);
-  a1=(a1-a2);
-  a2=sin(a0);
-  a0=cos(a0);
-  a0=(a0*a3);
-  a2=(a2*a0);
-  a1=(a1-a2);
-  if (res[0]!=0) res[0][0]=a1;
-  a1=0.;
-  if (res[1]!=0) res[1][0]=a1;
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[1]!=0) res[1][0]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int one_link_Yb(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int one_link_Yb_checkout(void) {
@@ -635,27 +630,17 @@ CASADI_SYMBOL_EXPORT int one_link_Yb_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* one_link_plant_H:(q,pi[6])->(H) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=cos(a0);
-  a3=arg[1]? arg[1][3] : 0;
-  a2=(a2*a3);
-  a1=(a1*a2);
-  a2=sin(a0);
-  a0=sin(a0);
-  a0=(a0*a3);
-  a2=(a2*a0);
-  a1=(a1+a2);
-  if (res[0]!=0) res[0][0]=a1;
+  casadi_real a0;
+  a0=arg[1]? arg[1][3] : 0;
+  if (res[0]!=0) res[0][0]=a0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int one_link_plant_H(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int one_link_plant_H_checkout(void) {
@@ -729,41 +714,15 @@ CASADI_SYMBOL_EXPORT int one_link_plant_H_work_bytes(casadi_int *sz_arg, casadi_
 }
 
 /* one_link_plant_bias:(q,qd,pi[6])->(bias) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4, a5;
-  a0=5.0000000000000000e-01;
-  a1=arg[0]? arg[0][0] : 0;
-  a2=sin(a1);
-  a3=arg[2]? arg[2][3] : 0;
-  a2=(a2*a3);
-  a4=cos(a1);
-  a2=(a2*a4);
-  a4=sin(a1);
-  a5=cos(a1);
-  a5=(a3*a5);
-  a4=(a4*a5);
-  a2=(a2+a4);
-  a4=cos(a1);
-  a4=(a4*a3);
-  a5=sin(a1);
-  a4=(a4*a5);
-  a5=cos(a1);
-  a1=sin(a1);
-  a3=(a3*a1);
-  a5=(a5*a3);
-  a4=(a4+a5);
-  a2=(a2-a4);
-  a4=arg[1]? arg[1][0] : 0;
-  a2=(a2*a4);
-  a0=(a0*a2);
-  a0=(a0*a4);
-  a2=arg[2]? arg[2][4] : 0;
-  a2=(a2*a4);
-  a5=arg[2]? arg[2][5] : 0;
-  a4=casadi_sign(a4);
-  a5=(a5*a4);
-  a2=(a2+a5);
+  casadi_real a0, a1, a2;
+  a0=arg[2]? arg[2][4] : 0;
+  a1=arg[1]? arg[1][0] : 0;
+  a0=(a0*a1);
+  a2=arg[2]? arg[2][5] : 0;
+  a1=casadi_sign(a1);
+  a2=(a2*a1);
   a0=(a0+a2);
   if (res[0]!=0) res[0][0]=a0;
   return 0;
@@ -771,7 +730,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int one_link_plant_bias(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int one_link_plant_bias_checkout(void) {

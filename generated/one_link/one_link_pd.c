@@ -14,6 +14,17 @@ static void kernel(int (*f)(const double **, double **, long *, double *, int),
   (void)f(arg, res, st->iw, st->w, 0);
 }
 
+/* Yᵀs (or Y_mᵀs for the K_d = λĤ law) by one reverse-mode pass, never forming Y */
+static void yts(one_link_pd_state *st, const double *q, const double *qd, const double *qdr,
+                const double *qddr, const double *s, double *out)
+{
+  const double *arg[6];
+  double *res[2];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = s;
+  res[0] = out;
+  kernel(one_link_Yts, arg, res, st);
+}
+
 /* y = A x, A row-major r×c */
 static void matvec(int r, int c, const double *A, const double *x, double *y)
 {
@@ -165,7 +176,7 @@ int one_link_pd_init(one_link_pd_state *st, const one_link_pd_config *cfg, const
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -176,12 +187,12 @@ int one_link_pd_step(one_link_pd_state *st, double t, const double *q, const dou
 {
   const one_link_pd_config *c = &st->cfg;
   const double dt = c->dt;
-  const double *arg[5];
+  const double *arg[6];
   double *res[2];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
-  double Yr[N * M], tau0[N], drive[M], adot[M];
+  double drive[M], adot[M];
   int i, j, k;
-  (void)arg; (void)res; (void)Yr; (void)tau0; (void)drive; (void)adot; (void)k; (void)tmp2;
+  (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
   (void)dt; (void)qddr; (void)qdr; (void)j;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];

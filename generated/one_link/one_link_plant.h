@@ -19,7 +19,7 @@ typedef struct {
   double q[1], qd[1];
   double tau_a[1];         /* torque delivered by the actuators */
   long iw[1];
-  double w[11];
+  double w[5];
 } one_link_plant_state;
 
 void one_link_plant_init(one_link_plant_state *st, const one_link_plant_config *cfg, const double *q0, const double *qd0);

@@ -112,7 +112,7 @@ typedef struct {
   double Ginv[1 * 1];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[1 * 1];                   /* last filtered regressor */
   long iw[1];
-  double w[11];                       /* kernel work array */
+  double w[5];                       /* kernel work array */
 } one_link_slotine_li_lambda_h_state;
 
 int one_link_slotine_li_lambda_h_init(one_link_slotine_li_lambda_h_state *st, const one_link_slotine_li_lambda_h_config *cfg, const double *a0);

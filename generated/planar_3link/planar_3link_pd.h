@@ -112,7 +112,7 @@ typedef struct {
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[3 * 10];                   /* last filtered regressor */
   long iw[1];
-  double w[162];                       /* kernel work array */
+  double w[41];                       /* kernel work array */
 } planar_3link_pd_state;
 
 int planar_3link_pd_init(planar_3link_pd_state *st, const planar_3link_pd_config *cfg, const double *a0);

@@ -19,7 +19,7 @@ typedef struct {
   double q[3], qd[3];
   double tau_a[3];         /* torque delivered by the actuators */
   long iw[1];
-  double w[162];
+  double w[41];
 } planar_3link_plant_state;
 
 void planar_3link_plant_init(planar_3link_plant_state *st, const planar_3link_plant_config *cfg, const double *q0, const double *qd0);

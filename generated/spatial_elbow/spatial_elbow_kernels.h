@@ -17,60 +17,78 @@ extern "C" {
 #define casadi_int long
 #endif
 
-int spatial_elbow_Y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int spatial_elbow_Y_checkout(void);
-void spatial_elbow_Y_release(int mem);
-void spatial_elbow_Y_incref(void);
-void spatial_elbow_Y_decref(void);
-casadi_int spatial_elbow_Y_n_in(void);
-casadi_int spatial_elbow_Y_n_out(void);
-casadi_real spatial_elbow_Y_default_in(casadi_int i);
-const char* spatial_elbow_Y_name_in(casadi_int i);
-const char* spatial_elbow_Y_name_out(casadi_int i);
-const casadi_int* spatial_elbow_Y_sparsity_in(casadi_int i);
-const casadi_int* spatial_elbow_Y_sparsity_out(casadi_int i);
-int spatial_elbow_Y_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int spatial_elbow_Y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spatial_elbow_Y_SZ_ARG 4
-#define spatial_elbow_Y_SZ_RES 2
-#define spatial_elbow_Y_SZ_IW 0
-#define spatial_elbow_Y_SZ_W 0
-int spatial_elbow_Ym(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int spatial_elbow_Ym_checkout(void);
-void spatial_elbow_Ym_release(int mem);
-void spatial_elbow_Ym_incref(void);
-void spatial_elbow_Ym_decref(void);
-casadi_int spatial_elbow_Ym_n_in(void);
-casadi_int spatial_elbow_Ym_n_out(void);
-casadi_real spatial_elbow_Ym_default_in(casadi_int i);
-const char* spatial_elbow_Ym_name_in(casadi_int i);
-const char* spatial_elbow_Ym_name_out(casadi_int i);
-const casadi_int* spatial_elbow_Ym_sparsity_in(casadi_int i);
-const casadi_int* spatial_elbow_Ym_sparsity_out(casadi_int i);
-int spatial_elbow_Ym_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int spatial_elbow_Ym_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spatial_elbow_Ym_SZ_ARG 5
-#define spatial_elbow_Ym_SZ_RES 2
-#define spatial_elbow_Ym_SZ_IW 0
-#define spatial_elbow_Ym_SZ_W 0
-int spatial_elbow_Y1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int spatial_elbow_Y1_checkout(void);
-void spatial_elbow_Y1_release(int mem);
-void spatial_elbow_Y1_incref(void);
-void spatial_elbow_Y1_decref(void);
-casadi_int spatial_elbow_Y1_n_in(void);
-casadi_int spatial_elbow_Y1_n_out(void);
-casadi_real spatial_elbow_Y1_default_in(casadi_int i);
-const char* spatial_elbow_Y1_name_in(casadi_int i);
-const char* spatial_elbow_Y1_name_out(casadi_int i);
-const casadi_int* spatial_elbow_Y1_sparsity_in(casadi_int i);
-const casadi_int* spatial_elbow_Y1_sparsity_out(casadi_int i);
-int spatial_elbow_Y1_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int spatial_elbow_Y1_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spatial_elbow_Y1_SZ_ARG 3
-#define spatial_elbow_Y1_SZ_RES 2
-#define spatial_elbow_Y1_SZ_IW 0
-#define spatial_elbow_Y1_SZ_W 0
+int spatial_elbow_tau_hat(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int spatial_elbow_tau_hat_checkout(void);
+void spatial_elbow_tau_hat_release(int mem);
+void spatial_elbow_tau_hat_incref(void);
+void spatial_elbow_tau_hat_decref(void);
+casadi_int spatial_elbow_tau_hat_n_in(void);
+casadi_int spatial_elbow_tau_hat_n_out(void);
+casadi_real spatial_elbow_tau_hat_default_in(casadi_int i);
+const char* spatial_elbow_tau_hat_name_in(casadi_int i);
+const char* spatial_elbow_tau_hat_name_out(casadi_int i);
+const casadi_int* spatial_elbow_tau_hat_sparsity_in(casadi_int i);
+const casadi_int* spatial_elbow_tau_hat_sparsity_out(casadi_int i);
+int spatial_elbow_tau_hat_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int spatial_elbow_tau_hat_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define spatial_elbow_tau_hat_SZ_ARG 5
+#define spatial_elbow_tau_hat_SZ_RES 1
+#define spatial_elbow_tau_hat_SZ_IW 0
+#define spatial_elbow_tau_hat_SZ_W 0
+int spatial_elbow_Yts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int spatial_elbow_Yts_checkout(void);
+void spatial_elbow_Yts_release(int mem);
+void spatial_elbow_Yts_incref(void);
+void spatial_elbow_Yts_decref(void);
+casadi_int spatial_elbow_Yts_n_in(void);
+casadi_int spatial_elbow_Yts_n_out(void);
+casadi_real spatial_elbow_Yts_default_in(casadi_int i);
+const char* spatial_elbow_Yts_name_in(casadi_int i);
+const char* spatial_elbow_Yts_name_out(casadi_int i);
+const casadi_int* spatial_elbow_Yts_sparsity_in(casadi_int i);
+const casadi_int* spatial_elbow_Yts_sparsity_out(casadi_int i);
+int spatial_elbow_Yts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int spatial_elbow_Yts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define spatial_elbow_Yts_SZ_ARG 5
+#define spatial_elbow_Yts_SZ_RES 1
+#define spatial_elbow_Yts_SZ_IW 0
+#define spatial_elbow_Yts_SZ_W 0
+int spatial_elbow_tau_hat_m(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int spatial_elbow_tau_hat_m_checkout(void);
+void spatial_elbow_tau_hat_m_release(int mem);
+void spatial_elbow_tau_hat_m_incref(void);
+void spatial_elbow_tau_hat_m_decref(void);
+casadi_int spatial_elbow_tau_hat_m_n_in(void);
+casadi_int spatial_elbow_tau_hat_m_n_out(void);
+casadi_real spatial_elbow_tau_hat_m_default_in(casadi_int i);
+const char* spatial_elbow_tau_hat_m_name_in(casadi_int i);
+const char* spatial_elbow_tau_hat_m_name_out(casadi_int i);
+const casadi_int* spatial_elbow_tau_hat_m_sparsity_in(casadi_int i);
+const casadi_int* spatial_elbow_tau_hat_m_sparsity_out(casadi_int i);
+int spatial_elbow_tau_hat_m_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int spatial_elbow_tau_hat_m_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define spatial_elbow_tau_hat_m_SZ_ARG 6
+#define spatial_elbow_tau_hat_m_SZ_RES 1
+#define spatial_elbow_tau_hat_m_SZ_IW 0
+#define spatial_elbow_tau_hat_m_SZ_W 0
+int spatial_elbow_Ymts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int spatial_elbow_Ymts_checkout(void);
+void spatial_elbow_Ymts_release(int mem);
+void spatial_elbow_Ymts_incref(void);
+void spatial_elbow_Ymts_decref(void);
+casadi_int spatial_elbow_Ymts_n_in(void);
+casadi_int spatial_elbow_Ymts_n_out(void);
+casadi_real spatial_elbow_Ymts_default_in(casadi_int i);
+const char* spatial_elbow_Ymts_name_in(casadi_int i);
+const char* spatial_elbow_Ymts_name_out(casadi_int i);
+const casadi_int* spatial_elbow_Ymts_sparsity_in(casadi_int i);
+const casadi_int* spatial_elbow_Ymts_sparsity_out(casadi_int i);
+int spatial_elbow_Ymts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int spatial_elbow_Ymts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define spatial_elbow_Ymts_SZ_ARG 6
+#define spatial_elbow_Ymts_SZ_RES 1
+#define spatial_elbow_Ymts_SZ_IW 0
+#define spatial_elbow_Ymts_SZ_W 0
 int spatial_elbow_Yp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int spatial_elbow_Yp_checkout(void);
 void spatial_elbow_Yp_release(int mem);

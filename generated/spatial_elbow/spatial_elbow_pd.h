@@ -112,7 +112,7 @@ typedef struct {
   double Ginv[15 * 15];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[3 * 15];                   /* last filtered regressor */
   long iw[1];
-  double w[416];                       /* kernel work array */
+  double w[119];                       /* kernel work array */
 } spatial_elbow_pd_state;
 
 int spatial_elbow_pd_init(spatial_elbow_pd_state *st, const spatial_elbow_pd_config *cfg, const double *a0);

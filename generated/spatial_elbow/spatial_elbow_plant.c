@@ -13,7 +13,7 @@ static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
 int spatial_elbow_plant_accel(spatial_elbow_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd)
 {
-  const double *arg[5];
+  const double *arg[6];
   double *res[2];
   double H[N * N], b[N];
   int i, j, k;

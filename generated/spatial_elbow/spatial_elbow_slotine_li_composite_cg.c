@@ -14,6 +14,17 @@ static void kernel(int (*f)(const double **, double **, long *, double *, int),
   (void)f(arg, res, st->iw, st->w, 0);
 }
 
+/* Yᵀs (or Y_mᵀs for the K_d = λĤ law) by one reverse-mode pass, never forming Y */
+static void yts(spatial_elbow_slotine_li_composite_cg_state *st, const double *q, const double *qd, const double *qdr,
+                const double *qddr, const double *s, double *out)
+{
+  const double *arg[6];
+  double *res[2];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = s;
+  res[0] = out;
+  kernel(spatial_elbow_Yts, arg, res, st);
+}
+
 /* y = A x, A row-major r×c */
 static void matvec(int r, int c, const double *A, const double *x, double *y)
 {
@@ -166,7 +177,7 @@ int spatial_elbow_slotine_li_composite_cg_init(spatial_elbow_slotine_li_composit
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
   if (spd_inverse(MR, cfg->Gamma, L, st->Ginv) != 0) return -4;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -177,12 +188,12 @@ int spatial_elbow_slotine_li_composite_cg_step(spatial_elbow_slotine_li_composit
 {
   const spatial_elbow_slotine_li_composite_cg_config *c = &st->cfg;
   const double dt = c->dt;
-  const double *arg[5];
+  const double *arg[6];
   double *res[2];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
-  double Yr[N * M], tau0[N], drive[M], adot[M];
+  double drive[M], adot[M];
   int i, j, k;
-  (void)arg; (void)res; (void)Yr; (void)tau0; (void)drive; (void)adot; (void)k; (void)tmp2;
+  (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
   (void)dt; (void)qddr; (void)qdr; (void)j;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];
@@ -199,28 +210,22 @@ int spatial_elbow_slotine_li_composite_cg_step(spatial_elbow_slotine_li_composit
   for (i = 0; i < N; ++i) st->s[i] = qd[i] - qdr[i];
 
   /* ---- control law ---- */
-  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr;
-  res[0] = Yr; res[1] = tau0;
-  kernel(spatial_elbow_Y, arg, res, st);
 
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = st->a;
+  res[0] = tau;
+  kernel(spatial_elbow_tau_hat, arg, res, st);
   matvec(N, N, c->Kd, st->s, tmp);
-  for (i = 0; i < N; ++i) {
-    double acc = tau0[i] - tmp[i];
-    for (j = 0; j < MR; ++j) acc += Yr[i + N * j] * st->a[j];
-    tau[i] = acc;
-  }
+  for (i = 0; i < N; ++i) tau[i] -= tmp[i];
   for (i = 0; i < N; ++i) tau[i] -= c->stiction[i] * sgn(st->s[i]);
 
   /* ---- adaptation ---- */
   for (i = 0; i < MR; ++i) drive[i] = 0.0;
   /* tracking-error drive Yᵀs_Δ (eq. 3-12 / 3-33), dead zone on s (§5.3) */
-  for (j = 0; j < MR; ++j) {
-    double acc = 0.0;
-    for (i = 0; i < N; ++i) {
-      double si = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
-      acc += Yr[i + N * j] * si;
-    }
-    drive[j] += acc;
+  {
+    double sd[N], ys[M];
+    for (i = 0; i < N; ++i) sd[i] = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
+    yts(st, q, qd, qdr, qddr, sd, ys);
+    for (j = 0; j < MR; ++j) drive[j] += ys[j];
   }
   /* prediction-error drive Wᵀe (eq. 6-9, 7-1, 7-2) */
   {

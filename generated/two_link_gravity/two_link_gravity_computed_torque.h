@@ -112,7 +112,7 @@ typedef struct {
   double Ginv[4 * 4];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[2 * 4];                   /* last filtered regressor */
   long iw[1];
-  double w[65];                       /* kernel work array */
+  double w[25];                       /* kernel work array */
 } two_link_gravity_computed_torque_state;
 
 int two_link_gravity_computed_torque_init(two_link_gravity_computed_torque_state *st, const two_link_gravity_computed_torque_config *cfg, const double *a0);

@@ -17,60 +17,78 @@ extern "C" {
 #define casadi_int long
 #endif
 
-int two_link_gravity_Y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int two_link_gravity_Y_checkout(void);
-void two_link_gravity_Y_release(int mem);
-void two_link_gravity_Y_incref(void);
-void two_link_gravity_Y_decref(void);
-casadi_int two_link_gravity_Y_n_in(void);
-casadi_int two_link_gravity_Y_n_out(void);
-casadi_real two_link_gravity_Y_default_in(casadi_int i);
-const char* two_link_gravity_Y_name_in(casadi_int i);
-const char* two_link_gravity_Y_name_out(casadi_int i);
-const casadi_int* two_link_gravity_Y_sparsity_in(casadi_int i);
-const casadi_int* two_link_gravity_Y_sparsity_out(casadi_int i);
-int two_link_gravity_Y_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int two_link_gravity_Y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define two_link_gravity_Y_SZ_ARG 4
-#define two_link_gravity_Y_SZ_RES 2
-#define two_link_gravity_Y_SZ_IW 0
-#define two_link_gravity_Y_SZ_W 0
-int two_link_gravity_Ym(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int two_link_gravity_Ym_checkout(void);
-void two_link_gravity_Ym_release(int mem);
-void two_link_gravity_Ym_incref(void);
-void two_link_gravity_Ym_decref(void);
-casadi_int two_link_gravity_Ym_n_in(void);
-casadi_int two_link_gravity_Ym_n_out(void);
-casadi_real two_link_gravity_Ym_default_in(casadi_int i);
-const char* two_link_gravity_Ym_name_in(casadi_int i);
-const char* two_link_gravity_Ym_name_out(casadi_int i);
-const casadi_int* two_link_gravity_Ym_sparsity_in(casadi_int i);
-const casadi_int* two_link_gravity_Ym_sparsity_out(casadi_int i);
-int two_link_gravity_Ym_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int two_link_gravity_Ym_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define two_link_gravity_Ym_SZ_ARG 5
-#define two_link_gravity_Ym_SZ_RES 2
-#define two_link_gravity_Ym_SZ_IW 0
-#define two_link_gravity_Ym_SZ_W 0
-int two_link_gravity_Y1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int two_link_gravity_Y1_checkout(void);
-void two_link_gravity_Y1_release(int mem);
-void two_link_gravity_Y1_incref(void);
-void two_link_gravity_Y1_decref(void);
-casadi_int two_link_gravity_Y1_n_in(void);
-casadi_int two_link_gravity_Y1_n_out(void);
-casadi_real two_link_gravity_Y1_default_in(casadi_int i);
-const char* two_link_gravity_Y1_name_in(casadi_int i);
-const char* two_link_gravity_Y1_name_out(casadi_int i);
-const casadi_int* two_link_gravity_Y1_sparsity_in(casadi_int i);
-const casadi_int* two_link_gravity_Y1_sparsity_out(casadi_int i);
-int two_link_gravity_Y1_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int two_link_gravity_Y1_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define two_link_gravity_Y1_SZ_ARG 3
-#define two_link_gravity_Y1_SZ_RES 2
-#define two_link_gravity_Y1_SZ_IW 0
-#define two_link_gravity_Y1_SZ_W 0
+int two_link_gravity_tau_hat(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int two_link_gravity_tau_hat_checkout(void);
+void two_link_gravity_tau_hat_release(int mem);
+void two_link_gravity_tau_hat_incref(void);
+void two_link_gravity_tau_hat_decref(void);
+casadi_int two_link_gravity_tau_hat_n_in(void);
+casadi_int two_link_gravity_tau_hat_n_out(void);
+casadi_real two_link_gravity_tau_hat_default_in(casadi_int i);
+const char* two_link_gravity_tau_hat_name_in(casadi_int i);
+const char* two_link_gravity_tau_hat_name_out(casadi_int i);
+const casadi_int* two_link_gravity_tau_hat_sparsity_in(casadi_int i);
+const casadi_int* two_link_gravity_tau_hat_sparsity_out(casadi_int i);
+int two_link_gravity_tau_hat_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int two_link_gravity_tau_hat_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define two_link_gravity_tau_hat_SZ_ARG 5
+#define two_link_gravity_tau_hat_SZ_RES 1
+#define two_link_gravity_tau_hat_SZ_IW 0
+#define two_link_gravity_tau_hat_SZ_W 0
+int two_link_gravity_Yts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int two_link_gravity_Yts_checkout(void);
+void two_link_gravity_Yts_release(int mem);
+void two_link_gravity_Yts_incref(void);
+void two_link_gravity_Yts_decref(void);
+casadi_int two_link_gravity_Yts_n_in(void);
+casadi_int two_link_gravity_Yts_n_out(void);
+casadi_real two_link_gravity_Yts_default_in(casadi_int i);
+const char* two_link_gravity_Yts_name_in(casadi_int i);
+const char* two_link_gravity_Yts_name_out(casadi_int i);
+const casadi_int* two_link_gravity_Yts_sparsity_in(casadi_int i);
+const casadi_int* two_link_gravity_Yts_sparsity_out(casadi_int i);
+int two_link_gravity_Yts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int two_link_gravity_Yts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define two_link_gravity_Yts_SZ_ARG 5
+#define two_link_gravity_Yts_SZ_RES 1
+#define two_link_gravity_Yts_SZ_IW 0
+#define two_link_gravity_Yts_SZ_W 0
+int two_link_gravity_tau_hat_m(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int two_link_gravity_tau_hat_m_checkout(void);
+void two_link_gravity_tau_hat_m_release(int mem);
+void two_link_gravity_tau_hat_m_incref(void);
+void two_link_gravity_tau_hat_m_decref(void);
+casadi_int two_link_gravity_tau_hat_m_n_in(void);
+casadi_int two_link_gravity_tau_hat_m_n_out(void);
+casadi_real two_link_gravity_tau_hat_m_default_in(casadi_int i);
+const char* two_link_gravity_tau_hat_m_name_in(casadi_int i);
+const char* two_link_gravity_tau_hat_m_name_out(casadi_int i);
+const casadi_int* two_link_gravity_tau_hat_m_sparsity_in(casadi_int i);
+const casadi_int* two_link_gravity_tau_hat_m_sparsity_out(casadi_int i);
+int two_link_gravity_tau_hat_m_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int two_link_gravity_tau_hat_m_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define two_link_gravity_tau_hat_m_SZ_ARG 6
+#define two_link_gravity_tau_hat_m_SZ_RES 1
+#define two_link_gravity_tau_hat_m_SZ_IW 0
+#define two_link_gravity_tau_hat_m_SZ_W 0
+int two_link_gravity_Ymts(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int two_link_gravity_Ymts_checkout(void);
+void two_link_gravity_Ymts_release(int mem);
+void two_link_gravity_Ymts_incref(void);
+void two_link_gravity_Ymts_decref(void);
+casadi_int two_link_gravity_Ymts_n_in(void);
+casadi_int two_link_gravity_Ymts_n_out(void);
+casadi_real two_link_gravity_Ymts_default_in(casadi_int i);
+const char* two_link_gravity_Ymts_name_in(casadi_int i);
+const char* two_link_gravity_Ymts_name_out(casadi_int i);
+const casadi_int* two_link_gravity_Ymts_sparsity_in(casadi_int i);
+const casadi_int* two_link_gravity_Ymts_sparsity_out(casadi_int i);
+int two_link_gravity_Ymts_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int two_link_gravity_Ymts_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define two_link_gravity_Ymts_SZ_ARG 6
+#define two_link_gravity_Ymts_SZ_RES 1
+#define two_link_gravity_Ymts_SZ_IW 0
+#define two_link_gravity_Ymts_SZ_W 0
 int two_link_gravity_Yp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int two_link_gravity_Yp_checkout(void);
 void two_link_gravity_Yp_release(int mem);

@@ -19,7 +19,7 @@ typedef struct {
   double q[2], qd[2];
   double tau_a[2];         /* torque delivered by the actuators */
   long iw[1];
-  double w[65];
+  double w[25];
 } two_link_gravity_plant_state;
 
 void two_link_gravity_plant_init(two_link_gravity_plant_state *st, const two_link_gravity_plant_config *cfg, const double *q0, const double *qd0);

@@ -14,6 +14,17 @@ static void kernel(int (*f)(const double **, double **, long *, double *, int),
   (void)f(arg, res, st->iw, st->w, 0);
 }
 
+/* Yᵀs (or Y_mᵀs for the K_d = λĤ law) by one reverse-mode pass, never forming Y */
+static void yts(two_link_gravity_slotine_li_lambda_h_gradient_state *st, const double *q, const double *qd, const double *qdr,
+                const double *qddr, const double *s, double *out)
+{
+  const double *arg[6];
+  double *res[2];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &st->cfg.lambda_h; arg[5] = s;
+  res[0] = out;
+  kernel(two_link_gravity_Ymts, arg, res, st);
+}
+
 /* y = A x, A row-major r×c */
 static void matvec(int r, int c, const double *A, const double *x, double *y)
 {
@@ -165,7 +176,7 @@ int two_link_gravity_slotine_li_lambda_h_gradient_init(two_link_gravity_slotine_
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
   st->pnorm = power_norm(st);
   st->k = 0;
   return 0;
@@ -176,12 +187,12 @@ int two_link_gravity_slotine_li_lambda_h_gradient_step(two_link_gravity_slotine_
 {
   const two_link_gravity_slotine_li_lambda_h_gradient_config *c = &st->cfg;
   const double dt = c->dt;
-  const double *arg[5];
+  const double *arg[6];
   double *res[2];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
-  double Yr[N * M], tau0[N], drive[M], adot[M];
+  double drive[M], adot[M];
   int i, j, k;
-  (void)arg; (void)res; (void)Yr; (void)tau0; (void)drive; (void)adot; (void)k; (void)tmp2;
+  (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
   (void)dt; (void)qddr; (void)qdr; (void)j;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];
@@ -198,30 +209,20 @@ int two_link_gravity_slotine_li_lambda_h_gradient_step(two_link_gravity_slotine_
   for (i = 0; i < N; ++i) st->s[i] = qd[i] - qdr[i];
 
   /* ---- control law ---- */
-  {
-    double lam = c->lambda_h;
-    arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &lam;
-    res[0] = Yr; res[1] = tau0;
-    kernel(two_link_gravity_Ym, arg, res, st);
-  }
 
-  for (i = 0; i < N; ++i) {
-    double acc = tau0[i];
-    for (j = 0; j < MR; ++j) acc += Yr[i + N * j] * st->a[j];
-    tau[i] = acc;
-  }
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &c->lambda_h; arg[5] = st->a;
+  res[0] = tau;
+  kernel(two_link_gravity_tau_hat_m, arg, res, st);
   for (i = 0; i < N; ++i) tau[i] -= c->stiction[i] * sgn(st->s[i]);
 
   /* ---- adaptation ---- */
   for (i = 0; i < MR; ++i) drive[i] = 0.0;
   /* tracking-error drive Yᵀs_Δ (eq. 3-12 / 3-33), dead zone on s (§5.3) */
-  for (j = 0; j < MR; ++j) {
-    double acc = 0.0;
-    for (i = 0; i < N; ++i) {
-      double si = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
-      acc += Yr[i + N * j] * si;
-    }
-    drive[j] += acc;
+  {
+    double sd[N], ys[M];
+    for (i = 0; i < N; ++i) sd[i] = (fabs(st->s[i]) < c->deadzone[i]) ? 0.0 : st->s[i];
+    yts(st, q, qd, qdr, qddr, sd, ys);
+    for (j = 0; j < MR; ++j) drive[j] += ys[j];
   }
 
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */

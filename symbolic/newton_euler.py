@@ -1,0 +1,159 @@
+"""H(q)q̈_r + C(q, q̇)q̇_r + g(q) in one recursive Newton–Euler pass (thesis §3.5, "Recursive computation").
+
+The Lagrangian construction (:mod:`symbolic.lagrangian`, :mod:`symbolic.christoffel`)
+is the *definition* of H, the Christoffel C of eq. 2-4 and g; it forms H and
+∂H/∂q, whose size grows like n³.  This module computes the Slotine–Li torque
+without ever forming them, at the cost of one Newton–Euler pass (after
+Niemeyer & Slotine 1988): with body-frame spatial velocities v_i = J_i q̇,
+v_r,i = J_i q̇_r, reference accelerations a_r,i = J_i q̈_r + J̇_i q̇_r (gravity
+entering as the base acceleration −g) and spatial inertias I_i,
+
+    f_i = I_i a_r,i + B_i(v_i) v_r,i,
+    B(v) u = ½ [ v ×* (I u) − I (v × u) + u ×* (I v) ],
+    τ = Σ_i J_iᵀ f_i       (accumulated from the leaves to the base),
+
+where × / ×* are the spatial motion / force cross products.  B(v) is the
+body-level factorization that sums, through the J_i, to exactly the
+Christoffel-symbol C of eq. 2-4 (Σ_i J_iᵀ(I_i J̇_i + B_i(v_i) J_i) = C): with
+u = v, B(v)v = v ×* I v recovers the ordinary Newton–Euler bias force, and
+``roboadapt check`` / the tests prove τ equal to the Lagrangian
+H q̈_r + C q̇_r + g exactly on the small robots (normal forms) and to 1e-12 at
+random states on the large ones.
+
+The pass is linear in the standard parameters π, so Yᵀs = ∇_π(sᵀτ) is one
+reverse-mode derivative of it (cost ≈ one more pass) and the dense n×m
+regressor is never needed by the control law.
+
+Joint motions must be affine in the coordinates, θ = Σ n_k q_k + θ₀ (so
+θ̇ = Σ n_k q̇_k exactly); other kinematic relations use the Lagrangian path only.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from . import expressions as ex
+from .description import Robot
+from .kinematics import SYMPY_FUNCS, ConstantTable, _Builder, rotation
+
+
+class NotAffine(ValueError):
+    """A joint relation that is not affine in the coordinates."""
+
+
+def _cross(a, b):
+    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def crm(v, m):
+    """Spatial motion cross product v × m, vectors (ω, v) at the frame origin."""
+    return ca.vertcat(_cross(v[:3], m[:3]), _cross(v[:3], m[3:]) + _cross(v[3:], m[:3]))
+
+
+def crf(v, f):
+    """Spatial force cross product v ×* f, f = (moment, force)."""
+    return ca.vertcat(_cross(v[:3], f[:3]) + _cross(v[3:], f[3:]), _cross(v[:3], f[3:]))
+
+
+def inertia_times(par: dict, m):
+    """Spatial inertia (standard parameters m, m·c, I_o about the origin) times a motion vector."""
+    z = ca.SX(0)
+    g = lambda k: par.get(k, z)  # noqa: E731
+    mc = ca.vertcat(g("mx"), g("my"), g("mz"))
+    Io = ca.vertcat(ca.horzcat(g("Ixx"), g("Ixy"), g("Ixz")), ca.horzcat(g("Ixy"), g("Iyy"), g("Iyz")),
+                    ca.horzcat(g("Ixz"), g("Iyz"), g("Izz")))
+    w, v = m[:3], m[3:]
+    return ca.vertcat(ca.mtimes(Io, w) + _cross(mc, v), g("m") * v - _cross(mc, w))
+
+
+class _Step:
+    """One elementary transform: R (new axes in old), p (new origin in old), optional motion."""
+
+    def __init__(self, R, p, S=None, grad=None):
+        self.R, self.p, self.S, self.grad = R, p, S, grad  # grad: dθ/dq (n-vector of floats)
+
+    def motion(self, m):   # old-frame motion vector -> new frame
+        w, v = m[:3], m[3:]
+        return ca.vertcat(ca.mtimes(self.R.T, w), ca.mtimes(self.R.T, v - _cross(self.p, w)))
+
+    def force_back(self, f):   # new-frame force -> old frame
+        n, fl = ca.mtimes(self.R, f[:3]), ca.mtimes(self.R, f[3:])
+        return ca.vertcat(n + _cross(self.p, fl), fl)
+
+
+def _affine_gradient(b: _Builder, node) -> np.ndarray:
+    theta = sp.expand(ex.evaluate(node, b.sym_env, SYMPY_FUNCS, sp.Rational))
+    grad = [theta.diff(s) for s in b.qsym]
+    if not all(g.is_number for g in grad):
+        raise NotAffine(f"joint relation {ex.to_text(node)} is not affine in the coordinates")
+    return np.array([float(g) for g in grad])
+
+
+def body_steps(robot: Robot, q: ca.SX, table: ConstantTable) -> dict:
+    """Per body, the list of elementary steps from its parent's frame to its own."""
+    b = _Builder(robot, q, table)
+    I3, z3 = ca.SX.eye(3), ca.SX.zeros(3, 1)
+    steps = {}
+    for body in robot.bodies:
+        out = []
+        for t in body.transforms:
+            if t.kind == "xyz":
+                out.append(_Step(I3, ca.vertcat(*[b.const(v) for v in t.values])))
+            elif t.kind == "rpy":
+                (cr, sr), (cp, spp), (cy, sy) = (b.cos_sin(v) for v in t.values)
+                R = ca.mtimes(ca.mtimes(rotation((0, 0, 1), cy, sy), rotation((0, 1, 0), cp, spp)),
+                              rotation((1, 0, 0), cr, sr))
+                out.append(_Step(R, z3))
+            elif t.kind == "rot":
+                axis, node = t.values
+                grad = _affine_gradient(b, node)
+                c, s = b.cos_sin(node)
+                S = ca.vertcat(ca.DM(np.array(axis, dtype=float)), ca.DM.zeros(3))
+                out.append(_Step(rotation(axis, c, s), z3, S, grad))
+            elif t.kind == "trans":
+                axis, node = t.values
+                grad = _affine_gradient(b, node)
+                a = ca.DM(np.array(axis, dtype=float))
+                S = ca.vertcat(ca.DM.zeros(3), a)
+                out.append(_Step(I3, a * b.value(node), S, grad))
+        steps[body.name] = out
+    return steps
+
+
+def slotine_li_torque(robot: Robot, steps: dict, qd, qdr, qddr, pi_by_body: dict, gravity: ca.SX) -> ca.SX:
+    """H q̈_r + C q̇_r + g (Christoffel C of eq. 2-4) by one recursive pass; see the module docstring."""
+    n = robot.n
+    zero6 = ca.SX.zeros(6, 1)
+    V, VR, AR = {"base": zero6}, {"base": zero6}, {"base": ca.vertcat(ca.SX.zeros(3, 1), -gravity)}
+    frames = {}   # body -> list of (step, v, vr, ar) after the step
+    for body in robot.bodies:
+        v, vr, ar = V[body.parent], VR[body.parent], AR[body.parent]
+        seq = []
+        for st in steps[body.name]:
+            v, vr, ar = st.motion(v), st.motion(vr), st.motion(ar)
+            if st.S is not None:
+                g = ca.DM(st.grad)
+                th_d, th_dr, th_ddr = ca.dot(g, qd), ca.dot(g, qdr), ca.dot(g, qddr)
+                v = v + st.S * th_d
+                ar = ar + st.S * th_ddr + crm(v, st.S * th_dr)
+                vr = vr + st.S * th_dr
+            seq.append(st)
+        V[body.name], VR[body.name], AR[body.name] = v, vr, ar
+        frames[body.name] = seq
+    F = {}
+    for body in robot.bodies:
+        par = pi_by_body[body.name]
+        v, u = V[body.name], VR[body.name]
+        Bu = 0.5 * (crf(v, inertia_times(par, u)) - inertia_times(par, crm(v, u)) + crf(u, inertia_times(par, v)))
+        F[body.name] = inertia_times(par, AR[body.name]) + Bu
+    tau = ca.SX.zeros(n, 1)
+    for body in reversed(robot.bodies):
+        f = F[body.name]
+        for st in reversed(frames[body.name]):
+            if st.S is not None:
+                tau = tau + ca.DM(st.grad) * ca.dot(st.S, f)
+            f = st.force_back(f)
+        if body.parent != "base":
+            F[body.parent] = F[body.parent] + f
+    return tau
