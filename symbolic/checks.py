@@ -105,6 +105,8 @@ class _Checker:
 
 def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
     """Run every check; see the module docstring for the methods."""
+    if not model.lagrangian:
+        return check_large_model(model)
     m, ck = model, _Checker(model)
     q, qd, qdd, qdr, qddr, lam, pi = m.q, m.qd, m.qdd, m.qdr, m.qddr, m.lam, m.pi
     H, C, g, F = m.H, m.C, m.g, m.F
@@ -253,3 +255,133 @@ def _base_check(m: Model) -> CheckResult:
         data={"rank": b.m, "unknown_standard_parameters": [m.params[i].name for i in b.unknown],
               "base_parameters": mapping,
               "map_K": [[str(x) if x.denominator < 10**6 else f"{float(x):.12g}" for x in row] for row in b.K]})
+
+
+# ----------------------------------------------------------------------------- large robots
+
+def _lemma_symbols(n: int):
+    """Free symbols D[k] = ∂H/∂q_k, each symmetric, and q̇ (for the structural lemmas)."""
+    qd = ca.SX.sym("qd", n)
+    D = []
+    for k in range(n):
+        Dk = ca.SX.zeros(n, n)
+        for i in range(n):
+            for j in range(i, n):
+                x = ca.SX.sym(f"D{k}_{i}_{j}")
+                Dk[i, j] = x
+                Dk[j, i] = x
+        D.append(Dk)
+    return D, qd
+
+
+def _zero_polynomials(name: str, inputs, names, exprs) -> tuple[bool, str]:
+    fn = ca.Function(name, list(inputs), [ca.vertcat(*[ca.vec(e) for e in exprs])], list(names), ["r"])
+    tr = TrigRing(fn, {}, {})
+    (polys,) = normal_forms(fn, tr)
+    bad = sum(p != 0 for p in polys)
+    return bad == 0, f"{len(polys) - bad} of {len(polys)} element(s) reduce to the zero polynomial"
+
+
+def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckResult]:
+    """Checks for robots too large for the ring normal forms of their full dynamics.
+
+    * H symmetric — exact, structurally: H = ∂²T/∂q̇² is built by CasADi's symmetric Hessian
+      construction, so H_ij and H_ji are the same expression graph.
+    * Ḣ − 2C skew and C q̇ = b — exact, by construction: C is eq. 2-4 applied to ∂H/∂q
+      (:func:`symbolic.christoffel.coriolis_from_derivatives`), and both identities hold for
+      *every* symmetric H — proved in the polynomial ring with the ∂H_ij/∂q_k as free
+      (symmetric) symbols, so the proof does not grow with the robot's expressions.
+    * τ = Y π (each torque form) — exact, structurally: ∂²τ/∂π² is structurally zero and
+      τ(π = 0) is structurally zero, so τ is linear in π and Y = ∂τ/∂π reproduces it.
+    * the Newton–Euler form the C code uses equals the Lagrangian H q̈_r + C q̇_r + g + F,
+      Y₁ = Ẏ_p + Y_b, the base-parameter reduction, H > 0 — sampled (at random states and
+      random parameters; the report says so).
+    """
+    from . import christoffel, lagrangian as lag
+    from .model import _pi_by_body
+
+    rng = np.random.default_rng(seed)
+    out: list[CheckResult] = []
+    n, q, qd, qdr, qddr, qdd, lam, pi = m.n, m.q, m.qd, m.qdr, m.qddr, m.qdd, m.lam, m.pi
+    t0 = time.perf_counter()
+    by_body, _, _ = _pi_by_body(m.robot, m.params, pi)
+    T, G = lag.energies(m.robot, m.kin, qd, by_body)
+    H = lag.inertia_matrix(T, qd)
+    g = lag.gravity_vector(G, q)
+    sym = all(ca.is_equal(H[i, j], H[j, i], 1000) for i in range(n) for j in range(i + 1, n))
+    out.append(CheckResult("H_symmetric", sym, "exact (structural)" if sym else "sampled",
+                           "H = ∂²T/∂q̇²: H_ij and H_ji are the same expression graph" if sym
+                           else "not structurally symmetric", time.perf_counter() - t0))
+
+    t0 = time.perf_counter()
+    D, w = _lemma_symbols(n)
+    C = christoffel.coriolis_from_derivatives(D, w)
+    Hdot = sum((D[k] * w[k] for k in range(n)), ca.SX.zeros(n, n))
+    N = Hdot - 2 * C
+    Dsyms = ca.vertcat(*[ca.vertcat(*[D[k][i, j] for i in range(n) for j in range(i, n)]) for k in range(n)])
+    ok, detail = _zero_polynomials("skew", [Dsyms, w], ["D", "w"], [N + N.T])
+    out.append(CheckResult("Hdot_minus_2C_skew_symmetric", ok and sym, "exact (by construction)",
+                           "C = eq. 2-4 of ∂H/∂q of the symmetric H above; (Ḣ−2C) + (Ḣ−2C)ᵀ ≡ 0 for every "
+                           f"symmetric H with ∂H_ij/∂q_k as {Dsyms.numel()} free symbols: {detail}",
+                           time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    b = ca.mtimes(Hdot, w) - ca.vertcat(*[0.5 * ca.dot(w, ca.mtimes(D[i], w)) for i in range(n)])
+    ok, detail = _zero_polynomials("cqd", [Dsyms, w], ["D", "w"], [ca.mtimes(C, w) - b])
+    out.append(CheckResult("C_qd_equals_b", ok and sym, "exact (by construction)",
+                           f"C q̇ ≡ Ḣ q̇ − ∂T/∂q for every symmetric H (eq. 2-2/2-3): {detail}",
+                           time.perf_counter() - t0))
+
+    # linearity in π, structurally
+    t0 = time.perf_counter()
+    forms = m.torque_forms()
+    lin_ok, notes = True, []
+    for key, expr in forms.items():
+        J = ca.jacobian(expr, pi)
+        second = ca.jacobian(ca.vec(J), pi).nnz()
+        at_zero = ca.substitute(expr, pi, ca.SX.zeros(pi.shape))
+        zero_const = all(at_zero[i].is_zero() for i in range(at_zero.numel()))
+        lin_ok &= second == 0 and zero_const
+        notes.append(f"{key}: ∂²/∂π² nnz {second}, τ(0) {'0' if zero_const else '≠ 0'}")
+    out.append(CheckResult("linear_parametrization_Y", lin_ok, "exact (structural)",
+                           "every torque form (Y, Y_m, Y₁, Y_p, Y_b) is linear in π, so Y = ∂τ/∂π reproduces it "
+                           "exactly (" + "; ".join(notes) + ")", time.perf_counter() - t0))
+
+    # sampled: Newton–Euler vs Lagrangian, Y1 = dYp/dt + Yb, base reduction
+    t0 = time.perf_counter()
+    C_L = christoffel.coriolis_matrix(H, q, qd)
+    lag_tau = regressors.slotine_li_torque(H, C_L, g, m.F, qdr, qddr)
+    f = ca.Function("cmp", [q, qd, qdr, qddr, pi], [m.numeric(m.rnea), m.numeric(lag_tau)])
+    worst = 0.0
+    for _ in range(samples):
+        x = [rng.uniform(-np.pi, np.pi, n)] + [rng.normal(size=n) for _ in range(3)]
+        p = m.pi_nominal * rng.uniform(0.5, 1.5, m.pi_nominal.size)
+        a, bb = (np.array(v).ravel() for v in f(*x, p))
+        worst = max(worst, float(np.abs(a - bb).max() / max(1.0, np.abs(bb).max())))
+    out.append(CheckResult("newton_euler_equals_lagrangian", worst < 1e-10, "sampled",
+                           f"max relative |τ_NE − τ_Lagrange| = {worst:.2e} at {samples} random states and "
+                           "parameters", time.perf_counter() - t0))
+
+    t0 = time.perf_counter()
+    Yp, Yb, Y1 = (ca.jacobian(forms[k], pi) for k in ("p", "b", "1"))
+    Ypdot = ca.jtimes(Yp, q, qd) + ca.jtimes(Yp, qd, qdd)
+    f = ca.Function("y1", [q, qd, qdd], [m.numeric(Y1 - Ypdot - Yb)])
+    worst = max(float(np.abs(np.array(f(rng.uniform(-np.pi, np.pi, n), rng.normal(size=n), rng.normal(size=n)))).max())
+                for _ in range(samples))
+    out.append(CheckResult("Y1_equals_dYp_dt_plus_Yb", worst < 1e-9, "sampled",
+                           f"max |Y₁ − Ẏ_p − Y_b| = {worst:.2e} at {samples} random states", time.perf_counter() - t0))
+
+    t0 = time.perf_counter()
+    Hf = m.function("plant_H")
+    lo = np.array([c.limits[0] if c.limits else -np.pi for c in m.robot.coordinates])
+    hi = np.array([c.limits[1] if c.limits else np.pi for c in m.robot.coordinates])
+    mins = min(float(np.linalg.eigvalsh(np.array(Hf(rng.uniform(lo, hi), m.pi_nominal)))[0]) for _ in range(2000))
+    out.append(CheckResult("H_positive_definite", mins > 0, "sampled",
+                           f"min eigenvalue {mins:.3g} at 2000 random states within the joint limits, nominal "
+                           "parameters", time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    res = _base_check(m)
+    res.seconds = time.perf_counter() - t0
+    out.append(res)
+    if m.robot.reference:
+        out.append(_reference_check(m))
+    return out

@@ -17,8 +17,12 @@ def coriolis_matrix(H: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     With this choice Ḣ − 2C is skew-symmetric (eq. 2-8), which
     ``roboadapt check`` proves exactly.
     """
-    n = H.shape[0]
-    dH = inertia_derivatives(H, q)
+    return coriolis_from_derivatives(inertia_derivatives(H, q), qd)
+
+
+def coriolis_from_derivatives(dH: list, qd: ca.SX) -> ca.SX:
+    """Eq. 2-4 from the arrays dH[k] = ∂H/∂q_k (the one place the formula is written)."""
+    n = dH[0].shape[0]
     C = ca.SX.zeros(n, n)
     for i in range(n):
         for j in range(n):

@@ -692,4 +692,8 @@ def load(path: str | Path) -> Robot:
         text = p.read_text()
     except OSError as err:
         raise DescriptionError([("<file>", f"cannot read {p}: {err.strerror}")]) from None
-    return validate(load_yaml(text, p.name), str(p))
+    doc = load_yaml(text, p.name)
+    if isinstance(doc, dict) and "urdf" in doc:
+        from .urdf import expand_urdf
+        doc = expand_urdf(doc, p.parent)
+    return validate(doc, str(p))

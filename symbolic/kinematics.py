@@ -5,7 +5,8 @@ transforms (see :mod:`symbolic.description`).  Rotation angles that are affine
 in the coordinates with integer coefficients, ``θ = Σ nᵢqᵢ + θ₀``, are built as
 ``cos(Σ nᵢqᵢ)·cos θ₀ − sin(Σ nᵢqᵢ)·sin θ₀`` (and likewise for sin) with
 ``cos θ₀, sin θ₀`` evaluated exactly by SymPy when they are rational (θ₀ a
-multiple of π/2) — so the graph holds no spurious ``sin(π) ≈ 1.2e-16`` and the
+multiple of π/2; a decimal within 1e-12 of one, as URDF files write π/2, is
+taken as that multiple) — so the graph holds no spurious ``sin(π) ≈ 1.2e-16`` and the
 exact checker (:mod:`symbolic.trigpoly`) can work in the polynomial ring of the
 cᵢ = cos qᵢ, sᵢ = sin qᵢ.  Any other relation is built as written and is then
 checked by sampling only.
@@ -110,6 +111,10 @@ class _Builder:
         linear = all(c.is_number for c in coeffs)
         if linear and all(c.is_integer for c in coeffs):
             theta0 = sp.simplify(theta - sum(c * s for c, s in zip(coeffs, self.qsym)))
+            if theta0.is_Float:   # a decimal that is a multiple of π/2 to 1e-12 (URDF's 1.5707963267948966)
+                k = sp.Integer(round(float(theta0) / (np.pi / 2)))
+                if abs(float(theta0) - float(k) * np.pi / 2) < 1e-12:
+                    theta0 = k * sp.pi / 2
             c0, s0 = self.table.of_sympy(sp.cos(theta0)), self.table.of_sympy(sp.sin(theta0))
             lin = sum((int(c) * self.q[i] for i, c in enumerate(coeffs) if c != 0), ca.SX(0))
             cl, sl = ca.cos(lin), ca.sin(lin)

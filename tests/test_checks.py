@@ -24,8 +24,17 @@ def model(request):
     return build_model(load(request.param))
 
 
+LARGE_EXACT = {"H_symmetric": "exact (structural)", "Hdot_minus_2C_skew_symmetric": "exact (by construction)",
+               "C_qd_equals_b": "exact (by construction)", "linear_parametrization_Y": "exact (structural)"}
+
+
 def test_every_check_holds_and_is_exact(model):
     results = {r.name: r for r in check_model(model)}
+    if not model.lagrangian:   # 6-7 DOF: structural / by-construction proofs, the rest sampled
+        for name, method in LARGE_EXACT.items():
+            assert results[name].holds and results[name].method == method, (name, results[name])
+        assert all(r.holds for r in results.values()), [(r.name, r.detail) for r in results.values() if not r.holds]
+        return
     for name in EXACT:
         assert results[name].holds, (name, results[name].detail)
         assert results[name].method == "exact", (name, results[name].method)

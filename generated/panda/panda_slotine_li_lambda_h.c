@@ -1,0 +1,226 @@
+/* panda_slotine_li_lambda_h.c — see panda_slotine_li_lambda_h.h for the API, the laws and their discretization. */
+#include <math.h>
+#include <string.h>
+#include "panda_slotine_li_lambda_h.h"
+#include "panda_kernels.h"
+
+#define N 7
+#define M 10
+#define MR 10  /* real number of adapted parameters (M is at least 1 for array sizes) */
+
+static void kernel(int (*f)(const double **, double **, long *, double *, int),
+                   const double **arg, double **res, panda_slotine_li_lambda_h_state *st)
+{
+  (void)f(arg, res, st->iw, st->w, 0);
+}
+
+/* Yᵀs (or Y_mᵀs for the K_d = λĤ law) by one reverse-mode pass, never forming Y */
+static void yts(panda_slotine_li_lambda_h_state *st, const double *q, const double *qd, const double *qdr,
+                const double *qddr, const double *s, double *out)
+{
+  const double *arg[6];
+  double *res[2];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &st->cfg.lambda_h; arg[5] = s;
+  res[0] = out;
+  kernel(panda_Ymts, arg, res, st);
+}
+
+/* y = A x, A row-major r×c */
+static void matvec(int r, int c, const double *A, const double *x, double *y)
+{
+  int i, j;
+  for (i = 0; i < r; ++i) {
+    double acc = 0.0;
+    for (j = 0; j < c; ++j) acc += A[i * c + j] * x[j];
+    y[i] = acc;
+  }
+}
+
+/* Cholesky factorization (lower, in place) of an SPD matrix; returns 0 or -1 */
+static int cholesky(int n, double *A)
+{
+  int i, j, k;
+  for (j = 0; j < n; ++j) {
+    double d = A[j * n + j];
+    for (k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
+    if (!(d > 0.0)) return -1;
+    d = sqrt(d);
+    A[j * n + j] = d;
+    for (i = j + 1; i < n; ++i) {
+      double v = A[i * n + j];
+      for (k = 0; k < j; ++k) v -= A[i * n + k] * A[j * n + k];
+      A[i * n + j] = v / d;
+    }
+  }
+  return 0;
+}
+
+/* inverse of an SPD matrix by Cholesky: Ainv = A⁻¹ (both n×n; L is scratch) */
+static int spd_inverse(int n, const double *A, double *L, double *Ainv)
+{
+  int i, j, k;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (j = 0; j < n; ++j) {          /* solve L Lᵀ x = e_j, column j of the inverse */
+    double x[M];
+    for (i = 0; i < n; ++i) {
+      double v = (i == j) ? 1.0 : 0.0;
+      for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+      x[i] = v / L[i * n + i];
+    }
+    for (i = n - 1; i >= 0; --i) {
+      double v = x[i];
+      for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+      x[i] = v / L[i * n + i];
+    }
+    for (i = 0; i < n; ++i) Ainv[i * n + j] = x[i];
+  }
+  for (i = 0; i < n; ++i)            /* exact symmetry */
+    for (j = i + 1; j < n; ++j) {
+      double v = 0.5 * (Ainv[i * n + j] + Ainv[j * n + i]);
+      Ainv[i * n + j] = v;
+      Ainv[j * n + i] = v;
+    }
+  return 0;
+}
+
+/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
+static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+{
+  int i, k;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (i = 0; i < n; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  return 0;
+}
+
+/* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
+   power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
+static double power_norm(panda_slotine_li_lambda_h_state *st)
+{
+  double A[M * M];
+  int sweep, p, q, i;
+  double best;
+  memcpy(A, st->P, sizeof(A));
+  for (sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (p = 0; p < MR; ++p) {
+      diag += A[p * MR + p] * A[p * MR + p];
+      for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
+    }
+    if (!(off > 1e-30 * diag)) break;
+    for (p = 0; p < MR; ++p)
+      for (q = p + 1; q < MR; ++q) {
+        double apq = A[p * MR + q], theta, t, cs, sn;
+        if (apq == 0.0) continue;
+        theta = (A[q * MR + q] - A[p * MR + p]) / (2.0 * apq);
+        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        cs = 1.0 / sqrt(t * t + 1.0);
+        sn = t * cs;
+        for (i = 0; i < MR; ++i) {          /* A ← A J (columns p, q) */
+          double aip = A[i * MR + p], aiq = A[i * MR + q];
+          A[i * MR + p] = cs * aip - sn * aiq;
+          A[i * MR + q] = sn * aip + cs * aiq;
+        }
+        for (i = 0; i < MR; ++i) {          /* A ← Jᵀ A (rows p, q) */
+          double api = A[p * MR + i], aqi = A[q * MR + i];
+          A[p * MR + i] = cs * api - sn * aqi;
+          A[q * MR + i] = sn * api + cs * aqi;
+        }
+      }
+  }
+  best = 0.0;
+  for (i = 0; i < MR; ++i) if (A[i * MR + i] > best) best = A[i * MR + i];
+  return best;
+}
+
+static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
+
+int panda_slotine_li_lambda_h_n(void) { return N; }
+int panda_slotine_li_lambda_h_m(void) { return MR; }
+unsigned long panda_slotine_li_lambda_h_state_size(void) { return (unsigned long)sizeof(panda_slotine_li_lambda_h_state); }
+unsigned long panda_slotine_li_lambda_h_config_size(void) { return (unsigned long)sizeof(panda_slotine_li_lambda_h_config); }
+const double *panda_slotine_li_lambda_h_estimates(const panda_slotine_li_lambda_h_state *st) { return st->a; }
+const double *panda_slotine_li_lambda_h_s(const panda_slotine_li_lambda_h_state *st) { return st->s; }
+const double *panda_slotine_li_lambda_h_prediction_error(const panda_slotine_li_lambda_h_state *st) { return st->e; }
+const double *panda_slotine_li_lambda_h_gain(const panda_slotine_li_lambda_h_state *st) { return st->P; }
+double panda_slotine_li_lambda_h_gain_norm(const panda_slotine_li_lambda_h_state *st) { return st->pnorm; }
+double panda_slotine_li_lambda_h_forgetting(const panda_slotine_li_lambda_h_state *st) { return st->lambda; }
+void panda_slotine_li_lambda_h_set_measured_torque(panda_slotine_li_lambda_h_state *st, const double *tau)
+{
+  int i;
+  for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
+  st->use_meas = 1;
+}
+
+int panda_slotine_li_lambda_h_init(panda_slotine_li_lambda_h_state *st, const panda_slotine_li_lambda_h_config *cfg, const double *a0)
+{
+  int i;
+  double L[M * M];
+  memset(st, 0, sizeof(*st));
+  if (!(cfg->dt > 0.0)) return -1;
+
+  st->cfg = *cfg;
+  for (i = 0; i < MR; ++i) {
+    st->a[i] = a0 ? a0[i] : 0.0;
+    st->a0[i] = st->a[i];
+  }
+  memcpy(st->P, cfg->Gamma, sizeof(st->P));
+
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  st->pnorm = power_norm(st);
+  st->k = 0;
+  return 0;
+}
+
+int panda_slotine_li_lambda_h_step(panda_slotine_li_lambda_h_state *st, double t, const double *q, const double *qd,
+             const double *q_d, const double *qd_d, const double *qdd_d, double *tau)
+{
+  const panda_slotine_li_lambda_h_config *c = &st->cfg;
+  const double dt = c->dt;
+  const double *arg[6];
+  double *res[2];
+  double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
+  double drive[M], adot[M];
+  int i, j, k;
+  (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
+  (void)dt; (void)qddr; (void)qdr; (void)j;
+  for (i = 0; i < N; ++i) {
+    qt[i] = q[i] - q_d[i];
+    qtd[i] = qd[i] - qd_d[i];
+  }
+  /* reference velocity and acceleration (eq. 3-1, 3-2; 3-36) */
+  matvec(N, N, c->Lambda, qt, tmp);
+  matvec(N, N, c->Lambda, qtd, tmp2);
+  for (i = 0; i < N; ++i) {
+    qdr[i] = qd_d[i] - tmp[i];
+    qddr[i] = qdd_d[i] - tmp2[i];
+  }
+
+  for (i = 0; i < N; ++i) st->s[i] = qd[i] - qdr[i];
+
+  /* ---- control law ---- */
+
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &c->lambda_h; arg[5] = st->a;
+  res[0] = tau;
+  kernel(panda_tau_hat_m, arg, res, st);
+  for (i = 0; i < N; ++i) tau[i] -= c->stiction[i] * sgn(st->s[i]);
+
+  /* ---- adaptation ---- */
+  for (i = 0; i < MR; ++i) drive[i] = 0.0;
+
+  for (i = 0; i < N; ++i) st->tau_prev[i] = tau[i];
+  st->t = t;
+  st->k += 1;
+  return 0;
+}
+

@@ -1,0 +1,18 @@
+# The 7-DOF Panda carrying an unknown 4 kg payload with an offset centre of mass (the
+# controller's nominal guess is 1.5 kg): Slotine–Li with the payload's ten parameters adapted.
+name: panda_payload_adaptive
+robot: ../panda.yaml
+law: slotine-li
+adaptation: gradient
+gains: {Kd: 10, Lambda: 5, Gamma: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 2, 2, 2, 20]}
+initial_estimates: nominal          # the guess: 1.5 kg, 1 cm / 5 cm offset
+trajectory:
+  type: sinusoid
+  offset: [0, -0.5, 0, -2.0, 0, 1.6, 0.8]
+  amplitude: [0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4]
+  omega: [1.1, 1.5, 1.9, 1.3, 2.3, 2.9, 1.7]
+plant:
+  parameters: {m_load: 4.0, mx_load: 0.16, my_load: 0.08, mz_load: 0.24, Ixx_load: 0.036, Ixy_load: -0.0032,
+               Ixz_load: -0.0096, Iyy_load: 0.0408, Iyz_load: -0.0048, Izz_load: 0.018}
+rates: {controller_hz: 1000, plant_substeps: 4}
+duration: 10.0
