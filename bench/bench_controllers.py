@@ -217,7 +217,7 @@ class NumpyController:
         self.P = self.Gamma.copy()
         self.Q = np.linalg.inv(self.Gamma) if ad.gain != "constant" else None
         self.K0inv = np.linalg.inv(K0) if ad.gain == "cf" else None
-        self.pv = np.full(m, 1.0 / math.sqrt(m))
+        self.Ginv = np.linalg.inv(self.Gamma) if ad.prediction and ad.gain == "constant" else None
         self.pnorm = self._power()
         self.lam = 0.0
         self.z = np.zeros(n)
@@ -227,19 +227,14 @@ class NumpyController:
         self.Fp0 = self.Fb0 = self.Ftau = np.zeros(n)
         self.alpha = math.exp(-self.lf * self.dt)
         self.beta = 1.0 - math.exp(-self.lf * self.dt)
+        # first-order-hold weights of the continuous signals' filters
+        self.b_now = 1.0 - (1.0 - self.alpha) / (self.lf * self.dt)
+        self.b_prev = (1.0 - self.alpha) / (self.lf * self.dt) - self.alpha
         self.k = 0
 
     def _power(self) -> float:
-        nrm, v = 0.0, self.pv
-        for _ in range(30):
-            y = self.P @ v
-            nrm = math.sqrt(float(y @ y))
-            if not nrm > 0.0:
-                self.pv = v
-                return 0.0
-            v = y / nrm
-        self.pv = v
-        return nrm
+        """‖P‖₂ = λ_max(P) (the C uses Jacobi rotations)."""
+        return float(np.linalg.eigvalsh(self.P)[-1])
 
     def _reg(self, f, *vecs):
         flat = []
@@ -288,19 +283,25 @@ class NumpyController:
         if ad.prediction:
             Yp, p0 = self._reg(self.fYp, q, qd)
             Yb, b0 = self._reg(self.fYb, q, qd)
+            al, bn, bp = self.alpha, self.b_now, self.b_prev
             if self.k == 0:
-                self.FYp, self.Fp0, self.FYb = Yp.copy(), p0.copy(), np.zeros_like(Yb)
+                self.FYp, self.Fp0, self.FYb, self.Fb0 = Yp.copy(), p0.copy(), np.zeros_like(Yb), np.zeros_like(b0)
+            else:
+                self.FYp = al * self.FYp + bn * Yp + bp * self.pYp
+                self.FYb = al * self.FYb + bn * Yb + bp * self.pYb
+                self.Fp0 = al * self.Fp0 + bn * p0 + bp * self.pp0
+                self.Fb0 = al * self.Fb0 + bn * b0 + bp * self.pb0
+            self.pYp, self.pYb, self.pp0, self.pb0 = Yp, Yb, p0, b0
             W = self.lf * (Yp - self.FYp) + self.FYb
             y = self.Ftau - (self.lf * (p0 - self.Fp0) + self.Fb0)
             self.e = W @ self.a - y
             drive = drive + W.T @ self.e
-            al, be = self.alpha, self.beta
-            self.FYp = al * self.FYp + be * Yp
-            self.FYb = al * self.FYb + be * Yb
-            self.Fp0 = al * self.Fp0 + be * p0
-            self.Fb0 = al * self.Fb0 + be * b0
-            self.Ftau = al * self.Ftau + be * tau
-        rate = -((self.Gamma if ad.pi_type else self.P) @ drive)
+            self.Ftau = al * self.Ftau + self.beta * tau
+        if ad.prediction:   # backward Euler in the stiff −PWᵀWã term, as the C does
+            Pinv = self.Q if ad.gain != "constant" else self.Ginv
+            rate = -np.linalg.solve(Pinv + dt * (W.T @ W), drive)
+        else:
+            rate = -((self.Gamma if ad.pi_type else self.P) @ drive)
         x = self.a0 if ad.pi_type else self.a
         if self.bounds is not None:
             lo, hi = self.bounds
@@ -633,7 +634,7 @@ def bench_controller(b: RobotBuild, law: str, ad: str, s: Settings, errors: list
         "numpy": (lambda: NumpyController(b.regs, law, ad, cfg, a0), lambda c: c.a),
     }
     rec["verification"] = {"steps": s.py_steps, "tol": TOL}
-    for name, (make, est) in impls.items():
+    for name, (make, est) in list(impls.items()):
         try:
             tau, a = run_sequence(make(), samples, est)
             d = max(rel_diff(tau, tau_c), rel_diff(a, a_c))
@@ -785,6 +786,11 @@ def main(argv=None) -> int:
     robots = sorted((ROOT / "robots").glob("*.yaml"))
     if args.robots:
         robots = [r for r in robots if r.stem in args.robots]
+    else:
+        # the plain-numpy column expands the regressor's exact normal form, which is practical
+        # up to four coordinates; the 6-7 DOF URDF arms are benchmarked by bench_pinocchio.py
+        from symbolic.description import load as load_robot
+        robots = [r for r in robots if load_robot(r).n <= 4]
     laws = list(BUNDLED_LAWS)
     if args.laws:
         want = {tuple(x.split("/", 1)) if "/" in x else (x, "none") for x in args.laws}
