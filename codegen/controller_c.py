@@ -71,8 +71,8 @@ HEADER_DOC = r"""
  *     triangles are written) and positive definite (a sum of positive definite and
  *     semidefinite terms), and P = Q⁻¹ is recomputed by Cholesky factorization.
  *     CG/gradient: P = Γ (= P0) constant.
- *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to rounding), recomputed after every gain
- *     update; with it the BGF update keeps ‖P‖ ≤ k₀ exactly in the discretization too,
+ *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to 1e-13 relative), recomputed after every
+ *     BGF gain update (and on demand by _gain_norm); the BGF update keeps ‖P‖ ≤ k₀ exactly,
  *     since ‖P⁺‖ ≤ e^{λΔ}‖P‖ and p·e^{λ₀Δ(1 − p/k₀)} ≤ k₀ for p ≤ k₀ (λ₀Δ < 1).
 """
 
@@ -276,19 +276,19 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
 
 /* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
    power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
-static double power_norm(@P@_state *st)
+static double sym_norm2(const double *P)
 {
   double A[M * M];
   int sweep, p, q, i;
   double best;
-  memcpy(A, st->P, sizeof(A));
-  for (sweep = 0; sweep < 60; ++sweep) {
+  memcpy(A, P, sizeof(A));
+  for (sweep = 0; sweep < 30; ++sweep) {
     double off = 0.0, diag = 0.0;
     for (p = 0; p < MR; ++p) {
       diag += A[p * MR + p] * A[p * MR + p];
       for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
     }
-    if (!(off > 1e-30 * diag)) break;
+    if (!(off > 1e-26 * diag)) break;   /* off-diagonal below 1e-13 of the diagonal */
     for (p = 0; p < MR; ++p)
       for (q = p + 1; q < MR; ++q) {
         double apq = A[p * MR + q], theta, t, cs, sn;
@@ -324,7 +324,7 @@ const double *@P@_estimates(const @P@_state *st) { return st->a; }
 const double *@P@_s(const @P@_state *st) { return st->s; }
 const double *@P@_prediction_error(const @P@_state *st) { return st->e; }
 const double *@P@_gain(const @P@_state *st) { return st->P; }
-double @P@_gain_norm(const @P@_state *st) { return st->pnorm; }
+double @P@_gain_norm(const @P@_state *st) { return sym_norm2(st->P); }
 double @P@_forgetting(const @P@_state *st) { return st->lambda; }
 void @P@_set_measured_torque(@P@_state *st, const double *tau)
 {
@@ -348,7 +348,7 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 @INIT_GAIN@
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
-  st->pnorm = power_norm(st);
+  st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
 }
@@ -528,7 +528,6 @@ _GAIN = {
                                 + f * (st->Q[i * MR + j] - K0inv[i * MR + j] / k_now) + dt * ww;
           }
         (void)spd_inverse(MR, st->Q, L, st->P);
-        st->pnorm = power_norm(st);
       }
     }""",
 }
@@ -544,7 +543,7 @@ _INFO_UPDATE = r"""    {
           st->Q[i * MR + j] = f * st->Q[i * MR + j] + dt * ww;
         }
       (void)spd_inverse(MR, st->Q, L, st->P);
-      st->pnorm = power_norm(st);
+@NORM_UPDATE@
     }"""
 
 # prediction-error laws: the stiff term −PWᵀWã is integrated implicitly (backward Euler), i.e.
@@ -580,7 +579,9 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
     a = ADAPTATIONS[adaptation]
     P = c_name(robot, law, adaptation)
     mm = max(m, 1)
-    gain_update = _GAIN[a.gain].replace("@INFO_UPDATE@", _INFO_UPDATE)
+    gain_update = _GAIN[a.gain].replace("@INFO_UPDATE@", _INFO_UPDATE).replace(
+        "@NORM_UPDATE@", "      st->pnorm = sym_norm2(st->P);   /* BGF's forgetting factor needs ‖P‖ */"
+        if a.gain == "bgf" else "")
     init_checks = []
     if a.prediction:
         init_checks.append("  if (!(cfg->lambda_f > 0.0)) return -2;")

@@ -150,6 +150,6 @@ class ReferenceController:
                 self.Q = np.exp(-self.lam * dt) * self.Q + dt * WW
             Pn = np.linalg.inv(self.Q)
             self.P = 0.5 * (Pn + Pn.T)
-            self.pnorm = self._power()
+            self.pnorm = self._power()   # (the C computes it after BGF updates and on demand)
         self.k += 1
         return tau

@@ -105,19 +105,19 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
 
 /* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
    power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
-static double power_norm(panda_pd_estimator_efls_state *st)
+static double sym_norm2(const double *P)
 {
   double A[M * M];
   int sweep, p, q, i;
   double best;
-  memcpy(A, st->P, sizeof(A));
-  for (sweep = 0; sweep < 60; ++sweep) {
+  memcpy(A, P, sizeof(A));
+  for (sweep = 0; sweep < 30; ++sweep) {
     double off = 0.0, diag = 0.0;
     for (p = 0; p < MR; ++p) {
       diag += A[p * MR + p] * A[p * MR + p];
       for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
     }
-    if (!(off > 1e-30 * diag)) break;
+    if (!(off > 1e-26 * diag)) break;   /* off-diagonal below 1e-13 of the diagonal */
     for (p = 0; p < MR; ++p)
       for (q = p + 1; q < MR; ++q) {
         double apq = A[p * MR + q], theta, t, cs, sn;
@@ -153,7 +153,7 @@ const double *panda_pd_estimator_efls_estimates(const panda_pd_estimator_efls_st
 const double *panda_pd_estimator_efls_s(const panda_pd_estimator_efls_state *st) { return st->s; }
 const double *panda_pd_estimator_efls_prediction_error(const panda_pd_estimator_efls_state *st) { return st->e; }
 const double *panda_pd_estimator_efls_gain(const panda_pd_estimator_efls_state *st) { return st->P; }
-double panda_pd_estimator_efls_gain_norm(const panda_pd_estimator_efls_state *st) { return st->pnorm; }
+double panda_pd_estimator_efls_gain_norm(const panda_pd_estimator_efls_state *st) { return sym_norm2(st->P); }
 double panda_pd_estimator_efls_forgetting(const panda_pd_estimator_efls_state *st) { return st->lambda; }
 void panda_pd_estimator_efls_set_measured_torque(panda_pd_estimator_efls_state *st, const double *tau)
 {
@@ -178,7 +178,7 @@ int panda_pd_estimator_efls_init(panda_pd_estimator_efls_state *st, const panda_
   if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;
 
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
-  st->pnorm = power_norm(st);
+  st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
 }
@@ -301,7 +301,7 @@ int panda_pd_estimator_efls_step(panda_pd_estimator_efls_state *st, double t, co
           st->Q[i * MR + j] = f * st->Q[i * MR + j] + dt * ww;
         }
       (void)spd_inverse(MR, st->Q, L, st->P);
-      st->pnorm = power_norm(st);
+
     }
   for (i = 0; i < N; ++i) st->tau_prev[i] = tau[i];
   st->t = t;

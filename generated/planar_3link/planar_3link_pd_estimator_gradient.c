@@ -105,19 +105,19 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
 
 /* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
    power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
-static double power_norm(planar_3link_pd_estimator_gradient_state *st)
+static double sym_norm2(const double *P)
 {
   double A[M * M];
   int sweep, p, q, i;
   double best;
-  memcpy(A, st->P, sizeof(A));
-  for (sweep = 0; sweep < 60; ++sweep) {
+  memcpy(A, P, sizeof(A));
+  for (sweep = 0; sweep < 30; ++sweep) {
     double off = 0.0, diag = 0.0;
     for (p = 0; p < MR; ++p) {
       diag += A[p * MR + p] * A[p * MR + p];
       for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
     }
-    if (!(off > 1e-30 * diag)) break;
+    if (!(off > 1e-26 * diag)) break;   /* off-diagonal below 1e-13 of the diagonal */
     for (p = 0; p < MR; ++p)
       for (q = p + 1; q < MR; ++q) {
         double apq = A[p * MR + q], theta, t, cs, sn;
@@ -153,7 +153,7 @@ const double *planar_3link_pd_estimator_gradient_estimates(const planar_3link_pd
 const double *planar_3link_pd_estimator_gradient_s(const planar_3link_pd_estimator_gradient_state *st) { return st->s; }
 const double *planar_3link_pd_estimator_gradient_prediction_error(const planar_3link_pd_estimator_gradient_state *st) { return st->e; }
 const double *planar_3link_pd_estimator_gradient_gain(const planar_3link_pd_estimator_gradient_state *st) { return st->P; }
-double planar_3link_pd_estimator_gradient_gain_norm(const planar_3link_pd_estimator_gradient_state *st) { return st->pnorm; }
+double planar_3link_pd_estimator_gradient_gain_norm(const planar_3link_pd_estimator_gradient_state *st) { return sym_norm2(st->P); }
 double planar_3link_pd_estimator_gradient_forgetting(const planar_3link_pd_estimator_gradient_state *st) { return st->lambda; }
 void planar_3link_pd_estimator_gradient_set_measured_torque(planar_3link_pd_estimator_gradient_state *st, const double *tau)
 {
@@ -178,7 +178,7 @@ int planar_3link_pd_estimator_gradient_init(planar_3link_pd_estimator_gradient_s
   if (spd_inverse(MR, cfg->Gamma, L, st->Ginv) != 0) return -4;
 
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
-  st->pnorm = power_norm(st);
+  st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
 }

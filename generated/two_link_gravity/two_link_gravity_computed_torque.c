@@ -105,19 +105,19 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
 
 /* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
    power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
-static double power_norm(two_link_gravity_computed_torque_state *st)
+static double sym_norm2(const double *P)
 {
   double A[M * M];
   int sweep, p, q, i;
   double best;
-  memcpy(A, st->P, sizeof(A));
-  for (sweep = 0; sweep < 60; ++sweep) {
+  memcpy(A, P, sizeof(A));
+  for (sweep = 0; sweep < 30; ++sweep) {
     double off = 0.0, diag = 0.0;
     for (p = 0; p < MR; ++p) {
       diag += A[p * MR + p] * A[p * MR + p];
       for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
     }
-    if (!(off > 1e-30 * diag)) break;
+    if (!(off > 1e-26 * diag)) break;   /* off-diagonal below 1e-13 of the diagonal */
     for (p = 0; p < MR; ++p)
       for (q = p + 1; q < MR; ++q) {
         double apq = A[p * MR + q], theta, t, cs, sn;
@@ -153,7 +153,7 @@ const double *two_link_gravity_computed_torque_estimates(const two_link_gravity_
 const double *two_link_gravity_computed_torque_s(const two_link_gravity_computed_torque_state *st) { return st->s; }
 const double *two_link_gravity_computed_torque_prediction_error(const two_link_gravity_computed_torque_state *st) { return st->e; }
 const double *two_link_gravity_computed_torque_gain(const two_link_gravity_computed_torque_state *st) { return st->P; }
-double two_link_gravity_computed_torque_gain_norm(const two_link_gravity_computed_torque_state *st) { return st->pnorm; }
+double two_link_gravity_computed_torque_gain_norm(const two_link_gravity_computed_torque_state *st) { return sym_norm2(st->P); }
 double two_link_gravity_computed_torque_forgetting(const two_link_gravity_computed_torque_state *st) { return st->lambda; }
 void two_link_gravity_computed_torque_set_measured_torque(two_link_gravity_computed_torque_state *st, const double *tau)
 {
@@ -177,7 +177,7 @@ int two_link_gravity_computed_torque_init(two_link_gravity_computed_torque_state
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
-  st->pnorm = power_norm(st);
+  st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
 }

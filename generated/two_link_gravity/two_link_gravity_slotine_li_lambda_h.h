@@ -60,8 +60,8 @@
  *     triangles are written) and positive definite (a sum of positive definite and
  *     semidefinite terms), and P = Q⁻¹ is recomputed by Cholesky factorization.
  *     CG/gradient: P = Γ (= P0) constant.
- *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to rounding), recomputed after every gain
- *     update; with it the BGF update keeps ‖P‖ ≤ k₀ exactly in the discretization too,
+ *   - ‖P‖₂ = λ_max(P) by cyclic Jacobi rotations (to 1e-13 relative), recomputed after every
+ *     BGF gain update (and on demand by _gain_norm); the BGF update keeps ‖P‖ ≤ k₀ exactly,
  *     since ‖P⁺‖ ≤ e^{λΔ}‖P‖ and p·e^{λ₀Δ(1 − p/k₀)} ≤ k₀ for p ≤ k₀ (λ₀Δ < 1). */
 #ifndef TWO_LINK_GRAVITY_SLOTINE_LI_LAMBDA_H_H
 #define TWO_LINK_GRAVITY_SLOTINE_LI_LAMBDA_H_H

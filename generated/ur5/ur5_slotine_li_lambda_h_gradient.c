@@ -105,19 +105,19 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
 
 /* ‖P‖₂ = λ_max(P) of the symmetric P by cyclic Jacobi rotations (exact to rounding; the
    power method can underestimate it when eigenvalues cluster, which would let BGF overshoot k0) */
-static double power_norm(ur5_slotine_li_lambda_h_gradient_state *st)
+static double sym_norm2(const double *P)
 {
   double A[M * M];
   int sweep, p, q, i;
   double best;
-  memcpy(A, st->P, sizeof(A));
-  for (sweep = 0; sweep < 60; ++sweep) {
+  memcpy(A, P, sizeof(A));
+  for (sweep = 0; sweep < 30; ++sweep) {
     double off = 0.0, diag = 0.0;
     for (p = 0; p < MR; ++p) {
       diag += A[p * MR + p] * A[p * MR + p];
       for (q = p + 1; q < MR; ++q) off += A[p * MR + q] * A[p * MR + q];
     }
-    if (!(off > 1e-30 * diag)) break;
+    if (!(off > 1e-26 * diag)) break;   /* off-diagonal below 1e-13 of the diagonal */
     for (p = 0; p < MR; ++p)
       for (q = p + 1; q < MR; ++q) {
         double apq = A[p * MR + q], theta, t, cs, sn;
@@ -153,7 +153,7 @@ const double *ur5_slotine_li_lambda_h_gradient_estimates(const ur5_slotine_li_la
 const double *ur5_slotine_li_lambda_h_gradient_s(const ur5_slotine_li_lambda_h_gradient_state *st) { return st->s; }
 const double *ur5_slotine_li_lambda_h_gradient_prediction_error(const ur5_slotine_li_lambda_h_gradient_state *st) { return st->e; }
 const double *ur5_slotine_li_lambda_h_gradient_gain(const ur5_slotine_li_lambda_h_gradient_state *st) { return st->P; }
-double ur5_slotine_li_lambda_h_gradient_gain_norm(const ur5_slotine_li_lambda_h_gradient_state *st) { return st->pnorm; }
+double ur5_slotine_li_lambda_h_gradient_gain_norm(const ur5_slotine_li_lambda_h_gradient_state *st) { return sym_norm2(st->P); }
 double ur5_slotine_li_lambda_h_gradient_forgetting(const ur5_slotine_li_lambda_h_gradient_state *st) { return st->lambda; }
 void ur5_slotine_li_lambda_h_gradient_set_measured_torque(ur5_slotine_li_lambda_h_gradient_state *st, const double *tau)
 {
@@ -177,7 +177,7 @@ int ur5_slotine_li_lambda_h_gradient_init(ur5_slotine_li_lambda_h_gradient_state
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
 
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
-  st->pnorm = power_norm(st);
+  st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
 }
