@@ -55,41 +55,10 @@ static int cholesky(int n, double *A)
   return 0;
 }
 
-/* inverse of an SPD matrix by Cholesky: Ainv = A⁻¹ (both n×n; L is scratch) */
-static int spd_inverse(int n, const double *A, double *L, double *Ainv)
-{
-  int i, j, k;
-  memcpy(L, A, sizeof(double) * (size_t)(n * n));
-  if (cholesky(n, L) != 0) return -1;
-  for (j = 0; j < n; ++j) {          /* solve L Lᵀ x = e_j, column j of the inverse */
-    double x[M];
-    for (i = 0; i < n; ++i) {
-      double v = (i == j) ? 1.0 : 0.0;
-      for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
-      x[i] = v / L[i * n + i];
-    }
-    for (i = n - 1; i >= 0; --i) {
-      double v = x[i];
-      for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
-      x[i] = v / L[i * n + i];
-    }
-    for (i = 0; i < n; ++i) Ainv[i * n + j] = x[i];
-  }
-  for (i = 0; i < n; ++i)            /* exact symmetry */
-    for (j = i + 1; j < n; ++j) {
-      double v = 0.5 * (Ainv[i * n + j] + Ainv[j * n + i]);
-      Ainv[i * n + j] = v;
-      Ainv[j * n + i] = v;
-    }
-  return 0;
-}
-
-/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
-static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+/* solve L Lᵀ x = b with the Cholesky factor L (lower, row-major) */
+static void chol_solve(int n, const double *L, const double *b, double *x)
 {
   int i, k;
-  memcpy(L, A, sizeof(double) * (size_t)(n * n));
-  if (cholesky(n, L) != 0) return -1;
   for (i = 0; i < n; ++i) {
     double v = b[i];
     for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
@@ -100,6 +69,35 @@ static int spd_solve(int n, const double *A, double *L, const double *b, double 
     for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
     x[i] = v / L[i * n + i];
   }
+}
+
+/* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
+static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
+{
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  chol_solve(n, L, b, x);
+  return 0;
+}
+
+/* inverse of an SPD matrix by Cholesky: Ainv = A⁻¹ (both n×n; L is scratch), exactly symmetric */
+static int spd_inverse(int n, const double *A, double *L, double *Ainv)
+{
+  int i, j;
+  memcpy(L, A, sizeof(double) * (size_t)(n * n));
+  if (cholesky(n, L) != 0) return -1;
+  for (j = 0; j < n; ++j) {
+    double e[M], x[M];
+    for (i = 0; i < n; ++i) e[i] = (i == j) ? 1.0 : 0.0;
+    chol_solve(n, L, e, x);
+    for (i = 0; i < n; ++i) Ainv[i * n + j] = x[i];
+  }
+  for (i = 0; i < n; ++i)
+    for (j = i + 1; j < n; ++j) {
+      double v = 0.5 * (Ainv[i * n + j] + Ainv[j * n + i]);
+      Ainv[i * n + j] = v;
+      Ainv[j * n + i] = v;
+    }
   return 0;
 }
 
