@@ -99,6 +99,3 @@ def write_sources(model: Model, laws, out_dir: Path) -> list[Path]:
         raise
     return sorted(out_dir.iterdir())
 
-
-def controller_prefix(model: Model, law: str, adaptation: str) -> str:
-    return c_name(model.robot.name, law, adaptation)

@@ -60,12 +60,6 @@ class Run:
         m = (t >= t_min) & ((t <= t_max) if t_max else True)
         return float(np.abs(e[m]).max()) if m.any() else float("inf")
 
-    def signed_peak(self, j, t_min=0.0, t_max=None):
-        e, t = self.err()[:, j], self.t()
-        m = (t >= t_min) & ((t <= t_max) if t_max else True)
-        k = np.argmax(np.abs(e[m]))
-        return float(e[m][k])
-
     def window(self, j, seconds):
         e, t = self.err()[:, j], self.t()
         return float(np.abs(e[t >= t[-1] - seconds]).max())
@@ -165,7 +159,7 @@ class Study:
     extra: Callable | None = None      # extra computed table (e.g. §4.3)
 
 
-def pe_condition_numbers(duration_sin=3.0) -> dict:
+def pe_condition_numbers() -> dict:
     """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory."""
     from runtime import scenario
     from runtime.simulate import trajectory_of
@@ -467,10 +461,6 @@ STUDIES: list[Study] = [
                     "The BGF/CF composite laws use Y (not Y_m, §7.2.2's proof device) so that only the gain update "
                     "differs from CG; K_d, Λ as in Fig. 3-6; λ_f = 30 rad/s."]),
 ]
-
-
-def _fmt(x, unit):
-    return f"{x:+.3g} {unit}".strip() if isinstance(x, float) else str(x)
 
 
 def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, figures=True) -> dict:

@@ -9,9 +9,9 @@ diagonal) or a full matrix (list of rows).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -119,7 +119,6 @@ class Scenario:
     doc: Document
     law: str
     adaptation: str
-    raw_gains: dict = field(default_factory=dict)
 
 
 def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False):

@@ -302,7 +302,7 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
 
     rng = np.random.default_rng(seed)
     out: list[CheckResult] = []
-    n, q, qd, qdr, qddr, qdd, lam, pi = m.n, m.q, m.qd, m.qdr, m.qddr, m.qdd, m.lam, m.pi
+    n, q, qd, qdr, qddr, qdd, pi = m.n, m.q, m.qd, m.qdr, m.qddr, m.qdd, m.pi
     t0 = time.perf_counter()
     by_body, _, _ = _pi_by_body(m.robot, m.params, pi)
     T, G = lag.energies(m.robot, m.kin, qd, by_body)

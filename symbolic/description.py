@@ -391,7 +391,7 @@ def _inertia_matrix(c: _Collector, path: str, raw, planar: bool, names) -> Optio
     return m
 
 
-def _vec3(c, path, raw, names, planar_ok=True):
+def _vec3(c, path, raw, names):
     if len(raw) == 2:
         raw = list(raw) + [0]
     if len(raw) != 3:

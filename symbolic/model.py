@@ -190,10 +190,6 @@ class Model:
                                              [self.numeric(o) for o in outs], in_names, out_names)
         return self._fcache[name]
 
-    def symbolic_function(self, name: str, ins, in_names, outs, out_names) -> ca.Function:
-        """Function with the kinematic constants as an extra input ``kappa`` (for the exact checker)."""
-        return ca.Function(name, list(ins) + [self.kappa], list(outs), list(in_names) + ["kappa"], out_names)
-
     def loop_residuals(self):
         """Per loop constraint: (name, world position of point a minus point b), which must vanish."""
         return self.loops

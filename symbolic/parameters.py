@@ -66,11 +66,3 @@ def standard_parameters(robot: Robot) -> list[StandardParameter]:
                                          float(expr.subs(nominal)), bool(expr.free_symbols)))
     return out
 
-
-def nominal_physical(robot: Robot, params: list[StandardParameter]) -> dict:
-    """Nominal values of every physical symbol that appears in the standard parameters."""
-    vals = {sp.Symbol(k): p.nominal for k, p in robot.parameters.items()}
-    for p in params:
-        if p.unknown and p.expr == sp.Symbol(p.name):
-            vals[p.expr] = p.nominal
-    return vals

@@ -39,18 +39,6 @@ class NotExact(Exception):
     """The expression leaves the exactly decidable fragment."""
 
 
-@dataclass
-class Variables:
-    """How the inputs of a Function map to ring variables.
-
-    ``angles``: (input index, element) pairs that are angles (get cᵢ, sᵢ);
-    everything else is a plain polynomial variable named ``{input}_{element}``.
-    """
-    names: list[str]                     # ring variable names in order
-    angle_of: dict                       # (inp, el) -> (s_index, c_index)
-    plain_of: dict                       # (inp, el) -> index
-
-
 class TrigRing:
     """A polynomial ring with the circle relations for a set of angle inputs."""
 
@@ -132,7 +120,6 @@ def normal_forms(fn: ca.Function, tr: TrigRing) -> list[list]:
     """Replay ``fn`` over ``tr``; return, per output, the list of its nonzeros' normal forms."""
     work: dict[int, _Val] = {}
     outs = [[tr.R(0)] * fn.nnz_out(i) for i in range(fn.n_out())]
-    zero = tr.R(0)
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         ins = fn.instruction_input(k)
