@@ -73,8 +73,12 @@
 // ----------------------------------------------------------------------------- shared part
 
 extern "C" {
-// the roboadapt side: a C adapter around the generated <robot>_slotine_li (which = 0: the
-// control law, adaptation none) and <robot>_slotine_li_gradient (which = 1: law + update)
+// the roboadapt side, a C adapter around the generated controllers.  Implementations
+// 0 .. ra_count()-1 with names ra_name(i): 0 = <robot>_slotine_li_step (the control law,
+// adaptation none), 1 = <robot>_slotine_li_gradient_step (law + update); the others are parts
+// of them timed alone (kernels), whose outputs are not torques.
+int ra_count(void);
+const char *ra_name(int which);
 int ra_n(void);
 int ra_m(void);
 int ra_setup(double dt, const double *Kd, const double *Lambda, double gamma, const double *a0);
@@ -307,22 +311,31 @@ double now_ns() {
   return 1e9 * static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec);
 }
 
-const char *const IMPL[] = {"ra_law", "ra_adaptive", "pin_rnea", "pin_sl_crba", "pin_sl_rnea_cs", "pin_regressor"};
-const int NIMPL = 6;
+const char *const PIN_IMPL[] = {"pin_rnea", "pin_sl_crba", "pin_sl_rnea_cs", "pin_regressor"};
+const int NPIN = 4;
+
+int n_impl() { return ra_count() + NPIN; }
+
+const char *impl_name(int impl) { return impl < ra_count() ? ra_name(impl) : PIN_IMPL[impl - ra_count()]; }
+
+// verify prints the torques of these: the two controllers and every Pinocchio implementation
+bool gives_torque(int impl) { return impl <= 1 || impl >= ra_count(); }
 
 void run_pass(Pin &pin, int impl, const double *in, long K, double *out) {
-  switch (impl) {
-    case 0: ra_pass(0, in, K, out); break;
-    case 1: ra_pass(1, in, K, out); break;
-    case 2: pin.pass_rnea(in, K, out); break;
-    case 3: pin.pass_sl_crba(in, K, out); break;
-    case 4: pin.pass_sl_rnea(in, K, out); break;
+  if (impl < ra_count()) {
+    ra_pass(impl, in, K, out);
+    return;
+  }
+  switch (impl - ra_count()) {
+    case 0: pin.pass_rnea(in, K, out); break;
+    case 1: pin.pass_sl_crba(in, K, out); break;
+    case 2: pin.pass_sl_rnea(in, K, out); break;
     default: pin.pass_regressor(in, K, out); break;
   }
 }
 
 void reset(int impl) {
-  if (impl == 0 || impl == 1) ra_reset(impl);
+  if (impl < ra_count()) ra_reset(impl);
 }
 
 double median(std::vector<double> v) {
@@ -420,14 +433,15 @@ int main(int argc, char **argv) {
                   pin.model.joints[static_cast<size_t>(i)].shortname().c_str(), pin.fv[i - 1]);
 
     if (std::strcmp(argv[2], "verify") == 0) {
-      for (int impl = 0; impl < NIMPL; ++impl) {
+      for (int impl = 0; impl < n_impl(); ++impl) {
+        if (!gives_torque(impl)) continue;
         for (long k = 0; k < K; ++k) {
           // every sample from the initial state: the adaptive step's torque then uses â(0) too
           reset(impl);
           run_pass(pin, impl, in.data() + 5 * n * k, 1, out.data() + n * k);
         }
         for (long k = 0; k < K; ++k) {
-          std::printf("tau %s %ld", IMPL[impl], k);
+          std::printf("tau %s %ld", impl_name(impl), k);
           for (long i = 0; i < n; ++i) std::printf(" %.17g", out[static_cast<size_t>(n * k + i)]);
           std::printf("\n");
         }
@@ -447,8 +461,8 @@ int main(int argc, char **argv) {
     // passes over the whole buffer until both min_passes and min_ms are reached
     double checksum = 0.0;
     for (int r = 0; r < spec.rounds; ++r) {
-      for (int t = 0; t < NIMPL; ++t) {
-        const int impl = (t + r) % NIMPL;
+      for (int t = 0; t < n_impl(); ++t) {
+        const int impl = (t + r) % n_impl();
         std::vector<double> per_call;
         double spent = 0.0;
         reset(impl);
@@ -462,7 +476,7 @@ int main(int argc, char **argv) {
           spent += t1 - t0;
         }
         checksum += out[static_cast<size_t>(n * K - 1)];
-        std::printf("round %d %s median %.3f min %.3f passes %zu\n", r, IMPL[impl], median(per_call),
+        std::printf("round %d %s median %.3f min %.3f passes %zu\n", r, impl_name(impl), median(per_call),
                     *std::min_element(per_call.begin(), per_call.end()), per_call.size());
         std::fflush(stdout);
       }

@@ -137,7 +137,7 @@ class Quote:
     ours: Callable[[dict], float]
     unit: str = "deg"
     note: str = ""
-    kind: str = "value"     # "value" (compare with verdict()) or "greater" (the thesis says ours > thesis)
+    kind: str = "value"     # "value" (verdict()), "greater" / "less" (the thesis states a bound)
 
 
 @dataclass
@@ -294,7 +294,7 @@ STUDIES: list[Study] = [
           {"s3_4_7_coulomb_sin": "Fig. 3-19", "s3_4_7_coulomb_polyrest": "Fig. 3-20",
            "s3_4_7_actuator_sin": "Fig. 3-21", "s3_4_7_actuator_polyrest": "Fig. 3-22"},
           quotes=[Quote("Coulomb 0.3 N·m, sinusoid: errors converge to within (deg)", 1.0,
-                        _q("s3_4_7_coulomb_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))))],
+                        _q("s3_4_7_coulomb_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))), kind="less")],
           claims=[
               Claim("Coulomb friction, sinusoid: errors within 1° in the last second",
                     lambda R: max(R["s3_4_7_coulomb_sin"].window(j, 1.0) for j in (0, 1)) < 1.0),
@@ -337,7 +337,7 @@ STUDIES: list[Study] = [
               Quote("§5.5 adaptive max error, joint 1 (magnitude)", 0.9, _q("s5_5_adaptive_load", lambda r: r.peak(0))),
               Quote("§5.5 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_5_adaptive_load", lambda r: r.peak(1))),
               Quote("§5.5 second run, max |error| (within 1°)", 1.0,
-                    _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1)))),
+                    _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))), kind="less"),
           ],
           claims=[
               Claim("§5.3: adaptive max errors smaller than PD's on both joints",
@@ -415,9 +415,11 @@ STUDIES: list[Study] = [
            "s7_3_cg_0_2_actuator_commanded": "Fig. 7-8 (commanded τ)", "s7_3_cg_0_2_actuator_delivered": "Fig. 7-8 (delivered τ)",
            "s7_3_bgf_0_2_actuator_commanded": "Fig. 7-9 (commanded τ)", "s7_3_bgf_0_2_actuator_delivered": "Fig. 7-9 (delivered τ)"},
           quotes=[Quote("CG, P = 0.2 I, actuator dynamics, commanded τ: errors after the initial adaptation within (deg)", 1.0,
-                        _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1)))),
+                        _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
+                        kind="less"),
                   Quote("CG, P = 0.2 I, actuator dynamics, delivered τ: errors after the initial adaptation within (deg)", 1.0,
-                        _q("s7_3_cg_0_2_actuator_delivered", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))))],
+                        _q("s7_3_cg_0_2_actuator_delivered", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
+                        kind="less")],
           claims=[
               Claim("CG (P0 = 0.03 I): tracking and parameter errors converge better than TEB at the same gain",
                     lambda R: R["s7_3_cg_0_03"].a_err() < R["s3_4_4_adaptive"].a_err()
@@ -488,9 +490,12 @@ def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, 
             lines += ["| quantity | thesis | ours | verdict |", "|---|---|---|---|"]
             for qt in st.quotes:
                 ours = float(qt.ours(runs))
-                v = verdict(ours, qt.thesis) if qt.kind == "value" else (
-                    "matches" if ours > qt.thesis else "differs")
-                lines.append(f"| {qt.quantity} | {'> ' if qt.kind == 'greater' else ''}{qt.thesis:g} {qt.unit} | "
+                if qt.kind == "value":
+                    v = verdict(ours, qt.thesis)
+                else:
+                    v = "matches" if (ours > qt.thesis if qt.kind == "greater" else ours < qt.thesis) else "differs"
+                bound = {"greater": "> ", "less": "< "}.get(qt.kind, "")
+                lines.append(f"| {qt.quantity} | {bound}{qt.thesis:g} {qt.unit} | "
                              f"{ours:+.3f} {qt.unit} | {v}"
                              f"{' — ' + qt.note if qt.note else ''} |")
                 rec["quotes"].append({"quantity": qt.quantity, "thesis": qt.thesis, "ours": ours, "verdict": v})
