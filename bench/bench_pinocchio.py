@@ -16,7 +16,8 @@ inputs and from C/C++ in both cases:
 * ``pin Y·π``   — computeJointTorqueRegressor(q, q̇, q̈_r)·π − K_d s + friction, which is NOT
   the Slotine–Li law (that regressor is Y(q, q̇, q̈), i.e. q̇_r = q̇); timed for reference only;
 
-and the seconds of the compile pipeline: ``symbolic.description.load`` +
+the parts of the generated step timed alone (the ``tau_hat`` and ``Yts`` kernels and the
+update's M×M product Γ·v), and the seconds of the compile pipeline: ``symbolic.description.load`` +
 ``symbolic.model.build_model``, ``codegen.generate.write_sources`` (slotine-li / none and
 slotine-li / gradient) and ``make -j2``, each in a fresh Python process.
 
@@ -62,8 +63,8 @@ IMPLS = ("ra_law", "ra_adaptive", "ra_k_tau_hat", "ra_k_Yts", "ra_gamma_v",
          "pin_rnea", "pin_sl_crba", "pin_sl_rnea_cs", "pin_regressor")
 CACHE = Path(os.environ.get("ROBOADAPT_CACHE", Path(tempfile.gettempdir()) / "roboadapt-build")) / "bench-pinocchio"
 
-QUICK = dict(rounds=5, inputs=1000, min_ms=20.0, min_passes=3, verify=200, pipeline_repeats=1)
-FULL = dict(rounds=11, inputs=2000, min_ms=100.0, min_passes=10, verify=1000, pipeline_repeats=3)
+QUICK = {"rounds": 5, "inputs": 1000, "min_ms": 20.0, "min_passes": 3, "verify": 200, "pipeline_repeats": 1}
+FULL = {"rounds": 11, "inputs": 2000, "min_ms": 100.0, "min_passes": 10, "verify": 1000, "pipeline_repeats": 3}
 
 
 def random_inputs(n: int, k: int, seed: int) -> np.ndarray:
@@ -96,7 +97,8 @@ def worker(spec: dict) -> dict:
     out = Path(spec["out"])
     write_sources(model, list(LAWS), out)
     t4 = time.perf_counter()
-    proc = subprocess.run(["make", "-j2"], cwd=out, capture_output=True, text=True)
+    env = {k: v for k, v in os.environ.items() if k != "CFLAGS"}  # the Makefile's own flags (CFLAGS ?=)
+    proc = subprocess.run(["make", "-j2"], cwd=out, check=False, capture_output=True, text=True, env=env)
     t5 = time.perf_counter()
     if proc.returncode != 0:
         raise RuntimeError(f"make failed in {out}:\n{proc.stdout}\n{proc.stderr}")
@@ -143,7 +145,7 @@ def run_pipeline(yaml_path: Path, out: Path, seed: int, samples: int, verify: in
             "post": post}
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--_worker", json.dumps(spec)],
-                          capture_output=True, text=True, cwd=ROOT)
+                          check=False, capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"pipeline for {yaml_path} failed:\n{proc.stderr[-4000:]}")
@@ -174,8 +176,8 @@ def variants(robots, tmp: Path) -> list[dict]:
         payloads = []
         for p in doc.get("payloads", []) or []:
             payloads.append(payload_line(p))
-        out.append(dict(robot=name, variant="payload", yaml=path, urdf=imp.urdf_path, lock=urdf_block.get("lock", {}),
-                        payloads=payloads, label="payload unknown"))
+        common = {"robot": name, "urdf": imp.urdf_path, "lock": urdf_block.get("lock", {})}
+        out.append({**common, "variant": "payload", "yaml": path, "payloads": payloads, "label": "payload unknown"})
         bodies = [b["name"] for b in imp.description["bodies"]]
         link_of = {b: ln for ln, b in imp.link_body.items()}
         links = [link_of.get(b, b) for b in bodies]   # the URDF link names (panda_link1 ...)
@@ -186,8 +188,8 @@ def variants(robots, tmp: Path) -> list[dict]:
         d.mkdir(parents=True, exist_ok=True)
         all_path = d / f"{name}_all.yaml"
         all_path.write_text(yaml.safe_dump(all_doc, sort_keys=False))
-        out.append(dict(robot=name, variant="all", yaml=all_path, urdf=imp.urdf_path, lock=urdf_block.get("lock", {}),
-                        payloads=[], label="all links unknown", unknown_bodies=links))
+        out.append({**common, "variant": "all", "yaml": all_path, "payloads": [], "label": "all links unknown",
+                    "unknown_bodies": links})
     return out
 
 
@@ -286,16 +288,16 @@ def cc() -> str:
 
 def tool_version(exe: str) -> str:
     try:
-        return subprocess.run([exe, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+        return subprocess.run([exe, "--version"], check=False, capture_output=True, text=True).stdout.splitlines()[0]
     except (OSError, IndexError):
         return "?"
 
 
 def default_target(exe: str) -> str:
     try:
-        out = subprocess.run([exe, "-Q", "--help=target"], capture_output=True, text=True).stdout
-        m = re.search(r"^\s*-march=\s+(\S+)", out, re.M)
-        t = re.search(r"^\s*-mtune=\s+(\S+)", out, re.M)
+        out = subprocess.run([exe, "-Q", "--help=target"], check=False, capture_output=True, text=True).stdout
+        m = re.search(r"^\s*-march=\s+(\S+)", out, re.MULTILINE)
+        t = re.search(r"^\s*-mtune=\s+(\S+)", out, re.MULTILINE)
         return f"-march={m.group(1) if m else '?'} -mtune={t.group(1) if t else '?'}"
     except OSError:
         return "?"
@@ -327,7 +329,7 @@ def build_harness_objects(env: dict, mode: str, use_cache: bool, log) -> tuple[l
     try:
         def one(part):
             cmd = [compiler, *part_flags[part], "-c", str(HARNESS_SRC), "-o", str(tmp / f"part{part}.o")]
-            p = subprocess.run(cmd, capture_output=True, text=True)
+            p = subprocess.run(cmd, check=False, capture_output=True, text=True)
             if p.returncode != 0:
                 raise RuntimeError(f"harness part {part} failed:\n{' '.join(cmd)}\n{p.stderr[-6000:]}")
         with cf.ThreadPoolExecutor(2) as ex:
@@ -476,7 +478,7 @@ def link_harness(v: dict, gen: Path, objs: list[Path], env: dict, work: Path) ->
 
 
 def run(cmd, cwd=None) -> str:
-    p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    p = subprocess.run(cmd, check=False, cwd=cwd, capture_output=True, text=True)
     if p.returncode != 0:
         raise RuntimeError(f"command failed: {' '.join(map(str, cmd))}\n{p.stdout[-3000:]}\n{p.stderr[-6000:]}")
     return p.stdout
@@ -490,7 +492,9 @@ def write_spec(v: dict, d: Path, X: np.ndarray, k: int, s: dict) -> Path:
     n = info["n"]
     inputs = d / f"inputs_{k}.bin"
     X[:k].tofile(inputs)
-    fmt = lambda arr: " ".join(repr(float(x)) for x in np.ravel(arr))  # noqa: E731
+    def fmt(arr) -> str:
+        return " ".join(repr(float(x)) for x in np.ravel(arr))
+
     lines = [f"urdf {v['urdf']}"]
     lines += [f"lock {j} {float(val)!r}" for j, val in v["lock"].items()]
     lines += v["payloads"]
@@ -582,19 +586,19 @@ def table(records: list[dict]) -> str:
     rows = []
     for r in records:
         info, t, ver, pipe = r["info"], r.get("timing"), r["verification"], r["pipeline"]["median"]
-        ns = (lambda k: t[k]["ns"] if t else None)  # noqa: E731
-        ratio = (lambda a, b: None if not t else t[a]["ns"] / t[b]["ns"])  # noqa: E731
+        ns = {k: v["ns"] for k, v in t.items()} if t else {}
+        ratio = lambda a, b, ns=ns: ns[a] / ns[b] if ns else None
         pin_sl = None if not t else min(t["pin_sl_crba"]["ns"], t["pin_sl_rnea_cs"]["ns"])
         rows.append([
             r["robot"], f"{r['label']} ({info['unknown_standard']} → {info['m']})", str(info["n"]),
-            fmt(ns("ra_law")), fmt(ns("ra_adaptive")), fmt(ns("pin_rnea")), fmt(ns("pin_sl_crba")),
-            fmt(ns("pin_sl_rnea_cs")), fmt(ns("pin_regressor")),
+            *(fmt(ns.get(k)) for k in ("ra_law", "ra_adaptive", "pin_rnea", "pin_sl_crba", "pin_sl_rnea_cs",
+                                       "pin_regressor")),
             fmt(ratio("ra_law", "pin_rnea"), 2), fmt(ratio("ra_adaptive", "pin_rnea"), 2),
             "n/a" if not t else f"{t['ra_law']['ns'] / pin_sl:.2f}",
             f"{max(ver['checks']['law_vs_pin_sl_crba'], ver['checks']['adaptive_vs_pin_sl_crba']):.1e}"
             + ("" if ver["ok"] else " FAIL"),
-            f"{pipe['pipeline']:.1f} ({pipe['load'] + pipe['build_model']:.1f} / {pipe['write_sources']:.1f} / "
-            f"{pipe['make']:.1f})"])
+            (f"{pipe['pipeline']:.1f} ({pipe['load'] + pipe['build_model']:.1f} / {pipe['write_sources']:.1f} / "
+             f"{pipe['make']:.1f})")])
     return render(head, rows)
 
 
@@ -618,40 +622,55 @@ def breakdown(records: list[dict]) -> str:
 
 def render(head, rows) -> str:
     widths = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h) for i, h in enumerate(head)]
-    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+
+    def line(cells):
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"
     return "\n".join([line(head), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [line(r) for r in rows])
 
 
 def acceptance(records: list[dict]) -> tuple[str, list[dict]]:
+    """The targets of issue 5: law/rnea <= 0.5 and (adaptive step, all links unknown)/rnea <= 1 on
+    the 7-DOF arm; derivation + generation + make < 20 s for every robot.  A miss says by how
+    much and what the time is spent on (the parts timed alone)."""
     lines, items = [], []
 
-    def item(what, value, target, op, unit=""):
+    def item(what, value, target, op, unit="", why=""):
         ok = None if value is None else (value <= target if op == "<=" else value < target)
         if value is None:
-            verdict = "n/a"
+            verdict = "n/a (not timed)"
         elif ok:
             verdict = "met"
         else:
-            verdict = f"MISSED by {value / target:.2f}x (over by {value - target:.2f}{unit})"
-        items.append({"what": what, "value": value, "target": f"{op} {target}{unit}", "met": ok})
+            verdict = f"MISSED: {value / target:.2f}x the target ({value - target:+.2f}{unit})"
+        items.append({"what": what, "value": value, "target": f"{op} {target}{unit}", "met": ok, "why": why or None})
         lines.append(f"  {what}: {'n/a' if value is None else f'{value:.2f}{unit}'}  (target {op} {target}{unit})"
                      f"  {verdict}")
+        if why and ok is False:
+            lines.append(f"      {why}")
 
     for r in records:
-        if r["info"]["n"] != 7:
-            continue
-        t = r.get("timing")
-        lbl = f"{r['robot']} {r['label']}"
-        item(f"{lbl}: generated Slotine–Li law / Pinocchio rnea", t and t["ra_law"]["ns"] / t["pin_rnea"]["ns"],
-             0.5, "<=")
-        if r["variant"] == "all":
-            item(f"{lbl}: full adaptive step ({r['info']['unknown_standard']} unknown standard parameters) / rnea",
-                 t and t["ra_adaptive"]["ns"] / t["pin_rnea"]["ns"], 1.0, "<=")
-        item(f"{lbl}: derivation + generation + make -j2", r["pipeline"]["median"]["pipeline"], 20.0, "<", " s")
-    for r in records:
-        if r["info"]["n"] != 7:
-            item(f"{r['robot']} {r['label']} (not a target, {r['info']['n']} DOF): pipeline",
-                 r["pipeline"]["median"]["pipeline"], 20.0, "<", " s")
+        t, info = r.get("timing"), r["info"]
+        lbl = f"{r['robot']} ({info['n']} DOF) {r['label']}"
+        ns = {k: v["ns"] for k, v in t.items()} if t else None
+        if info["n"] == 7:
+            why = ns and (f"tau_hat kernel {ns['ra_k_tau_hat']:.0f} ns ({info['instructions']['tau_hat']} "
+                          f"CasADi instructions) = {ns['ra_k_tau_hat'] / ns['ra_law']:.0%} of the law; "
+                          f"the rest (q̇_r, q̈_r, K_d s) {ns['ra_law'] - ns['ra_k_tau_hat']:.0f} ns")
+            item(f"{lbl}: generated Slotine–Li law / Pinocchio rnea", ns and ns["ra_law"] / ns["pin_rnea"],
+                 0.5, "<=", why=why)
+            if r["variant"] == "all":
+                why = ns and (f"law {ns['ra_law']:.0f} + Yts kernel {ns['ra_k_Yts']:.0f} "
+                              f"({info['instructions']['Yts']} instructions) + dense Γ·v {ns['ra_gamma_v']:.0f} "
+                              f"({info['m']}×{info['m']}) + rest "
+                              f"{ns['ra_adaptive'] - ns['ra_law'] - ns['ra_k_Yts'] - ns['ra_gamma_v']:.0f} ns; "
+                              f"without the Γ·v product the ratio would be "
+                              f"{(ns['ra_adaptive'] - ns['ra_gamma_v']) / ns['pin_rnea']:.2f}")
+                item(f"{lbl}: full adaptive step ({info['unknown_standard']} unknown standard parameters) / rnea",
+                     ns and ns["ra_adaptive"] / ns["pin_rnea"], 1.0, "<=", why=why)
+        pipe = r["pipeline"]["median"]
+        item(f"{lbl}: derivation + generation + make -j2", pipe["pipeline"], 20.0, "<", " s",
+             why=f"load + build_model {pipe['load'] + pipe['build_model']:.1f} s, write_sources "
+                 f"{pipe['write_sources']:.1f} s, make {pipe['make']:.1f} s")
     return "\n".join(lines), items
 
 
@@ -703,7 +722,10 @@ def main(argv=None) -> int:
         return 0
 
     s = QUICK if args.quick else FULL
-    log = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
     t_start = time.perf_counter()
     machine = machine_info()
     env = pinocchio_env()
@@ -758,7 +780,9 @@ def main(argv=None) -> int:
     print(f"  roboadapt C: {tool_version(comp)}: {CFLAGS}")
     print(f"  harness C++: {tool_version(cxx())}: {CXXFLAGS} (Pinocchio algorithms instantiated "
           f"{'in the harness' if args.pinocchio_build == 'header' else 'from the wheel where available'})")
-    print(f"  target: no -march on either side (compiler default {default_target(comp)})")
+    print(f"  target: no -march on either side (compiler default {default_target(comp)}); "
+          f"{machine['cpu']}, {machine['cpus']} CPUs, load average {machine['loadavg_start'][0]:.2f} at the start, "
+          f"{os.getloadavg()[0]:.2f} at the end")
     print()
     print(table(records))
     print()
@@ -772,7 +796,7 @@ def main(argv=None) -> int:
     print("where the generated step's time goes (each part timed alone, same harness and inputs):")
     print(breakdown(records))
     print()
-    print("acceptance (7 DOF):")
+    print("acceptance (issue 5):")
     print(acc_text)
     if problems:
         print("\nPROBLEMS:\n" + "\n".join("  " + p for p in problems))

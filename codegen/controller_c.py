@@ -132,6 +132,7 @@ typedef struct {
   double P[@MM@ * @MM@];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[@MM@ * @MM@];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[@N@];                          /* ∫q̃ (integral law) */
   double s[@N@], e[@N@];                  /* diagnostics */
   double fYp[@N@ * @MM@], fYb[@N@ * @MM@];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -314,6 +315,17 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
+static void gamma_times(const @P@_state *st, const double *x, double *y)
+{
+  int i;
+  if (st->gamma_diag) {
+    for (i = 0; i < MR; ++i) y[i] = st->cfg.Gamma[i * MR + i] * x[i];
+  } else {
+    matvec(MR, MR, st->cfg.Gamma, x, y);
+  }
+}
+
 int @P@_n(void) { return N; }
 int @P@_m(void) { return MR; }
 unsigned long @P@_state_size(void) { return (unsigned long)sizeof(@P@_state); }
@@ -344,8 +356,11 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
+  st->gamma_diag = 1;
+  for (i = 0; i < MR * MR; ++i)
+    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
 @INIT_GAIN@
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
@@ -596,7 +611,7 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
     update = ""
     if a.tracking or a.prediction:
         adot = _ADOT_IMPLICIT.replace("@PINV@", "st->Q" if a.gain != "constant" else "st->Ginv") if a.prediction \
-            else "  matvec(MR, MR, @PMAT@, drive, adot);".replace("@PMAT@", "c->Gamma" if a.pi_type else "st->P")
+            else "  gamma_times(st, drive, adot);   /* Γ·drive: O(m) when Γ is diagonal */"
         update = _UPDATE.replace("@ADOT@", adot).replace("@ATARGET@", "st->a0" if a.pi_type else "st->a")
     control = _CONTROL[law].replace("@PI_ESTIMATE@", _PI_ESTIMATE if a.pi_type else "")
     if law == "slotine-li-lambda-h":

@@ -121,9 +121,54 @@ def body_steps(robot: Robot, q: ca.SX, table: ConstantTable) -> dict:
     return steps
 
 
+KINDS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
+
+
+def transformed_parameters(par: dict, R, p) -> dict:
+    """Standard parameters of a body expressed in another frame (child origin at p, axes R there):
+    m' = m, (mc)' = R(mc) + m p, I_o' = R I_o Rᵀ + m(pᵀp E − ppᵀ) + 2(pᵀh)E − p hᵀ − h pᵀ, h = R(mc)."""
+    z = ca.SX(0)
+    g = lambda k: par.get(k, z)  # noqa: E731
+    m = g("m")
+    h = ca.mtimes(R, ca.vertcat(g("mx"), g("my"), g("mz")))
+    Io = ca.vertcat(ca.horzcat(g("Ixx"), g("Ixy"), g("Ixz")), ca.horzcat(g("Ixy"), g("Iyy"), g("Iyz")),
+                    ca.horzcat(g("Ixz"), g("Iyz"), g("Izz")))
+    E = ca.SX.eye(3)
+    I2 = (ca.mtimes(ca.mtimes(R, Io), R.T) + m * (ca.dot(p, p) * E - ca.mtimes(p, p.T))
+          + 2 * ca.dot(p, h) * E - ca.mtimes(p, h.T) - ca.mtimes(h, p.T))
+    mc = h + m * p
+    return {"m": m, "mx": mc[0], "my": mc[1], "mz": mc[2], "Ixx": I2[0, 0], "Ixy": I2[0, 1], "Ixz": I2[0, 2],
+            "Iyy": I2[1, 1], "Iyz": I2[1, 2], "Izz": I2[2, 2]}
+
+
+def merged_parameters(robot: Robot, steps: dict, pi_by_body: dict) -> dict:
+    """Move the inertia of every body rigidly fixed to a moving parent onto that parent.
+
+    A body without motion steps (a payload, a fixed link) moves with its parent, so its
+    spatial inertia can be added to the parent's, expressed in the parent frame — exactly,
+    since the body-level factorization B is linear in the inertia and frame-covariant.  This
+    removes a body from the recursion (its frames stay, for children that move)."""
+    eff = {name: dict(par) for name, par in pi_by_body.items()}
+    for body in reversed(robot.bodies):
+        st = steps[body.name]
+        if body.parent == "base" or any(x.S is not None for x in st):
+            continue
+        R, p = ca.SX.eye(3), ca.SX.zeros(3, 1)
+        for x in st:                       # compose the fixed steps: frame = parent · (R, p)
+            p = p + ca.mtimes(R, x.p)
+            R = ca.mtimes(R, x.R)
+        moved = transformed_parameters(eff[body.name], R, p)
+        parent = eff[body.parent]
+        for k in KINDS:
+            parent[k] = parent.get(k, ca.SX(0)) + moved[k]
+        eff[body.name] = {}
+    return eff
+
+
 def slotine_li_torque(robot: Robot, steps: dict, qd, qdr, qddr, pi_by_body: dict, gravity: ca.SX) -> ca.SX:
     """H q̈_r + C q̇_r + g (Christoffel C of eq. 2-4) by one recursive pass; see the module docstring."""
     n = robot.n
+    pi_by_body = merged_parameters(robot, steps, pi_by_body)
     zero6 = ca.SX.zeros(6, 1)
     V, VR, AR = {"base": zero6}, {"base": zero6}, {"base": ca.vertcat(ca.SX.zeros(3, 1), -gravity)}
     frames = {}   # body -> list of (step, v, vr, ar) after the step
@@ -144,6 +189,9 @@ def slotine_li_torque(robot: Robot, steps: dict, qd, qdr, qddr, pi_by_body: dict
     F = {}
     for body in robot.bodies:
         par = pi_by_body[body.name]
+        if not par:        # merged into its parent
+            F[body.name] = zero6
+            continue
         v, u = V[body.name], VR[body.name]
         Bu = 0.5 * (crf(v, inertia_times(par, u)) - inertia_times(par, crm(v, u)) + crf(u, inertia_times(par, v)))
         F[body.name] = inertia_times(par, AR[body.name]) + Bu

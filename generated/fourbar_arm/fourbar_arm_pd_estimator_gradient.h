@@ -100,6 +100,7 @@ typedef struct {
   double P[4 * 4];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[4 * 4];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[2];                          /* ∫q̃ (integral law) */
   double s[2], e[2];                  /* diagnostics */
   double fYp[2 * 4], fYb[2 * 4];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -112,7 +113,7 @@ typedef struct {
   double Ginv[4 * 4];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[2 * 4];                   /* last filtered regressor */
   long iw[1];
-  double w[45];                       /* kernel work array */
+  double w[34];                       /* kernel work array */
 } fourbar_arm_pd_estimator_gradient_state;
 
 int fourbar_arm_pd_estimator_gradient_init(fourbar_arm_pd_estimator_gradient_state *st, const fourbar_arm_pd_estimator_gradient_config *cfg, const double *a0);

@@ -19,7 +19,7 @@ typedef struct {
   double q[2], qd[2];
   double tau_a[2];         /* torque delivered by the actuators */
   long iw[1];
-  double w[45];
+  double w[34];
 } fourbar_arm_plant_state;
 
 void fourbar_arm_plant_init(fourbar_arm_plant_state *st, const fourbar_arm_plant_config *cfg, const double *q0, const double *qd0);

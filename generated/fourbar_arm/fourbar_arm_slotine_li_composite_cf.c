@@ -143,6 +143,17 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
+static void gamma_times(const fourbar_arm_slotine_li_composite_cf_state *st, const double *x, double *y)
+{
+  int i;
+  if (st->gamma_diag) {
+    for (i = 0; i < MR; ++i) y[i] = st->cfg.Gamma[i * MR + i] * x[i];
+  } else {
+    matvec(MR, MR, st->cfg.Gamma, x, y);
+  }
+}
+
 int fourbar_arm_slotine_li_composite_cf_n(void) { return N; }
 int fourbar_arm_slotine_li_composite_cf_m(void) { return MR; }
 unsigned long fourbar_arm_slotine_li_composite_cf_state_size(void) { return (unsigned long)sizeof(fourbar_arm_slotine_li_composite_cf_state); }
@@ -174,10 +185,13 @@ int fourbar_arm_slotine_li_composite_cf_init(fourbar_arm_slotine_li_composite_cf
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
+  st->gamma_diag = 1;
+  for (i = 0; i < MR * MR; ++i)
+    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
   if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;
   if (spd_inverse(MR, cfg->K0, L, st->K0inv) != 0) return -5;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;

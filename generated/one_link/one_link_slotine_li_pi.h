@@ -100,6 +100,7 @@ typedef struct {
   double P[1 * 1];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[1 * 1];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[1];                          /* ∫q̃ (integral law) */
   double s[1], e[1];                  /* diagnostics */
   double fYp[1 * 1], fYb[1 * 1];  /* filter states F[Y_p], F[Y_b] (column-major) */

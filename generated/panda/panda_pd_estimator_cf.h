@@ -100,6 +100,7 @@ typedef struct {
   double P[10 * 10];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[10 * 10];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[7];                          /* ∫q̃ (integral law) */
   double s[7], e[7];                  /* diagnostics */
   double fYp[7 * 10], fYb[7 * 10];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -112,7 +113,7 @@ typedef struct {
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[7 * 10];                   /* last filtered regressor */
   long iw[1];
-  double w[366];                       /* kernel work array */
+  double w[394];                       /* kernel work array */
 } panda_pd_estimator_cf_state;
 
 int panda_pd_estimator_cf_init(panda_pd_estimator_cf_state *st, const panda_pd_estimator_cf_config *cfg, const double *a0);

@@ -143,6 +143,17 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
+static void gamma_times(const panda_pd_estimator_efls_state *st, const double *x, double *y)
+{
+  int i;
+  if (st->gamma_diag) {
+    for (i = 0; i < MR; ++i) y[i] = st->cfg.Gamma[i * MR + i] * x[i];
+  } else {
+    matvec(MR, MR, st->cfg.Gamma, x, y);
+  }
+}
+
 int panda_pd_estimator_efls_n(void) { return N; }
 int panda_pd_estimator_efls_m(void) { return MR; }
 unsigned long panda_pd_estimator_efls_state_size(void) { return (unsigned long)sizeof(panda_pd_estimator_efls_state); }
@@ -173,9 +184,12 @@ int panda_pd_estimator_efls_init(panda_pd_estimator_efls_state *st, const panda_
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
+  st->gamma_diag = 1;
+  for (i = 0; i < MR * MR; ++i)
+    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
   if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;

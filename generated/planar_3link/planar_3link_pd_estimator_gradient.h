@@ -100,6 +100,7 @@ typedef struct {
   double P[10 * 10];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[10 * 10];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[3];                          /* ∫q̃ (integral law) */
   double s[3], e[3];                  /* diagnostics */
   double fYp[3 * 10], fYb[3 * 10];  /* filter states F[Y_p], F[Y_b] (column-major) */

@@ -143,6 +143,17 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
+static void gamma_times(const spatial_elbow_computed_torque_state *st, const double *x, double *y)
+{
+  int i;
+  if (st->gamma_diag) {
+    for (i = 0; i < MR; ++i) y[i] = st->cfg.Gamma[i * MR + i] * x[i];
+  } else {
+    matvec(MR, MR, st->cfg.Gamma, x, y);
+  }
+}
+
 int spatial_elbow_computed_torque_n(void) { return N; }
 int spatial_elbow_computed_torque_m(void) { return MR; }
 unsigned long spatial_elbow_computed_torque_state_size(void) { return (unsigned long)sizeof(spatial_elbow_computed_torque_state); }
@@ -173,8 +184,11 @@ int spatial_elbow_computed_torque_init(spatial_elbow_computed_torque_state *st, 
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
+  st->gamma_diag = 1;
+  for (i = 0; i < MR * MR; ++i)
+    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;

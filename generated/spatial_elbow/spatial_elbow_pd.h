@@ -100,6 +100,7 @@ typedef struct {
   double P[15 * 15];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[15 * 15];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[3];                          /* ∫q̃ (integral law) */
   double s[3], e[3];                  /* diagnostics */
   double fYp[3 * 15], fYb[3 * 15];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -112,7 +113,7 @@ typedef struct {
   double Ginv[15 * 15];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[3 * 15];                   /* last filtered regressor */
   long iw[1];
-  double w[119];                       /* kernel work array */
+  double w[95];                       /* kernel work array */
 } spatial_elbow_pd_state;
 
 int spatial_elbow_pd_init(spatial_elbow_pd_state *st, const spatial_elbow_pd_config *cfg, const double *a0);

@@ -19,7 +19,7 @@ typedef struct {
   double q[3], qd[3];
   double tau_a[3];         /* torque delivered by the actuators */
   long iw[1];
-  double w[119];
+  double w[95];
 } spatial_elbow_plant_state;
 
 void spatial_elbow_plant_init(spatial_elbow_plant_state *st, const spatial_elbow_plant_config *cfg, const double *q0, const double *qd0);

@@ -100,6 +100,7 @@ typedef struct {
   double P[10 * 10];                  /* gain matrix (column-major = row-major, symmetric) */
   double Q[10 * 10];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
+  int gamma_diag;                         /* Γ is diagonal */
   double z[6];                          /* ∫q̃ (integral law) */
   double s[6], e[6];                  /* diagnostics */
   double fYp[6 * 10], fYb[6 * 10];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -112,7 +113,7 @@ typedef struct {
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[6 * 10];                   /* last filtered regressor */
   long iw[1];
-  double w[261];                       /* kernel work array */
+  double w[299];                       /* kernel work array */
 } ur5_pd_state;
 
 int ur5_pd_init(ur5_pd_state *st, const ur5_pd_config *cfg, const double *a0);

@@ -143,6 +143,17 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
+static void gamma_times(const ur5_slotine_li_pi_state *st, const double *x, double *y)
+{
+  int i;
+  if (st->gamma_diag) {
+    for (i = 0; i < MR; ++i) y[i] = st->cfg.Gamma[i * MR + i] * x[i];
+  } else {
+    matvec(MR, MR, st->cfg.Gamma, x, y);
+  }
+}
+
 int ur5_slotine_li_pi_n(void) { return N; }
 int ur5_slotine_li_pi_m(void) { return MR; }
 unsigned long ur5_slotine_li_pi_state_size(void) { return (unsigned long)sizeof(ur5_slotine_li_pi_state); }
@@ -173,8 +184,11 @@ int ur5_slotine_li_pi_init(ur5_slotine_li_pi_state *st, const ur5_slotine_li_pi_
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
+  st->gamma_diag = 1;
+  for (i = 0; i < MR * MR; ++i)
+    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
@@ -232,7 +246,7 @@ int ur5_slotine_li_pi_step(ur5_slotine_li_pi_state *st, double t, const double *
   }
 
   /* â ← â + Δ·(−P drive), with the bounds of §5.4 */
-  matvec(MR, MR, c->Gamma, drive, adot);
+  gamma_times(st, drive, adot);   /* Γ·drive: O(m) when Γ is diagonal */
   for (j = 0; j < MR; ++j) {
     double r = -adot[j];
     double *aj = st->a0 + j;
