@@ -133,6 +133,7 @@ typedef struct {
   double Q[@MM@ * @MM@];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   int gamma_diag;                         /* Γ is diagonal */
+  int diag_Kp, diag_Kd, diag_Lambda, diag_Lambda2;   /* these gains are diagonal */
   double z[@N@];                          /* ∫q̃ (integral law) */
   double s[@N@], e[@N@];                  /* diagnostics */
   double fYp[@N@ * @MM@], fYb[@N@ * @MM@];  /* filter states F[Y_p], F[Y_b] (column-major) */
@@ -315,6 +316,25 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = A x for an n×n gain; diagonal gains (detected at init) cost O(n) */
+static void gain_mv(int diag, const double *A, const double *x, double *y)
+{
+  int i;
+  if (diag) {
+    for (i = 0; i < N; ++i) y[i] = A[i * N + i] * x[i];
+  } else {
+    matvec(N, N, A, x, y);
+  }
+}
+
+static int is_diagonal(int n, const double *A)
+{
+  int i;
+  for (i = 0; i < n * n; ++i)
+    if (i % (n + 1) != 0 && A[i] != 0.0) return 0;
+  return 1;
+}
+
 /* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
 static void gamma_times(const @P@_state *st, const double *x, double *y)
 {
@@ -356,11 +376,13 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
-  st->gamma_diag = 1;
-  for (i = 0; i < MR * MR; ++i)
-    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
+  st->gamma_diag = is_diagonal(MR, cfg->Gamma);
+  st->diag_Kp = is_diagonal(N, cfg->Kp);
+  st->diag_Kd = is_diagonal(N, cfg->Kd);
+  st->diag_Lambda = is_diagonal(N, cfg->Lambda);
+  st->diag_Lambda2 = is_diagonal(N, cfg->Lambda2);
 @INIT_GAIN@
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
@@ -383,8 +405,8 @@ int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
     qtd[i] = qd[i] - qd_d[i];
   }
   /* reference velocity and acceleration (eq. 3-1, 3-2; 3-36) */
-  matvec(N, N, c->Lambda, qt, tmp);
-  matvec(N, N, c->Lambda, qtd, tmp2);
+  gain_mv(st->diag_Lambda, c->Lambda, qt, tmp);
+  gain_mv(st->diag_Lambda, c->Lambda, qtd, tmp2);
   for (i = 0; i < N; ++i) {
     qdr[i] = qd_d[i] - tmp[i];
     qddr[i] = qdd_d[i] - tmp2[i];
@@ -410,13 +432,13 @@ int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
 """
 
 _CONTROL = {
-    "pd": r"""  matvec(N, N, c->Kp, qt, tmp);
-  matvec(N, N, c->Kd, qtd, tmp2);
+    "pd": r"""  gain_mv(st->diag_Kp, c->Kp, qt, tmp);
+  gain_mv(st->diag_Kd, c->Kd, qtd, tmp2);
   for (i = 0; i < N; ++i) tau[i] = -tmp[i] - tmp2[i];""",
     "computed-torque": r"""  {
     double v[N];
-    matvec(N, N, c->Kp, qt, tmp);
-    matvec(N, N, c->Kd, qtd, tmp2);
+    gain_mv(st->diag_Kp, c->Kp, qt, tmp);
+    gain_mv(st->diag_Kd, c->Kd, qtd, tmp2);
     for (i = 0; i < N; ++i) v[i] = qdd_d[i] - tmp2[i] - tmp[i];
     arg[0] = q; arg[1] = qd; arg[2] = qd; arg[3] = v; arg[4] = st->a;
     res[0] = tau;
@@ -426,7 +448,7 @@ _CONTROL = {
   arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = st->a;
   res[0] = tau;
   kernel(@ROBOT@_tau_hat, arg, res, st);
-  matvec(N, N, c->Kd, st->s, tmp);
+  gain_mv(st->diag_Kd, c->Kd, st->s, tmp);
   for (i = 0; i < N; ++i) tau[i] -= tmp[i];""",
     "slotine-li-lambda-h": r"""@PI_ESTIMATE@
   arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &c->lambda_h; arg[5] = st->a;
@@ -436,8 +458,8 @@ _CONTROL = {
 _CONTROL["slotine-li-integral"] = _CONTROL["slotine-li"]
 
 _INTEGRAL = r"""  /* integral feedback in q̇_r (eq. 3-36): z = ∫q̃ by forward Euler */
-  matvec(N, N, c->Lambda2, st->z, tmp);
-  matvec(N, N, c->Lambda2, qt, tmp2);
+  gain_mv(st->diag_Lambda2, c->Lambda2, st->z, tmp);
+  gain_mv(st->diag_Lambda2, c->Lambda2, qt, tmp2);
   for (i = 0; i < N; ++i) {
     qdr[i] -= tmp[i];
     qddr[i] -= tmp2[i];

@@ -101,6 +101,7 @@ typedef struct {
   double Q[1 * 1];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   int gamma_diag;                         /* Γ is diagonal */
+  int diag_Kp, diag_Kd, diag_Lambda, diag_Lambda2;   /* these gains are diagonal */
   double z[1];                          /* ∫q̃ (integral law) */
   double s[1], e[1];                  /* diagnostics */
   double fYp[1 * 1], fYb[1 * 1];  /* filter states F[Y_p], F[Y_b] (column-major) */

@@ -101,6 +101,7 @@ typedef struct {
   double Q[10 * 10];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   int gamma_diag;                         /* Γ is diagonal */
+  int diag_Kp, diag_Kd, diag_Lambda, diag_Lambda2;   /* these gains are diagonal */
   double z[7];                          /* ∫q̃ (integral law) */
   double s[7], e[7];                  /* diagnostics */
   double fYp[7 * 10], fYb[7 * 10];  /* filter states F[Y_p], F[Y_b] (column-major) */

@@ -101,6 +101,7 @@ typedef struct {
   double Q[15 * 15];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   int gamma_diag;                         /* Γ is diagonal */
+  int diag_Kp, diag_Kd, diag_Lambda, diag_Lambda2;   /* these gains are diagonal */
   double z[3];                          /* ∫q̃ (integral law) */
   double s[3], e[3];                  /* diagnostics */
   double fYp[3 * 15], fYb[3 * 15];  /* filter states F[Y_p], F[Y_b] (column-major) */

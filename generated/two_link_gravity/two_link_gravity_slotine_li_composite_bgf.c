@@ -143,6 +143,25 @@ static double sym_norm2(const double *P)
 
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
+/* y = A x for an n×n gain; diagonal gains (detected at init) cost O(n) */
+static void gain_mv(int diag, const double *A, const double *x, double *y)
+{
+  int i;
+  if (diag) {
+    for (i = 0; i < N; ++i) y[i] = A[i * N + i] * x[i];
+  } else {
+    matvec(N, N, A, x, y);
+  }
+}
+
+static int is_diagonal(int n, const double *A)
+{
+  int i;
+  for (i = 0; i < n * n; ++i)
+    if (i % (n + 1) != 0 && A[i] != 0.0) return 0;
+  return 1;
+}
+
 /* y = Γ x for the constant adaptation gain; Γ diagonal (detected at init) costs O(m) */
 static void gamma_times(const two_link_gravity_slotine_li_composite_bgf_state *st, const double *x, double *y)
 {
@@ -185,12 +204,14 @@ int two_link_gravity_slotine_li_composite_bgf_init(two_link_gravity_slotine_li_c
     st->a0[i] = st->a[i];
   }
   memcpy(st->P, cfg->Gamma, sizeof(st->P));
-  st->gamma_diag = 1;
-  for (i = 0; i < MR * MR; ++i)
-    if (i % (MR + 1) != 0 && cfg->Gamma[i] != 0.0) st->gamma_diag = 0;
+  st->gamma_diag = is_diagonal(MR, cfg->Gamma);
+  st->diag_Kp = is_diagonal(N, cfg->Kp);
+  st->diag_Kd = is_diagonal(N, cfg->Kd);
+  st->diag_Lambda = is_diagonal(N, cfg->Lambda);
+  st->diag_Lambda2 = is_diagonal(N, cfg->Lambda2);
   if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times;
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
   st->pnorm = sym_norm2(st->P);
   st->k = 0;
   return 0;
@@ -213,8 +234,8 @@ int two_link_gravity_slotine_li_composite_bgf_step(two_link_gravity_slotine_li_c
     qtd[i] = qd[i] - qd_d[i];
   }
   /* reference velocity and acceleration (eq. 3-1, 3-2; 3-36) */
-  matvec(N, N, c->Lambda, qt, tmp);
-  matvec(N, N, c->Lambda, qtd, tmp2);
+  gain_mv(st->diag_Lambda, c->Lambda, qt, tmp);
+  gain_mv(st->diag_Lambda, c->Lambda, qtd, tmp2);
   for (i = 0; i < N; ++i) {
     qdr[i] = qd_d[i] - tmp[i];
     qddr[i] = qdd_d[i] - tmp2[i];
@@ -227,7 +248,7 @@ int two_link_gravity_slotine_li_composite_bgf_step(two_link_gravity_slotine_li_c
   arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = st->a;
   res[0] = tau;
   kernel(two_link_gravity_tau_hat, arg, res, st);
-  matvec(N, N, c->Kd, st->s, tmp);
+  gain_mv(st->diag_Kd, c->Kd, st->s, tmp);
   for (i = 0; i < N; ++i) tau[i] -= tmp[i];
   for (i = 0; i < N; ++i) tau[i] -= c->stiction[i] * sgn(st->s[i]);
 

@@ -101,6 +101,7 @@ typedef struct {
   double Q[4 * 4];                  /* information matrix P⁻¹ (LS types) */
   double pnorm, lambda;                   /* ‖P‖₂ and the current forgetting factor */
   int gamma_diag;                         /* Γ is diagonal */
+  int diag_Kp, diag_Kd, diag_Lambda, diag_Lambda2;   /* these gains are diagonal */
   double z[2];                          /* ∫q̃ (integral law) */
   double s[2], e[2];                  /* diagnostics */
   double fYp[2 * 4], fYb[2 * 4];  /* filter states F[Y_p], F[Y_b] (column-major) */
