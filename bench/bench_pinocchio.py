@@ -17,7 +17,7 @@ inputs and from C/C++ in both cases:
   the Slotine–Li law (that regressor is Y(q, q̇, q̈), i.e. q̇_r = q̇); timed for reference only;
 
 the parts of the generated step timed alone (the ``tau_hat`` and ``Yts`` kernels and the
-update's M×M product Γ·v), and the seconds of the compile pipeline: ``symbolic.description.load`` +
+update's product Γ·v, O(M) for a diagonal Γ as in the controller), and the seconds of the compile pipeline: ``symbolic.description.load`` +
 ``symbolic.model.build_model``, ``codegen.generate.write_sources`` (slotine-li / none and
 slotine-li / gradient) and ``make -j2``, each in a fresh Python process.
 
@@ -345,8 +345,9 @@ def build_harness_objects(env: dict, mode: str, use_cache: bool, log) -> tuple[l
 
 RA_ADAPTER = r"""/* ra_adapter.c: the ra_* interface of bench/pinocchio_harness.cpp around the generated
    controllers @LAW@ (which = 0) and @ADAPT@ (which = 1), and, for the breakdown, their
-   parts alone: the @ROBOT@_tau_hat kernel (2), the @ROBOT@_Yts kernel (3) and the M x M
-   product Γ·v of the gradient update (4, the controller's matvec loop).  The kernels are fed
+   parts alone: the @ROBOT@_tau_hat kernel (2), the @ROBOT@_Yts kernel (3) and the product
+   Γ·v of the gradient update (4, as the controller's gamma_times does it: O(M) for the
+   diagonal Γ used here, detected as the controller detects it).  The kernels are fed
    the input samples as they are (q, q̇, q̇_d for q̇_r, q̈_d for q̈_r, q̇ for s): their cost does not
    depend on the values.  Written by bench_pinocchio.py; compiled with roboadapt's CFLAGS. */
 #include <string.h>
@@ -419,6 +420,23 @@ static void matvec(int r, int c, const double *A, const double *x, double *y)
   }
 }
 
+/* y = Γ x as the controller's gamma_times: O(M) when Γ is diagonal, else the dense loop */
+static int gamma_diag = -1;
+static void gamma_times(const double *x, double *y)
+{
+  int i;
+  if (gamma_diag < 0) {
+    gamma_diag = 1;
+    for (i = 0; i < M * M; ++i)
+      if (i % (M + 1) != 0 && cfg1.Gamma[i] != 0.0) gamma_diag = 0;
+  }
+  if (gamma_diag) {
+    for (i = 0; i < M; ++i) y[i] = cfg1.Gamma[i * M + i] * x[i];
+  } else {
+    matvec(M, M, cfg1.Gamma, x, y);
+  }
+}
+
 void ra_pass(int which, const double *in, long K, double *tau_out)
 {
   long k;
@@ -447,7 +465,7 @@ void ra_pass(int which, const double *in, long K, double *tau_out)
       break;
     default:
       scratch[0] = x[0];
-      matvec(M, M, cfg1.Gamma, scratch, scratch2);
+      gamma_times(scratch, scratch2);
       tau[0] = scratch2[M - 1];
       break;
     }
@@ -603,9 +621,9 @@ def table(records: list[dict]) -> str:
 
 
 def breakdown(records: list[dict]) -> str:
-    """Where the generated step's time goes: its kernels and the update's M×M product, timed alone."""
+    """Where the generated step's time goes: its kernels and the update's Γ·v product, timed alone."""
     head = ["robot", "unknown (std → base)", "tau_hat kernel ns", "rest of law ns", "Yts kernel ns",
-            "Γ·v ns (M×M)", "rest of update ns", "instr tau_hat", "instr Yts"]
+            "Γ·v ns", "rest of update ns", "instr tau_hat", "instr Yts"]
     rows = []
     for r in records:
         t, info = r.get("timing"), r["info"]
@@ -660,8 +678,8 @@ def acceptance(records: list[dict]) -> tuple[str, list[dict]]:
                  0.5, "<=", why=why)
             if r["variant"] == "all":
                 why = ns and (f"law {ns['ra_law']:.0f} + Yts kernel {ns['ra_k_Yts']:.0f} "
-                              f"({info['instructions']['Yts']} instructions) + dense Γ·v {ns['ra_gamma_v']:.0f} "
-                              f"({info['m']}×{info['m']}) + rest "
+                              f"({info['instructions']['Yts']} instructions) + Γ·v {ns['ra_gamma_v']:.0f} "
+                              f"(diagonal Γ, {info['m']} parameters) + rest "
                               f"{ns['ra_adaptive'] - ns['ra_law'] - ns['ra_k_Yts'] - ns['ra_gamma_v']:.0f} ns; "
                               f"without the Γ·v product the ratio would be "
                               f"{(ns['ra_adaptive'] - ns['ra_gamma_v']) / ns['pin_rnea']:.2f}")
