@@ -18,7 +18,10 @@ HEADER_DOC = r"""
  *   @P@_init(&st, &cfg, a0)   copy the gains, set â = a0 (a0 = NULL: zeros), P = P0, filters
  *                             reset.  Returns 0, or a negative code if the configuration is
  *                             invalid (dt <= 0: -1; lambda_f <= 0 with a prediction-error
- *                             adaptation: -2; k0 <= 0 for BGF: -3).
+ *                             adaptation: -2; k0 <= 0 for BGF: -3; P0 or Γ₁ not positive
+ *                             definite: -4; K0 not positive definite: -5; k_tau <= 0 with
+ *                             k_end != 1 for CF: -6; for BGF ‖P0‖ > k0 (the thesis requires
+ *                             ‖P(0)‖ ≤ k₀, §6.3): -7, or lambda0·dt >= 1: -8).
  *   @P@_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
  *                             one sample: returns the torque tau (n) for the measured q, qd
  *                             and the desired trajectory, then advances the adaptation by
@@ -384,7 +387,7 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
 @INIT_GAIN@
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
   st->pnorm = sym_norm2(st->P);
-  st->k = 0;
+@INIT_POST@  st->k = 0;
   return 0;
 }
 
@@ -622,6 +625,10 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
         init_checks.append("  if (!(cfg->lambda_f > 0.0)) return -2;")
     if a.gain == "bgf":
         init_checks.append("  if (!(cfg->k0 > 0.0)) return -3;")
+    init_post = ""
+    if a.gain == "bgf":
+        init_post = ("  if (st->pnorm > cfg->k0 * (1.0 + 1e-12)) return -7;   /* ‖P(0)‖ ≤ k₀ (§6.3) */\n"
+                     "  if (!(cfg->lambda0 * cfg->dt < 1.0)) return -8;\n")
     init_gain = ""
     if a.gain in ("sls", "efls", "bgf", "cf"):
         init_gain = "  if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;\n"
@@ -652,6 +659,7 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
                           + gain_update) if a.prediction and gain_update else "",
         "@UPDATE@": update,
         "@INIT_CHECKS@": "\n".join(init_checks),
+        "@INIT_POST@": init_post,
         "@INIT_GAIN@": init_gain,
     }
     common = {"@P@": P, "@PU@": P.upper(), "@ROBOT@": robot, "@N@": str(n), "@M@": str(m),

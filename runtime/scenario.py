@@ -18,7 +18,8 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from codegen.laws import ADAPTATIONS, CONTROL_LAWS, LawError, check_combination
 from symbolic import expressions as ex
-from symbolic.description import DescriptionError, Robot, _path, load as load_robot, load_yaml
+from symbolic.description import (DescriptionError, Robot, _Collector, _check_inertia, _path, load as load_robot,
+                                  load_yaml)
 
 Gain = Union[float, list[float], list[list[float]]]
 
@@ -152,6 +153,12 @@ def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False
     return M
 
 
+def _m_hint(value) -> int:
+    """The size of a gain given as a list or matrix (1 for a scalar: its norm is the scalar)."""
+    a = np.asarray(value, dtype=float)
+    return 1 if a.ndim == 0 else a.shape[0]
+
+
 def load(path: str | Path) -> Scenario:
     """Load and validate a scenario file (and its robot description)."""
     path = Path(path)
@@ -234,6 +241,51 @@ def load(path: str | Path) -> Scenario:
             problems.append(("trajectory.waypoints_deg", f"expected at least two waypoints of {n} values"))
         if not doc.trajectory.move_time > 0 or doc.trajectory.rest_time < 0 or doc.trajectory.repeat < 1:
             problems.append(("trajectory", "move_time must be positive, rest_time non-negative, repeat >= 1"))
+    if ad is not None and ad.gain == "bgf" and g.k0 is not None and g.k0 > 0:
+        P0 = matrix(g.Gamma, _m_hint(g.Gamma), "gains.Gamma", [], pd=False) if g.Gamma is not None else None
+        if P0 is not None and np.linalg.norm(P0, 2) > g.k0 * (1 + 1e-12):
+            problems.append(("gains.Gamma", f"BGF needs ‖P0‖ <= k0 (thesis §6.3); ‖P0‖ = "
+                                            f"{np.linalg.norm(P0, 2):.6g} > k0 = {g.k0:.6g}"))
+        if g.lambda0 is not None and not g.lambda0 / doc.rates.controller_hz < 1:
+            problems.append(("gains.lambda0", "BGF's discrete update needs lambda0 · dt < 1"))
+    for k in ("coulomb", "viscous"):
+        v = getattr(doc.plant, k)
+        if v is not None:
+            a = np.asarray(v, dtype=float)
+            if a.ndim > 1 or (a.ndim == 1 and a.size != n):
+                problems.append((f"plant.{k}", f"expected a scalar or {n} values"))
+            elif not np.all(np.isfinite(a)) or np.any(a < 0):
+                problems.append((f"plant.{k}", "friction coefficients must be finite and non-negative"))
+    sat = doc.plant.saturation
+    if isinstance(sat, list):
+        if len(sat) != n:
+            problems.append(("plant.saturation", f"expected {n} torque limits (or true/false)"))
+        elif not all(math.isfinite(x) and x > 0 for x in sat):
+            problems.append(("plant.saturation", "torque limits must be positive and finite"))
+    bits = doc.sensors.encoder_bits_per_pi
+    if bits is not None and not (math.isfinite(bits) and bits > 0):
+        problems.append(("sensors.encoder_bits_per_pi", "must be positive"))
+    for k, v in doc.plant.parameters.items():
+        if not math.isfinite(v):
+            problems.append((f"plant.parameters.{k}", "not a finite number"))
+    pl = doc.plant.payload
+    if pl is not None:
+        if not (math.isfinite(pl.mass) and pl.mass > 0):
+            problems.append(("plant.payload.mass", "must be positive"))
+        if len(pl.xyz) != 3 or len(pl.com) not in ((2, 3) if robot.planar else (3,)):
+            problems.append(("plant.payload", "xyz needs 3 values and com 3 (2 for a planar robot)"))
+        I = np.asarray(pl.inertia, dtype=float)
+        if I.ndim == 0:
+            if not robot.planar:
+                problems.append(("plant.payload.inertia", "a spatial robot needs the 3x3 inertia tensor"))
+            elif not I > 0:
+                problems.append(("plant.payload.inertia", "must be positive"))
+        elif I.shape != (3, 3):
+            problems.append(("plant.payload.inertia", "expected a scalar (planar) or a 3x3 matrix"))
+        else:
+            col = _Collector()
+            _check_inertia(col, "plant.payload.inertia", I, False)
+            problems.extend(col.problems)
     if doc.plant.actuator_bandwidth < 0:
         problems.append(("plant.actuator_bandwidth", "must be non-negative"))
     if doc.plant.delay_samples < 0:

@@ -84,9 +84,44 @@ def plant_parameters(model: Model, scn: Scenario) -> np.ndarray:
         for i, p in enumerate(model.params):
             if p.owner == pl.body and p.kind in add:
                 pi[i] += add[p.kind]
+    problems += physical_problems(model, pi)
     if problems:
         raise DescriptionError(problems)
     return pi
+
+
+def physical_problems(model: Model, pi: np.ndarray) -> list[tuple[str, str]]:
+    """The true plant must be a physical body system: for every body whose standard parameters
+    the scenario changed, m > 0 and the inertia about the centre of mass positive definite (and,
+    in space, the triangle inequality); friction coefficients non-negative."""
+    from symbolic.description import _Collector, _check_inertia
+    problems, by_owner = [], {}
+    for i, p in enumerate(model.params):
+        if p.kind in ("fv", "fc"):
+            if pi[i] < 0:
+                problems.append((f"plant.parameters.{p.name}", "friction coefficients must be non-negative"))
+            continue
+        by_owner.setdefault(p.owner, {})[p.kind] = i
+    for body, idx in by_owner.items():
+        if all(pi[i] == model.pi_nominal[i] for i in idx.values()):
+            continue
+        v = {k: pi[i] for k, i in idx.items()}
+        where = f"plant (true parameters of body {body})"
+        if not v["m"] > 0:
+            problems.append((where, f"mass {v['m']:.6g} is not positive"))
+            continue
+        c = np.array([v.get("mx", 0.0), v.get("my", 0.0), v.get("mz", 0.0)]) / v["m"]
+        shift = v["m"] * (c @ c * np.eye(3) - np.outer(c, c))
+        if "Ixx" not in v:                 # planar: only Izz about the origin enters
+            if not v["Izz"] - shift[2, 2] > 0:
+                problems.append((where, "inertia about the centre of mass is not positive"))
+            continue
+        Io = np.array([[v["Ixx"], v["Ixy"], v["Ixz"]], [v["Ixy"], v["Iyy"], v["Iyz"]],
+                       [v["Ixz"], v["Iyz"], v["Izz"]]])
+        col = _Collector()
+        _check_inertia(col, where + ": inertia about the centre of mass", Io - shift, False)
+        problems += col.problems
+    return problems
 
 
 def controller_config(scn: Scenario, model: Model) -> tuple[dict, np.ndarray]:

@@ -109,6 +109,23 @@ def test_c_matches_python_evaluation_for_every_law(robot, models):
                 assert abs(c.gain_norm - r.pnorm) <= 1e-10 * max(1, r.pnorm)
 
 
+@pytest.mark.parametrize("adaptation", ["composite-bgf", "estimator-bgf"])
+def test_bgf_init_rejects_a_gain_above_its_bound(adaptation, models):
+    """BGF's bound ‖P‖ ≤ k₀ needs ‖P(0)‖ ≤ k₀ (thesis §6.3) and λ₀Δ < 1: init refuses otherwise."""
+    robot = "fourbar_arm"
+    model = models[robot]
+    law = "slotine-li" if adaptation.startswith("composite") else "pd"
+    lib = load_lib(build_shared(ROOT / "generated" / robot, robot))
+    cfg = _random_config(model.n, model.m, np.random.default_rng(3))
+    cfg["Gamma"] = 0.4 * np.eye(model.m)
+    cfg["k0"] = 0.4
+    Controller(lib, c_name(robot, law, adaptation), cfg, None)          # ‖P0‖ = k0 is allowed
+    with pytest.raises(ValueError, match=r"code -7"):
+        Controller(lib, c_name(robot, law, adaptation), {**cfg, "k0": 0.39}, None)
+    with pytest.raises(ValueError, match=r"code -8"):
+        Controller(lib, c_name(robot, law, adaptation), {**cfg, "lambda0": 1.0 / cfg["dt"]}, None)
+
+
 def test_plant_matches_python_forward_dynamics(models):
     model = models["spatial_elbow"]
     lib = load_lib(build_shared(ROOT / "generated" / "spatial_elbow", "spatial_elbow"))

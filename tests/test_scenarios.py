@@ -67,7 +67,26 @@ BAD = [
     (with_(("surprise",), 1), "surprise", "unknown key"),
     (with_(("gains", "Kdd"), 1), "gains.Kdd", "unknown key"),
     (with_(("initial_estimates",), [0, 0, 0]), "initial_estimates", "expected 4 values"),
+    (with_(("plant", "coulomb"), -0.3), "plant.coulomb", "non-negative"),
+    (with_(("plant", "viscous"), [0.1, -0.5]), "plant.viscous", "non-negative"),
+    (with_(("plant", "viscous"), [0.1, 0.1, 0.1]), "plant.viscous", "expected a scalar or 2 values"),
+    (with_(("plant", "saturation"), [-9, 9]), "plant.saturation", "must be positive"),
+    (with_(("plant", "saturation"), [9]), "plant.saturation", "expected 2 torque limits"),
+    (with_(("sensors", "encoder_bits_per_pi"), -12), "sensors.encoder_bits_per_pi", "must be positive"),
+    (with_(("plant", "payload"), {"body": "link2", "mass": -1, "inertia": 0.01}), "plant.payload.mass",
+     "must be positive"),
+    (with_(("plant", "payload"), {"body": "link2", "mass": 1, "inertia": -0.01}), "plant.payload.inertia",
+     "must be positive"),
+    (with_(("gains", "Gamma"), 1.0, with_(("gains", "k0"), 0.5, with_(("gains", "lambda0"), 4, with_(
+        ("gains", "lambda_f"), 30, with_(("adaptation",), "composite-bgf"))))), "gains.Gamma", "‖P0‖ <= k0"),
+    (with_(("gains", "lambda0"), 400, with_(("gains", "k0"), 0.03, with_(
+        ("gains", "lambda_f"), 30, with_(("adaptation",), "composite-bgf")))), "gains.lambda0", "lambda0 · dt < 1"),
 ]
+
+SPATIAL_BAD_PAYLOAD = {"robot": str(ROOT / "robots" / "spatial_elbow.yaml"), "law": "pd",
+                       "gains": {"Kp": 30, "Kd": 3},
+                       "plant": {"payload": {"body": "link3", "mass": 1.0,
+                                             "inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.05]]}}}
 
 
 @pytest.mark.parametrize("doc,path,reason", BAD, ids=[f"{p}:{r}" for _, p, r in BAD])
@@ -81,6 +100,27 @@ def test_bad_scenarios_rejected(doc, path, reason, tmp_path, monkeypatch):
         from symbolic.model import build_model
         controller_config(scn, build_model(scn.robot))
     assert any(pp == path and reason in r for pp, r in err.value.problems), err.value.problems
+
+
+def test_spatial_payload_inertia_checked_like_a_description(tmp_path):
+    """A 3x3 payload inertia that violates the triangle inequality is rejected, as in a robot file."""
+    with pytest.raises(DescriptionError) as err:
+        scenario.load(write(tmp_path, SPATIAL_BAD_PAYLOAD))
+    assert ("plant.payload.inertia", "violates the triangle inequality (principal moments: I1 + I2 >= I3)") \
+        in err.value.problems
+
+
+@pytest.mark.parametrize("parameters,reason", [({"m_load": -0.3}, "mass -0.3 is not positive"),
+                                               ({"Izz_load": -0.01}, "centre of mass is not positive"),
+                                               ({"fv_q1": -0.1}, "non-negative")])
+def test_true_plant_parameters_must_be_physical(parameters, reason, tmp_path):
+    """plant.parameters (standard-parameter names) that make the plant unphysical are rejected."""
+    from runtime.simulate import plant_parameters
+    from symbolic.model import build_model
+    scn = scenario.load(write(tmp_path, with_(("plant", "parameters"), parameters)))
+    with pytest.raises(DescriptionError) as err:
+        plant_parameters(build_model(scn.robot), scn)
+    assert any(p.startswith("plant") and reason in r for p, r in err.value.problems), err.value.problems
 
 
 @pytest.mark.parametrize("doc,path,reason", BAD[:4] + BAD[11:12] + BAD[15:16], ids=lambda x: str(x)[:20])

@@ -7,7 +7,10 @@
  *   two_link_gravity_pd_estimator_efls_init(&st, &cfg, a0)   copy the gains, set â = a0 (a0 = NULL: zeros), P = P0, filters
  *                             reset.  Returns 0, or a negative code if the configuration is
  *                             invalid (dt <= 0: -1; lambda_f <= 0 with a prediction-error
- *                             adaptation: -2; k0 <= 0 for BGF: -3).
+ *                             adaptation: -2; k0 <= 0 for BGF: -3; P0 or Γ₁ not positive
+ *                             definite: -4; K0 not positive definite: -5; k_tau <= 0 with
+ *                             k_end != 1 for CF: -6; for BGF ‖P0‖ > k0 (the thesis requires
+ *                             ‖P(0)‖ ≤ k₀, §6.3): -7, or lambda0·dt >= 1: -8).
  *   two_link_gravity_pd_estimator_efls_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
  *                             one sample: returns the torque tau (n) for the measured q, qd
  *                             and the desired trajectory, then advances the adaptation by

@@ -213,6 +213,8 @@ int two_link_gravity_slotine_li_composite_bgf_init(two_link_gravity_slotine_li_c
 
   (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
   st->pnorm = sym_norm2(st->P);
+  if (st->pnorm > cfg->k0 * (1.0 + 1e-12)) return -7;   /* ‖P(0)‖ ≤ k₀ (§6.3) */
+  if (!(cfg->lambda0 * cfg->dt < 1.0)) return -8;
   st->k = 0;
   return 0;
 }
