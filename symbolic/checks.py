@@ -293,9 +293,14 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
       (symmetric) symbols, so the proof does not grow with the robot's expressions.
     * τ = Y π (each torque form) — exact, structurally: ∂²τ/∂π² is structurally zero and
       τ(π = 0) is structurally zero, so τ is linear in π and Y = ∂τ/∂π reproduces it.
-    * the Newton–Euler form the C code uses equals the Lagrangian H q̈_r + C q̇_r + g + F,
-      Y₁ = Ẏ_p + Y_b, the base-parameter reduction, H > 0 — sampled (at random states and
-      random parameters; the report says so).
+    * the model's own H, C, g and Slotine–Li torque (the Newton–Euler forms that the generated
+      C and the simulated plant evaluate) equal the Lagrangian definition above, and the
+      model's own (Ḣ − 2C) + (Ḣ − 2C)ᵀ vanishes; Y₁ = Ẏ_p + Y_b, the base-parameter
+      reduction, H > 0 — sampled (at random states and random parameters, to 1e-12 relative;
+      the report says so).  The exact items are proofs about the *definition* (H = ∂²T/∂q̇²
+      of this robot's energies, C by eq. 2-4 of it); the link from the definition to the
+      evaluated forms is the sampled item, as the normal forms of a 6–7-DOF robot's full
+      dynamics are too large to build here (the Panda's H alone has ~70,000 terms).
     """
     from . import christoffel, lagrangian as lag
     from .model import _pi_by_body
@@ -310,7 +315,9 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
     g = lag.gravity_vector(G, q)
     sym = all(ca.is_equal(H[i, j], H[j, i], 1000) for i in range(n) for j in range(i + 1, n))
     out.append(CheckResult("H_symmetric", sym, "exact (structural)" if sym else "sampled",
-                           "H = ∂²T/∂q̇²: H_ij and H_ji are the same expression graph" if sym
+                           "the definition H = ∂²T/∂q̇² of this robot's kinetic energy: H_ij and H_ji are the same "
+                           "expression graph (the model's evaluated H is compared with it under "
+                           "newton_euler_equals_lagrangian)" if sym
                            else "not structurally symmetric", time.perf_counter() - t0))
 
     t0 = time.perf_counter()
@@ -321,7 +328,9 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
     Dsyms = ca.vertcat(*[ca.vertcat(*[D[k][i, j] for i in range(n) for j in range(i, n)]) for k in range(n)])
     ok, detail = _zero_polynomials("skew", [Dsyms, w], ["D", "w"], [N + N.T])
     out.append(CheckResult("Hdot_minus_2C_skew_symmetric", ok and sym, "exact (by construction)",
-                           "C = eq. 2-4 of ∂H/∂q of the symmetric H above; (Ḣ−2C) + (Ḣ−2C)ᵀ ≡ 0 for every "
+                           "C = eq. 2-4 of ∂H/∂q of the symmetric H above (the definition; the evaluated "
+                           "Newton–Euler C is compared with it under newton_euler_equals_lagrangian); "
+                           "(Ḣ−2C) + (Ḣ−2C)ᵀ ≡ 0 for every "
                            f"symmetric H with ∂H_ij/∂q_k as {Dsyms.numel()} free symbols: {detail}",
                            time.perf_counter() - t0))
     t0 = time.perf_counter()
@@ -346,20 +355,30 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
                            "every torque form (Y, Y_m, Y₁, Y_p, Y_b) is linear in π, so Y = ∂τ/∂π reproduces it "
                            "exactly (" + "; ".join(notes) + ")", time.perf_counter() - t0))
 
-    # sampled: Newton–Euler vs Lagrangian, Y1 = dYp/dt + Yb, base reduction
+    # sampled: the model's own forms (what the generated C and the plant evaluate) against the
+    # definition above, and the model's own Ḣ − 2C directly
     t0 = time.perf_counter()
     C_L = christoffel.coriolis_matrix(H, q, qd)
     lag_tau = regressors.slotine_li_torque(H, C_L, g, m.F, qdr, qddr)
-    f = ca.Function("cmp", [q, qd, qdr, qddr, pi], [m.numeric(m.rnea), m.numeric(lag_tau)])
-    worst = 0.0
+    Hdot_m = ca.jtimes(m.H, q, qd)
+    N_m = Hdot_m - 2 * m.C
+    f = ca.Function("cmp", [q, qd, qdr, qddr, pi],
+                    [m.numeric(e) for e in (m.rnea, lag_tau, m.H, H, m.C, C_L, m.g, g, N_m + N_m.T, Hdot_m)])
+    worst = dict.fromkeys(("tau", "H", "C", "g", "skew"), 0.0)
     for _ in range(samples):
         x = [rng.uniform(-np.pi, np.pi, n)] + [rng.normal(size=n) for _ in range(3)]
         p = m.pi_nominal * rng.uniform(0.5, 1.5, m.pi_nominal.size)
-        a, bb = (np.array(v).ravel() for v in f(*x, p))
-        worst = max(worst, float(np.abs(a - bb).max() / max(1.0, np.abs(bb).max())))
-    out.append(CheckResult("newton_euler_equals_lagrangian", worst < 1e-10, "sampled",
-                           f"max relative |τ_NE − τ_Lagrange| = {worst:.2e} at {samples} random states and "
-                           "parameters", time.perf_counter() - t0))
+        v = [np.array(e) for e in f(*x, p)]
+        for k, (a, b) in zip(("tau", "H", "C", "g"), (v[0:2], v[2:4], v[4:6], v[6:8])):
+            worst[k] = max(worst[k], float(np.abs(a - b).max() / max(1.0, np.abs(b).max())))
+        worst["skew"] = max(worst["skew"], float(np.abs(v[8]).max() / max(1.0, np.abs(v[9]).max())))
+    ok = all(w < 1e-12 for w in worst.values())
+    out.append(CheckResult("newton_euler_equals_lagrangian", ok, "sampled",
+                           "the model's own forms (Newton–Euler; what the generated code and the plant evaluate) "
+                           "against the Lagrangian definition above, max relative difference at "
+                           f"{samples} random states and parameters: τ {worst['tau']:.1e}, H {worst['H']:.1e}, "
+                           f"C {worst['C']:.1e}, g {worst['g']:.1e}; the model's own (Ḣ − 2C) + (Ḣ − 2C)ᵀ "
+                           f"{worst['skew']:.1e} (tolerance 1e-12)", time.perf_counter() - t0))
 
     t0 = time.perf_counter()
     Yp, Yb, Y1 = (ca.jacobian(forms[k], pi) for k in ("p", "b", "1"))

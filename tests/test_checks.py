@@ -107,3 +107,28 @@ def test_cli_json_and_exit_codes(tmp_path):
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 1
     assert "FAILS  loop_closure_coupler_pin" in out.stdout
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return build_model(load(ROOT / "robots" / "ur5.yaml"))
+
+
+@pytest.mark.parametrize("what", ["C", "H", "rnea"])
+def test_large_robot_check_reads_the_evaluated_forms(ur5, what):
+    """Above four coordinates the exact items are about the Lagrangian definition; a wrong
+    Newton–Euler C, H or torque (the forms the generated code and the plant evaluate) must still
+    fail the check, through the sampled comparison with the definition."""
+    assert not ur5.lagrangian
+    m = ur5
+    X = ca.SX(getattr(m, what))
+    if what == "C":
+        X[0, 1] = X[0, 1] + 1e-6 * m.qd[0] * ca.sin(m.q[2])
+    elif what == "H":
+        X[0, 1] = X[0, 1] + 1e-6 * m.pi[0] * ca.cos(m.q[1])
+    else:
+        X[2] = X[2] + 1e-6 * m.pi[0] * m.qdr[1] * m.qd[2]
+    r = by_name(dataclasses.replace(m, **{what: X}))
+    assert not r["newton_euler_equals_lagrangian"].holds, r["newton_euler_equals_lagrangian"].detail
+    assert all(v.holds for k, v in r.items() if k != "newton_euler_equals_lagrangian")
+    assert all(v.holds for v in by_name(m).values())
