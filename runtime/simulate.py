@@ -227,7 +227,10 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     nsub = doc.rates.plant_substeps
     h = dt / nsub
     a_true = model.base.K_array() @ pi_true[model.base.unknown] if model.m else np.zeros(0)
-    keys = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "a_hat", "s", "e", "gain_norm", "forgetting")
+    # tau: commanded at t; tau_applied: the command reaching the actuators (after the delay);
+    # tau_delivered: what the joints receive at t (saturated, through the actuator dynamics)
+    keys = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "tau_delivered", "a_hat", "s", "e", "gain_norm",
+            "forgetting")
     log = {k: [] for k in keys}
     whole = int(np.floor(doc.plant.delay_samples))
     late = int(round((doc.plant.delay_samples - whole) * nsub))  # substeps before the new torque arrives
@@ -250,9 +253,13 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
         queue.append(tau)
         tau_app = queue.pop(0)
         tau_next = queue[0] if late else tau_app
+        if doc.plant.actuator_bandwidth > 0:
+            tau_del = plant.tau_delivered
+        else:
+            tau_del = np.where(tau_max > 0, np.clip(tau_app, -np.abs(tau_max), np.abs(tau_max)), tau_app)
         for name, v in (("t", t), ("q", plant.q), ("qd", plant.qd), ("q_d", qd_des[0]), ("qd_d", qd_des[1]),
-                        ("tau", tau), ("tau_applied", tau_app), ("a_hat", ctrl.estimates), ("s", ctrl.s),
-                        ("e", ctrl.prediction_error), ("gain_norm", ctrl.gain_norm),
+                        ("tau", tau), ("tau_applied", tau_app), ("tau_delivered", tau_del),
+                        ("a_hat", ctrl.estimates), ("s", ctrl.s), ("e", ctrl.prediction_error), ("gain_norm", ctrl.gain_norm),
                         ("forgetting", ctrl.forgetting)):
             log[name].append(v)
         try:

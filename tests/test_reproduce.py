@@ -13,6 +13,9 @@ from runtime.reproduce import STUDIES, run_all
 
 KNOWN_DIFFERENCES = {
     "§5.4: adaptive max error no larger than computed torque's on joint 2",
+    "§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, 2.0° vs 4.7°)",
+    "§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
+    "§5.5: the second run's maximum errors stay within 1° on both joints",
     "actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
 }
 OVERRIDES = {"*": {"duration_scale": 0.3}, "s3_4_4_adaptive_10khz": {"max_duration": 1.0}}
@@ -64,3 +67,19 @@ def test_reproduce_writes_report_and_figures(tmp_path):
     pngs = sorted(tmp_path.glob("*.png"))
     assert len(pngs) == 4 and all(p.stat().st_size > 20_000 for p in pngs)
     assert summary["studies"]["3.4.5"]["claims"]
+
+
+def test_every_difference_is_explained(runs):
+    """The report gives a reason for every quoted number that does not match and for every claim
+    that does not hold (issue: 'differs, and why')."""
+    from runtime.reproduce import _text, quote_verdict
+    missing = []
+    for st in STUDIES:
+        for qt in st.quotes:
+            ours = float(qt.ours(runs))
+            if quote_verdict(qt, ours) != "matches" and not _text(qt.note, runs):
+                missing.append((st.key, qt.quantity, ours))
+        for cl in st.claims:
+            if not cl.check(runs) and not _text(cl.why_not, runs):
+                missing.append((st.key, cl.text))
+    assert not missing, missing

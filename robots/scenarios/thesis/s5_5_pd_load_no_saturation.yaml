@@ -1,0 +1,30 @@
+# (ours, diagnostic) §5.5 PD with the large load, without the 9 N m torque limit
+name: s5_5_pd_load_no_saturation
+robot: ../../fourbar_arm.yaml
+law: pd
+adaptation: none
+gains:
+  Kd: [2, 1.5]
+  Kp: [40, 30]
+trajectory:
+  type: point-to-point
+  waypoints_deg:
+  - [20, 70]
+  - [100, 140]
+  move_time: 0.5
+  rest_time: 0.5
+  closed: false
+duration: 1.0
+rates: {controller_hz: 200, plant_substeps: 10}
+plant:
+  saturation: false
+  delay_samples: 0
+  coulomb: [0.17, 0.17]
+  payload:
+    body: link2
+    xyz: [0.3, -0.17, 0]
+    mass: 0.3
+    com: [0, 0]
+    inertia: 0.0004
+sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, tachometer_poles: 4, tachometer_cutoff_hz: 50}
+seed: 1

@@ -1,0 +1,14 @@
+# §7.3.3 ("CF again similar"): composite-cf, K0 = P = 0.2 I, 30 rad/s actuators, delivered torque in the prediction error (erratum 11)
+name: s7_3_cf_0_2_actuator_delivered
+robot: ../../fourbar_arm.yaml
+law: slotine-li
+adaptation: composite-cf
+gains: {Kd: 3, Lambda: 10, lambda_f: 30, Gamma: 0.2, K0: 0.2, lambda0: 4}
+trajectory:
+  type: sinusoid
+  offset: [pi/4, pi/6]
+  amplitude: [2, 1]
+  omega: [3, 5]
+duration: 3.0
+rates: {controller_hz: 1000, plant_substeps: 4}   # the thesis simulations are continuous-time
+plant: {actuator_bandwidth: 30, prediction_torque: delivered}

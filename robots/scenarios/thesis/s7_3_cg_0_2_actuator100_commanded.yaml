@@ -1,0 +1,14 @@
+# (ours, diagnostic for erratum 11) §7.3.3 with faster 100 rad/s actuators, commanded torque in the prediction error
+name: s7_3_cg_0_2_actuator100_commanded
+robot: ../../fourbar_arm.yaml
+law: slotine-li
+adaptation: composite-cg
+gains: {Kd: 3, Lambda: 10, lambda_f: 30, Gamma: 0.2}
+trajectory:
+  type: sinusoid
+  offset: [pi/4, pi/6]
+  amplitude: [2, 1]
+  omega: [3, 5]
+duration: 3.0
+rates: {controller_hz: 1000, plant_substeps: 4}   # the thesis simulations are continuous-time
+plant: {actuator_bandwidth: 100, prediction_torque: commanded}
