@@ -140,62 +140,89 @@ def test_plant_matches_python_forward_dynamics(models):
         assert np.allclose(plant.accel(q, qd, tau), expect, rtol=1e-12, atol=1e-12)
 
 
-_HARNESS = r"""
+_HARNESS_HEAD = r"""
 #include <math.h>
 #include <stdio.h>
-#include "@P@.h"
+#include <string.h>
+@INCLUDES@
 #include "@R@_plant.h"
-int main(void) {
+#define N @N@
+#define M @M@
+static const double PI_TRUE[@NPI@] = @PI@;
+static double a_init[M];
+"""
+
+# One function per law: a 10 s closed loop at 200 Hz against the C plant (Coulomb friction,
+# saturation, 30 rad/s actuators), every option of the configuration switched on (dead zone,
+# stiction compensation, parameter bounds, Γ₁, Λ₂, λ_h, a time-varying CF bound) and, after
+# 5 s, the measured torque fed to the prediction error.
+_HARNESS_LAW = r"""
+static int run_@P@(void) {
   @P@_config cfg; @P@_state st; @R@_plant_config pc; @R@_plant_state ps;
-  double q0[@N@], qd0[@N@], tau[@N@]; int i, k;
-  double zero[@M@];
-  for (i = 0; i < @M@; ++i) zero[i] = 0.0;
-  for (i = 0; i < (int)(sizeof(cfg) / sizeof(double)); ++i) ((double *)&cfg)[i] = 0.0;
-  cfg.dt = 0.005; cfg.lambda_f = 30.0; cfg.lambda0 = 4.0; cfg.k0 = 0.4; cfg.k_end = 1.0; cfg.k_tau = 1.0;
-  for (i = 0; i < @N@; ++i) { cfg.Kd[i * @N@ + i] = 3.0; cfg.Kp[i * @N@ + i] = 30.0; cfg.Lambda[i * @N@ + i] = 10.0; }
-  for (i = 0; i < @M@; ++i) { cfg.Gamma[i * @M@ + i] = 0.03; cfg.K0[i * @M@ + i] = 0.4; }
-  for (i = 0; i < @NPI@; ++i) pc.pi[i] = @PI@[i];
-  for (i = 0; i < @N@; ++i) { pc.viscous[i] = 0.0; pc.coulomb[i] = 0.3; pc.tau_max[i] = 9.0; }
+  double q0[N], qd0[N], tau[N]; int i, k;
+  memset(&cfg, 0, sizeof cfg);
+  cfg.dt = 0.005; cfg.lambda_f = 30.0; cfg.lambda0 = 4.0; cfg.k0 = 0.4; cfg.k_end = 0.5; cfg.k_tau = 1.0;
+  cfg.lambda_h = 5.0; cfg.use_bounds = 1;
+  for (i = 0; i < N; ++i) {
+    cfg.Kd[i * N + i] = 3.0; cfg.Kp[i * N + i] = 30.0; cfg.Lambda[i * N + i] = 10.0; cfg.Lambda2[i * N + i] = 2.0;
+    cfg.deadzone[i] = 1e-3; cfg.stiction[i] = 0.05;
+  }
+  for (i = 0; i < M; ++i) {
+    cfg.Gamma[i * M + i] = 0.03; cfg.Gamma1[i * M + i] = 0.01; cfg.K0[i * M + i] = 0.4;
+    cfg.a_min[i] = -10.0; cfg.a_max[i] = 10.0;
+  }
+  memset(&pc, 0, sizeof pc);
+  for (i = 0; i < @NPI@; ++i) pc.pi[i] = PI_TRUE[i];
+  for (i = 0; i < N; ++i) { pc.viscous[i] = 0.0; pc.coulomb[i] = 0.3; pc.tau_max[i] = 9.0; }
   pc.actuator_bandwidth = 30.0;
-  for (i = 0; i < @N@; ++i) { q0[i] = 0.5; qd0[i] = 0.0; }
-  if (@P@_init(&st, &cfg, zero) != 0) return 3;
+  for (i = 0; i < N; ++i) { q0[i] = 0.5; qd0[i] = 0.0; }
+  if (@P@_init(&st, &cfg, a_init) != 0) return 3;
   @R@_plant_init(&ps, &pc, q0, qd0);
-  for (k = 0; k < 2000; ++k) {           /* 10 s at 200 Hz */
-    double t = 0.005 * k, qd_[@N@], qdd_[@N@], qdes[@N@];
-    for (i = 0; i < @N@; ++i) {
+  for (k = 0; k < 2000; ++k) {
+    double t = 0.005 * k, qd_[N], qdd_[N], qdes[N];
+    for (i = 0; i < N; ++i) {
       qdes[i] = 0.5 + 0.3 * (1.0 - cos(3.0 * t)); qd_[i] = 0.9 * sin(3.0 * t); qdd_[i] = 2.7 * cos(3.0 * t);
     }
+    if (k >= 1000) @P@_set_measured_torque(&st, ps.tau_a);
     if (@P@_step(&st, t, ps.q, ps.qd, qdes, qd_, qdd_, tau) != 0) return 4;
     if (@R@_plant_advance(&ps, tau, 0.005, 10) != 0) return 5;
   }
-  printf("%.9f %.9f\n", ps.q[0], @P@_gain_norm(&st));
+  for (i = 0; i < N; ++i) if (!(fabs(ps.q[i]) < 1e3)) return 6;
+  printf("@P@ %.9f %.9f %.9f\n", ps.q[0], @P@_gain_norm(&st), @P@_estimates(&st)[0]);
   return 0;
 }
 """
 
 
-@pytest.mark.parametrize("law,adaptation", [("slotine-li", "composite-cf"), ("slotine-li", "pi"),
-                                            ("computed-torque", "none"), ("pd", "estimator-bgf")])
-def test_ten_second_closed_loop_under_sanitizers(law, adaptation, models, tmp_path):
-    """-fsanitize=address,undefined: a 10 s closed loop (controller + plant, in C) reports nothing."""
-    robot = "fourbar_arm"
+@pytest.mark.parametrize("robot", ["fourbar_arm", "spatial_elbow"])
+def test_ten_second_closed_loops_under_sanitizers(robot, models, tmp_path):
+    """-fsanitize=address,undefined: every bundled law, with every option on, runs a 10 s closed
+    loop (controller + plant, in C) without a report."""
     model = models[robot]
     src = ROOT / "generated" / robot
-    P = c_name(robot, law, adaptation)
-    pi = "(double[]){" + ", ".join(repr(float(x)) for x in model.pi_nominal) + "}"
-    text = (_HARNESS.replace("@P@", P).replace("@R@", robot).replace("@N@", str(model.n))
-            .replace("@M@", str(max(model.m, 1))).replace("@NPI@", str(len(model.params))).replace("@PI@", pi))
-    (tmp_path / "main.c").write_text(text)
+    prefixes = [c_name(robot, law, adaptation) for law, adaptation in BUNDLED_LAWS]
+    pi = "{" + ", ".join(repr(float(x)) for x in model.pi_nominal) + "}"
+    head = (_HARNESS_HEAD.replace("@INCLUDES@", "\n".join(f'#include "{P}.h"' for P in prefixes))
+            .replace("@R@", robot).replace("@N@", str(model.n)).replace("@M@", str(max(model.m, 1)))
+            .replace("@NPI@", str(len(model.params))).replace("@PI@", pi))
+    body = "".join(_HARNESS_LAW.replace("@P@", P).replace("@R@", robot).replace("@NPI@", str(len(model.params)))
+                   for P in prefixes)
+    main = ("int main(void) {\n  int rc;\n"
+            + "".join(f"  if ((rc = run_{P}()) != 0) {{ printf(\"{P} failed: %d\\n\", rc); return rc; }}\n"
+                      for P in prefixes) + "  return 0;\n}\n")
+    (tmp_path / "main.c").write_text(head + body + main)
     exe = tmp_path / "loop"
     cmd = ["cc", *CFLAGS.split(), "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g",
-           f"-I{src}", str(tmp_path / "main.c"), str(src / f"{P}.c"), str(src / f"{robot}_kernels.c"),
-           str(src / f"{robot}_plant.c"), "-lm", "-o", str(exe)]
+           f"-I{src}", str(tmp_path / "main.c"), *[str(src / f"{P}.c") for P in prefixes],
+           str(src / f"{robot}_kernels.c"), str(src / f"{robot}_plant.c"), "-lm", "-o", str(exe)]
     build = subprocess.run(cmd, capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1"})
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 0, run.stdout + run.stderr
     assert "runtime error" not in run.stderr and "AddressSanitizer" not in run.stderr
-    assert np.all(np.isfinite([float(x) for x in run.stdout.split()]))
+    lines = run.stdout.split("\n")[:-1]
+    assert [ln.split()[0] for ln in lines] == prefixes
+    assert np.all(np.isfinite([float(x) for ln in lines for x in ln.split()[1:]]))
 
 
 def test_generate_cli(tmp_path):
