@@ -40,7 +40,11 @@ class CheckResult:
     data: dict = field(default_factory=dict)
 
     def as_dict(self):
-        return {"name": self.name, "holds": self.holds, "method": self.method,
+        """JSON record: ``method`` is "exact" or "sampled"; ``method_detail`` says how (e.g.
+        "interval branch-and-bound", "structural", "by construction")."""
+        kind = "exact" if self.method.startswith("exact") else "sampled"
+        how = self.method[len(kind):].strip(" ()") if self.method.startswith(kind) else self.method
+        return {"name": self.name, "holds": self.holds, "method": kind, "method_detail": how or None,
                 "detail": self.detail, "seconds": round(self.seconds, 3), **self.data}
 
 
