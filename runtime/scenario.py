@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from codegen.laws import ADAPTATIONS, CONTROL_LAWS, LawError, check_combination
 from symbolic import expressions as ex
 from symbolic.description import (DescriptionError, Robot, _Collector, _check_inertia, _path, load as load_robot,
-                                  load_yaml)
+                                  load_yaml, read_text)
 
 Gain = Union[float, list[float], list[list[float]]]
 
@@ -162,11 +162,7 @@ def _m_hint(value) -> int:
 def load(path: str | Path) -> Scenario:
     """Load and validate a scenario file (and its robot description)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise DescriptionError([("<file>", f"cannot read {path}: {err.strerror}")]) from None
-    raw = load_yaml(text, path.name)
+    raw = load_yaml(read_text(path), path.name)
     if not isinstance(raw, dict):
         raise DescriptionError([("<document>", "expected a mapping at the top level")])
     try:

@@ -77,8 +77,39 @@ def _path(loc) -> str:
 # ----------------------------------------------------------------------------- YAML
 
 
+MAX_YAML_BYTES = 4_000_000      # a robot or scenario description is a few kB
+MAX_YAML_ALIASES = 1000         # aliases let a small text expand exponentially ("billion laughs")
+MAX_YAML_NODES = 1_000_000      # ... so the document's size with every alias expanded is bounded too
+
+
+def _expanded_size(node, memo: dict) -> int:
+    """Number of nodes of a composed YAML document with every alias expanded (memoized, so a
+    node shared by many aliases is counted once per reference without being walked again)."""
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    memo[key] = 1                  # a cycle (recursive alias) counts once
+    if isinstance(node, yaml.SequenceNode):
+        size = 1 + sum(_expanded_size(x, memo) for x in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        size = 1 + sum(_expanded_size(k, memo) + _expanded_size(v, memo) for k, v in node.value)
+    else:
+        size = 1
+    memo[key] = size
+    return size
+
+
 class _StrictSafeLoader(yaml.SafeLoader):
-    """Safe loader that refuses duplicate mapping keys."""
+    """Safe loader that refuses duplicate mapping keys and limits aliases."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._aliases = getattr(self, "_aliases", 0) + 1
+            if self._aliases > MAX_YAML_ALIASES:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(None, None, f"more than {MAX_YAML_ALIASES} aliases",
+                                                  event.start_mark)
+        return super().compose_node(parent, index)
 
 
 def _mapping_no_duplicates(loader, node, deep=False):
@@ -102,9 +133,19 @@ _StrictSafeLoader.add_constructor(
 
 
 def load_yaml(text: str, what: str = "document") -> Any:
-    """Parse YAML safely (no Python tags, no duplicate keys)."""
+    """Parse YAML safely (no Python tags, no duplicate keys, a bounded size and number of aliases)."""
+    if len(text) > MAX_YAML_BYTES:
+        raise DescriptionError([(f"<{what}>", f"document larger than {MAX_YAML_BYTES} characters")])
     try:
-        return yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - a SafeLoader subclass
+        loader = _StrictSafeLoader(text)       # a SafeLoader subclass: no Python tags
+        try:
+            node = loader.get_single_node()
+            if node is not None and _expanded_size(node, {}) > MAX_YAML_NODES:
+                raise DescriptionError([(f"<{what}>", f"document expands (through aliases) to more than "
+                                                      f"{MAX_YAML_NODES} nodes")])
+            return loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
     except RecursionError:
         raise DescriptionError([(f"<{what}>", "document nested too deeply")]) from None
     except yaml.YAMLError as err:
@@ -631,6 +672,7 @@ def validate(doc: Any, source: str = "") -> Robot:
     loops = []
     for i, k in enumerate(d.constraints):
         path = f"constraints[{i}]"
+        _check_name(c, f"{path}.name", k.name, names)   # becomes a check name and a C identifier
         if k.type in ("crank", "contour"):
             c.add(f"{path}.type", f"'{k.type}' constraints (thesis ch. 8) are not supported yet")
             continue
@@ -685,13 +727,20 @@ def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):
         c.add(path, "violates the triangle inequality (principal moments: I1 + I2 >= I3)")
 
 
+def read_text(p: Path) -> str:
+    """A description file's text (UTF-8), or a DescriptionError saying why it cannot be read."""
+    try:
+        return p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise DescriptionError([("<file>", f"cannot read {p}: {err.strerror}")]) from None
+    except UnicodeDecodeError as err:
+        raise DescriptionError([("<file>", f"{p} is not UTF-8 text (byte {err.start}: {err.reason})")]) from None
+
+
 def load(path: str | Path) -> Robot:
     """Load and validate a description file."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as err:
-        raise DescriptionError([("<file>", f"cannot read {p}: {err.strerror}")]) from None
+    text = read_text(p)
     doc = load_yaml(text, p.name)
     if isinstance(doc, dict) and "urdf" in doc:
         from .urdf import expand_urdf

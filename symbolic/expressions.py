@@ -36,6 +36,9 @@ BUILTIN_CONSTANTS = ("pi",)
 MAX_LENGTH = 2000
 MAX_DEPTH = 64          # parenthesis/unary/power nesting while parsing
 MAX_TREE_DEPTH = 200    # depth of the finished tree (long flat sums), well below Python's recursion limit
+MAX_DECIMAL_EXPONENT = 400   # 1e400 is beyond any float; 1e99999999 would cost minutes as an exact Fraction
+MAX_INT_POWER = 64           # x^n with a literal integer n, kept exact
+MAX_EXACT_BITS = 4096        # an exact (rational) intermediate larger than this is refused
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z_0-9]*)|(?P<op>[-+*/^(),]))"
@@ -115,12 +118,19 @@ class _Parser:
             self.enter()
             exponent = self.unary()
             self.depth -= 1
+            lit = exponent[1] if exponent[0] == "num" else (
+                exponent[1][1] if exponent[0] == "neg" and exponent[1][0] == "num" else None)
+            if lit is not None and lit.denominator == 1 and abs(lit) > MAX_INT_POWER:
+                raise ExpressionError(f"integer exponent {lit} larger than {MAX_INT_POWER} in magnitude")
             return ("pow", base, exponent)
         return base
 
     def atom(self):
         kind, value, col = self.take()
         if kind == "num":
+            mantissa, _, exp = value.lower().partition("e")
+            if exp and abs(int(exp)) > MAX_DECIMAL_EXPONENT:
+                raise ExpressionError(f"number {value!r} out of range (|exponent| > {MAX_DECIMAL_EXPONENT})")
             return ("num", Fraction(value))
         if kind == "name":
             if self.peek()[1] == "(":
@@ -217,6 +227,7 @@ def evaluate(node: tuple, env: Mapping[str, object], funcs: Mapping[str, Callabl
         return funcs[node[1]](*(evaluate(a, env, funcs, number) for a in node[2]))
     a = evaluate(node[1], env, funcs, number)
     if kind == "pow" and node[2][0] == "num" and node[2][1].denominator == 1:
+        _check_size(a, abs(int(node[2][1])))
         return a ** int(node[2][1])
     b = evaluate(node[2], env, funcs, number)
     if kind == "add":
@@ -230,6 +241,21 @@ def evaluate(node: tuple, env: Mapping[str, object], funcs: Mapping[str, Callabl
     if kind == "pow":
         return a ** b
     raise ExpressionError(f"unknown node {kind!r}")  # pragma: no cover - parser never builds one
+
+
+def _check_size(x, power: int = 1) -> None:
+    """Refuse exact rationals (Fraction or sympy Rational) whose numerator or denominator would
+    exceed MAX_EXACT_BITS (after raising to ``power``): nested integer powers of exact numbers
+    otherwise grow without bound and stall validation."""
+    try:
+        num, den = int(x.numerator), int(x.denominator)
+    except (AttributeError, TypeError, ValueError):
+        try:                              # sympy Rational: p, q; symbols and floats have neither
+            num, den = int(x.p), int(x.q)
+        except (AttributeError, TypeError, ValueError):
+            return
+    if max(num.bit_length(), den.bit_length()) * max(power, 1) > MAX_EXACT_BITS:
+        raise ExpressionError("number too large for exact evaluation")
 
 
 def to_text(node: tuple) -> str:

@@ -7,10 +7,10 @@ substring of the reason.  YAML-level cases go through ``load_yaml``.  The CLI is
 exercised end to end in a subprocess (exit code 2, ``error: <path>: <reason>``
 on stderr, nothing on stdout, nothing written to the working directory).
 
-``ROBUSTNESS_CASES`` (and the tests after it) are inputs that the project must
-also reject cleanly with a ``DescriptionError`` but that currently crash with a
-different exception or are silently accepted; those tests fail until the
-project is fixed (see the comments on each case).
+``ROBUSTNESS_CASES`` (and the tests after it) are inputs that once crashed with a
+different exception, were silently accepted, or stalled validation (numbers too
+large for exact evaluation, alias bombs); each must be rejected cleanly with a
+``DescriptionError`` naming the path.
 """
 from __future__ import annotations
 
@@ -721,10 +721,10 @@ def test_import_expression_does_not_execute(tmp_path, where):
     assert not marker.exists(), "the expression was executed"
 
 
-# ----------------------------------------------------------------------------- robustness (project bugs)
-# Each of these must be rejected with a DescriptionError naming the path.  They currently either
-# crash validate() with another exception (so `roboadapt check` prints a traceback and exits 1
-# instead of 2) or are silently accepted.  The reason text is not prescribed (""), only the path.
+# ----------------------------------------------------------------------------- robustness
+# Each of these must be rejected with a DescriptionError naming the path.  They once crashed
+# validate() with another exception (so `roboadapt check` printed a traceback and exited 1
+# instead of 2), were silently accepted, or hung.  The reason text is mostly not prescribed.
 
 ROBUSTNESS_CASES = [
     # float('nan')/float('inf') (YAML .nan/.inf) reach ex.parse -> Fraction('nan') -> plain ValueError
@@ -758,6 +758,17 @@ ROBUSTNESS_CASES = [
     Case("long-flat-sum-in-mass", P, set_(B0 + ("mass",), "+".join(["1"] * 999)), "bodies[0].mass", ""),
     Case("long-flat-sum-in-position", P, set_(J0 + ("position",), "q1" + "+0" * 990), "bodies[0].joint.position",
          ""),
+    # exact rationals that would take minutes to build: a huge decimal exponent, a huge integer
+    # power, nested powers of an exact number
+    Case("constant-huge-exponent", P, set_(("constants", "l1"), "1e99999999"), "constants.l1", "out of range"),
+    Case("constant-huge-power", P, set_(("constants", "l1"), "(1+1e-9)^1000000000"), "constants.l1",
+         "integer exponent"),
+    Case("mass-nested-powers", P, set_(B0 + ("mass",), "((((1.000001^64)^64)^64)^64)^64"), "bodies[0].mass", ""),
+    # constraint names become check names and C identifiers
+    Case("constraint-name-not-identifier", FB, set_(("constraints", 0, "name"), "bad-name x"),
+         "constraints[0].name", "is not a valid C identifier"),
+    Case("constraint-name-duplicate", FB, set_(("constraints", 0, "name"), "link1"),
+         "constraints[0].name", "duplicate name 'link1'"),
 ]
 
 
@@ -773,6 +784,10 @@ ROBUSTNESS_YAML = [
     ("unhashable-mapping-key", "{a: 1}: 2\nname: a\n" + VALID_TAIL),
     # PyYAML's composer recurses: deep nesting raises RecursionError, not a YAMLError
     ("deeply-nested-flow-sequence", "name: a\nconstants: " + "[" * 3000 + "]" * 3000 + "\n" + VALID_TAIL),
+    # "billion laughs": 72 aliases expanding to 9^9 nodes
+    ("alias-bomb", "x:\n  a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n"
+     + "".join(f"  a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]\n" for i in range(1, 9))
+     + "name: a\nbodies: *a8\n"),
 ]
 
 
@@ -805,7 +820,7 @@ CLI_BAD = [
     ("three_errors.yaml", [("bodies[0].mass", "must be positive"),
                            ("coordinates[1].torque_limit", "must be positive"),
                            ("parameters.m2.nominal", "outside [lower, upper]")]),
-    # project bug: ZeroDivisionError escapes validate(); the CLI prints a traceback and exits 1
+    # a ZeroDivisionError once escaped validate() (traceback, exit 1)
     ("limits_division_by_zero.yaml", [("coordinates[0].limits[1]", "division by zero")]),
 ]
 
@@ -825,6 +840,24 @@ def test_cli_rejects_bad_file(tmp_path, fname, expected):
         assert any(line.startswith(f"error: {path}: ") and reason in line for line in lines), (path, reason, lines)
     assert sorted(p.name for p in cwd.iterdir()) == [], "the CLI created files in the working directory"
     assert not (cwd / "pwned").exists()
+
+
+def test_non_utf8_file_is_rejected(tmp_path):
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(b"name: \xff\xfe\n")
+    with pytest.raises(DescriptionError) as info:
+        load(p)
+    assert_problem(info.value.problems, "<file>", "is not UTF-8 text")
+
+
+def test_generate_on_a_bad_description_writes_nothing(tmp_path):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    out = tmp_path / "out"
+    r = _run_cli(["generate", str(BAD / "negative_mass.yaml"), "--law", "slotine-li", "--adaptation", "gradient",
+                  "--out", str(out)], cwd)
+    assert r.returncode == 2 and "error: bodies[0].mass: must be positive" in r.stderr, r.stderr
+    assert not out.exists() and not any(cwd.iterdir())
 
 
 def test_cli_bad_file_with_relative_path_creates_nothing(tmp_path):
