@@ -17,6 +17,7 @@ the regressor stacked at random states (rank by SVD) and marked "sampled".
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -27,6 +28,8 @@ from sympy.polys.matrices import DomainMatrix
 from sympy import QQ
 
 from .trigpoly import NotExact, TrigRing, normal_forms
+
+EXACT_BUDGET = 30.0   # seconds for the exact elimination's normal forms; past it, the numeric method
 
 KIND_ORDER = ("Izz", "Iyy", "Ixx", "Ixy", "Ixz", "Iyz", "mx", "my", "mz", "m", "fv", "fc")
 
@@ -66,7 +69,7 @@ def selection_order(params, unknown: list[int], body_order: list[str]) -> list[i
 
 def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs):
     tr = TrigRing(fn, angle_inputs, constant_inputs)
-    (polys,) = normal_forms(fn, tr)
+    (polys,) = normal_forms(fn, tr, time.monotonic() + EXACT_BUDGET)
     rows, cols = Ysx.sparsity().get_triplet()
     keys: dict = {}
     entries: dict = {}

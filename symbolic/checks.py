@@ -48,9 +48,17 @@ class CheckResult:
                 "detail": self.detail, "seconds": round(self.seconds, 3), **self.data}
 
 
+#: time budgets of the exact normal forms (seconds): per check, and for the whole report.  A
+#: check that runs out falls back to sampling and says so; the bundled robots need a few
+#: seconds in all.
+EXACT_BUDGET_PER_CHECK = 20.0
+EXACT_BUDGET_TOTAL = 60.0
+
+
 class _Checker:
     def __init__(self, model: Model, samples: int = 20, seed: int = 1):
         self.m = model
+        self.deadline = time.monotonic() + EXACT_BUDGET_TOTAL
         self.rng = np.random.default_rng(seed)
         self.samples = samples
         n = model.n
@@ -75,15 +83,22 @@ class _Checker:
         fn = ca.Function(name, list(inputs) + [self.m.kappa] + extra_in,
                          [ca.vertcat(*[ca.vec(e) for e in exprs])],
                          list(in_names) + ["kappa"] + extra_names, ["r"])
+        circles = self.m.kin.constants.circles
         try:
-            tr = TrigRing(fn, {"q": True}, consts)
-            (polys,) = normal_forms(fn, tr)
+            tr = TrigRing(fn, {"q": True}, consts, circle_inputs={"kappa": circles})
+            (polys,) = normal_forms(fn, tr, min(self.deadline, time.monotonic() + EXACT_BUDGET_PER_CHECK))
             bad = [i for i, p in enumerate(polys) if p != 0]
+            if bad and circles:
+                # proved false only for *some* constant angle; decide this robot's numerically
+                return self.sampled(name, fn, f"not an identity for every value of the {len(circles)} constant "
+                                              "angle(s) with irrational cosine or sine, so decided numerically")
             if bad:
                 return CheckResult(name, False, "exact",
                                    f"{len(bad)} of {len(polys)} element(s) do not reduce to zero, e.g. "
                                    f"{str(polys[bad[0]])[:160]}")
-            return CheckResult(name, True, "exact", f"{len(polys)} element(s) reduce to the zero polynomial")
+            return CheckResult(name, True, "exact", f"{len(polys)} element(s) reduce to the zero polynomial"
+                               + (f" (with the {len(circles)} constant angle(s) of irrational cosine or sine as "
+                                  "free points of the unit circle)" if circles else ""))
         except NotExact as err:
             return self.sampled(name, fn, f"not in the exact fragment ({err})")
 
@@ -210,6 +225,8 @@ def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:
     try:
         if prismatic_unbounded:
             raise NotExact("a prismatic coordinate has no limits")
+        if m.kin.constants.circles:
+            raise NotExact("constant angles with irrational cosine or sine")
         tr = TrigRing(fn, {"q": True}, {"kappa": m.kin.constants.exact})
         (polys,) = normal_forms(fn, tr)
         kinds = []

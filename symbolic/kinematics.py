@@ -54,6 +54,13 @@ class ConstantTable:
         self.symbols: list[ca.SX] = []
         self.exact: list[Fraction] = []
         self._index: dict[Fraction, int] = {}
+        #: (cos, sin) index pairs of constant angles whose cosine and sine are not both rational
+        #: (a URDF rpy of 0.3, a DH twist of 0.7, a tilted axis).  Their ``exact`` entries are the
+        #: floats' rationals, for which cos² + sin² ≠ 1; the exact checker therefore treats each
+        #: pair as a free point (c, s) of the unit circle instead (an identity proved for every
+        #: angle holds for this one).
+        self.circles: list[tuple[int, int]] = []
+        self._circle_index: dict[float, tuple[ca.SX, ca.SX]] = {}
 
     def get(self, value) -> ca.SX:
         # a float is taken as the decimal it prints as (9.81 -> 981/100)
@@ -65,6 +72,23 @@ class ConstantTable:
             self.symbols.append(ca.SX.sym(f"kappa_{len(self.symbols)}"))
             self.exact.append(v)
         return self.symbols[self._index[v]]
+
+    def circle(self, theta: float) -> tuple[ca.SX, ca.SX]:
+        """(cos θ, sin θ) of a constant angle: exact integers for multiples of π/2 (to 1e-12),
+        otherwise a registered circle pair (see ``circles``)."""
+        k = round(theta / (np.pi / 2))
+        if abs(theta - k * np.pi / 2) < 1e-12:
+            c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k % 4]
+            return ca.SX(float(c)), ca.SX(float(s))
+        if theta not in self._circle_index:
+            pair = []
+            for v in (np.cos(theta), np.sin(theta)):
+                pair.append(len(self.symbols))
+                self.symbols.append(ca.SX.sym(f"kappa_{len(self.symbols)}"))
+                self.exact.append(Fraction(float(v)))
+            self.circles.append((pair[0], pair[1]))
+            self._circle_index[theta] = (self.symbols[pair[0]], self.symbols[pair[1]])
+        return self._circle_index[theta]
 
     def of_sympy(self, value: sp.Expr) -> ca.SX:
         if value.is_Rational:
@@ -115,7 +139,10 @@ class _Builder:
                 k = sp.Integer(round(float(theta0) / (np.pi / 2)))
                 if abs(float(theta0) - float(k) * np.pi / 2) < 1e-12:
                     theta0 = k * sp.pi / 2
-            c0, s0 = self.table.of_sympy(sp.cos(theta0)), self.table.of_sympy(sp.sin(theta0))
+            if sp.cos(theta0).is_Rational and sp.sin(theta0).is_Rational:
+                c0, s0 = self.table.of_sympy(sp.cos(theta0)), self.table.of_sympy(sp.sin(theta0))
+            else:
+                c0, s0 = self.table.circle(float(theta0))
             lin = sum((int(c) * self.q[i] for i, c in enumerate(coeffs) if c != 0), ca.SX(0))
             cl, sl = ca.cos(lin), ca.sin(lin)
             return cl * c0 - sl * s0, sl * c0 + cl * s0
@@ -127,10 +154,23 @@ class _Builder:
         return ex.evaluate(node, self.ca_env, CASADI_FUNCS, float)
 
 
-def rotation(axis, c, s) -> ca.SX:
+def unit_axis(axis, table: ConstantTable | None = None) -> ca.SX:
+    """A unit joint axis as SX.  Axes with components in {0, ±1} are literal; any other unit
+    axis is written (sin φ cos ψ, sin φ sin ψ, cos φ) with (cos, sin) of the constant angles φ,
+    ψ from ``table.circle``, so that |axis|² = 1 holds exactly in the checker's ring."""
+    x, y, z = (float(a) for a in axis)
+    if all(v in (0.0, 1.0, -1.0) for v in (x, y, z)) or table is None:
+        return ca.SX(np.array([[x], [y], [z]]))
+    cf, sf = table.circle(float(np.arccos(np.clip(z, -1.0, 1.0))))
+    cp, sp_ = table.circle(float(np.arctan2(y, x)))
+    return ca.vertcat(sf * cp, sf * sp_, cf)
+
+
+def rotation(axis, c, s, table: ConstantTable | None = None) -> ca.SX:
     """Rotation by the angle with cosine c, sine s about a unit axis (Rodrigues)."""
     x, y, z = (float(a) for a in axis)
-    K = ca.SX(np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]]))
+    u = unit_axis(axis, table)
+    K = ca.vertcat(ca.horzcat(0, -u[2], u[1]), ca.horzcat(u[2], 0, -u[0]), ca.horzcat(-u[1], u[0], 0))
     if (x, y, z) in ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
         # exact axis: write the matrix out to keep the graph small
         i = (x, y, z).index(1.0)
@@ -162,7 +202,7 @@ def forward_kinematics(robot: Robot, q: ca.SX, table: ConstantTable) -> Kinemati
             elif t.kind == "rot":
                 axis, node = t.values
                 c, s = b.cos_sin(node)
-                Rb = ca.mtimes(Rb, rotation(axis, c, s))
+                Rb = ca.mtimes(Rb, rotation(axis, c, s, table))
             elif t.kind == "trans":
                 axis, node = t.values
                 pb = pb + ca.mtimes(Rb, ca.SX(np.array(axis, dtype=float).reshape(3, 1))) * b.value(node)

@@ -273,7 +273,7 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
 
     base = find_base_parameters(params, unknown, YU, [q, qd, qdr, qddr, kappa],
                                 ["q", "qd", "qdr", "qddr", "kappa"], {"q": True},
-                                {"kappa": table.exact}, sampler, exact=lagrangian)
+                                {"kappa": table.exact}, sampler, exact=lagrangian and not table.circles)
     base = adopt_reference(robot, params, base)
     h_times = None
     if rnea is not None:

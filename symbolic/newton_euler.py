@@ -35,7 +35,7 @@ import sympy as sp
 
 from . import expressions as ex
 from .description import Robot
-from .kinematics import SYMPY_FUNCS, ConstantTable, _Builder, rotation
+from .kinematics import SYMPY_FUNCS, ConstantTable, _Builder, rotation, unit_axis
 
 
 class NotAffine(ValueError):
@@ -109,8 +109,8 @@ def body_steps(robot: Robot, q: ca.SX, table: ConstantTable) -> dict:
                 axis, node = t.values
                 grad = _affine_gradient(b, node)
                 c, s = b.cos_sin(node)
-                S = ca.vertcat(ca.DM(np.array(axis, dtype=float)), ca.DM.zeros(3))
-                out.append(_Step(rotation(axis, c, s), z3, S, grad))
+                S = ca.vertcat(unit_axis(axis, table), ca.SX.zeros(3))
+                out.append(_Step(rotation(axis, c, s, table), z3, S, grad))
             elif t.kind == "trans":
                 axis, node = t.values
                 grad = _affine_gradient(b, node)

@@ -27,6 +27,7 @@ raise :class:`NotExact`; callers then fall back to a sampled check and say so.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -44,9 +45,12 @@ class TrigRing:
 
     def __init__(self, fn: ca.Function, angle_inputs: dict[str, bool] | None = None,
                  constant_inputs: dict[str, list] | None = None,
-                 sign_inputs: tuple = ("qd",)):
+                 sign_inputs: tuple = ("qd",), circle_inputs: dict[str, list] | None = None):
         """``angle_inputs`` names the Function inputs whose elements are angles;
-        ``constant_inputs`` maps input names to the exact values (Fractions) they stand for."""
+        ``constant_inputs`` maps input names to the exact values (Fractions) they stand for;
+        ``circle_inputs`` maps a constant input's name to (cos, sin) element pairs that are
+        instead free variables (c, s) on the unit circle (constant angles with irrational
+        cosine or sine: an identity is then proved for every such angle)."""
         angle_inputs = angle_inputs or {}
         self.constant_inputs = {}
         for i in range(fn.n_in()):
@@ -59,6 +63,14 @@ class TrigRing:
                 if angle_inputs.get(nm):
                     angle_of[(i, e)] = (len(names), len(names) + 1)
                     names += [f"s_{nm}{e}", f"c_{nm}{e}"]
+        self.circle_gen: dict[tuple, int] = {}     # (input, element) -> generator
+        circle_pairs = []
+        for i in range(fn.n_in()):
+            nm = fn.name_in(i)
+            for ic, is_ in (circle_inputs or {}).get(nm, []):
+                self.circle_gen[(i, is_)], self.circle_gen[(i, ic)] = len(names), len(names) + 1
+                circle_pairs.append((len(names), len(names) + 1))
+                names += [f"s_{nm}{ic}_{is_}", f"c_{nm}{ic}_{is_}"]
         for i in range(fn.n_in()):
             nm = fn.name_in(i)
             if i in self.constant_inputs:
@@ -78,8 +90,9 @@ class TrigRing:
         self.names = names
         self.R, *self.gens = ring(",".join(self.names), QQ)
         self.angle_of, self.plain_of = angle_of, plain_of
-        self.basis = [self.gens[s] ** 2 + self.gens[c] ** 2 - 1 for s, c in angle_of.values()]
-        self.angle_s = {s for s, _ in angle_of.values()}
+        pairs = list(angle_of.values()) + circle_pairs
+        self.basis = [self.gens[s] ** 2 + self.gens[c] ** 2 - 1 for s, c in pairs]
+        self.angle_s = {s for s, _ in pairs}
 
     # -- normal form -------------------------------------------------------
     def reduce(self, p):
@@ -116,16 +129,24 @@ def _cos_sin(tr: TrigRing, lin: dict):
     return re, im
 
 
-def normal_forms(fn: ca.Function, tr: TrigRing) -> list[list]:
-    """Replay ``fn`` over ``tr``; return, per output, the list of its nonzeros' normal forms."""
+def normal_forms(fn: ca.Function, tr: TrigRing, deadline: float | None = None) -> list[list]:
+    """Replay ``fn`` over ``tr``; return, per output, the list of its nonzeros' normal forms.
+
+    ``deadline`` (a ``time.monotonic()`` value): past it, :class:`NotExact` is raised, so that a
+    caller can fall back to a sampled check instead of waiting on an expression that swells."""
     work: dict[int, _Val] = {}
     outs = [[tr.R(0)] * fn.nnz_out(i) for i in range(fn.n_out())]
     for k in range(fn.n_instructions()):
+        if deadline is not None and k % 16 == 0 and time.monotonic() > deadline:
+            raise NotExact("the exact normal form exceeded its time budget")
         op = fn.instruction_id(k)
         ins = fn.instruction_input(k)
         o = fn.instruction_output(k)
         if op == ca.OP_INPUT:
             key = (ins[0], ins[1])
+            if key in tr.circle_gen:
+                work[o[0]] = _Val(tr.gens[tr.circle_gen[key]], None, None)
+                continue
             if ins[0] in tr.constant_inputs:
                 v = Fraction(tr.constant_inputs[ins[0]][ins[1]])
                 work[o[0]] = _Val(tr.R(QQ(v.numerator, v.denominator)), {}, v)

@@ -132,3 +132,50 @@ def test_large_robot_check_reads_the_evaluated_forms(ur5, what):
     assert not r["newton_euler_equals_lagrangian"].holds, r["newton_euler_equals_lagrangian"].detail
     assert all(v.holds for k, v in r.items() if k != "newton_euler_equals_lagrangian")
     assert all(v.holds for v in by_name(m).values())
+
+
+GENERIC_ANGLES = {
+    # a DH twist of 0.7 rad: cos and sin irrational
+    "dh_twist": """\
+name: dh2
+gravity: [0, 0, -9.81]
+coordinates:
+  - {name: q1, type: revolute, limits: [-pi, pi]}
+  - {name: q2, type: revolute, limits: [-pi, pi]}
+bodies:
+  - {name: b1, parent: base, dh: {convention: standard, a: 0.3, alpha: 0.7, d: 0.1, theta: q1}, mass: 1.2,
+     com: [-0.1, 0, 0], inertia: {ixx: 0.02, iyy: 0.025, izz: 0.015}}
+  - {name: b2, parent: b1, dh: {convention: standard, a: 0.25, alpha: 0, d: 0, theta: q2}, mass: 0.8,
+     com: [-0.1, 0, 0], inertia: {ixx: 0.01, iyy: 0.012, izz: 0.008}}
+""",
+    # a tilted joint axis, (0, 1, 1)/√2, and a URDF-style origin rotation
+    "tilted_axis": """\
+name: tilt
+gravity: [0, 0, -9.81]
+coordinates:
+  - {name: q1, type: revolute, limits: [-pi, pi]}
+bodies:
+  - {name: b1, parent: base, joint: {type: revolute, origin: {rpy: [0.3, 0, 0]}, axis: [0, 1, 1], position: q1},
+     mass: 1.2, com: [0.1, 0.02, 0], inertia: {ixx: 0.02, iyy: 0.025, izz: 0.015}}
+""",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(GENERIC_ANGLES))
+def test_constant_angles_with_irrational_cosine_are_proved(kind, tmp_path):
+    """A constant angle whose cosine and sine are irrational (DH twist 0.7, a tilted axis) enters
+    the proof as a free point of the unit circle, so the identities stay exact instead of failing
+    on cos² + sin² ≠ 1 of two rounded constants."""
+    p = tmp_path / f"{kind}.yaml"
+    p.write_text(GENERIC_ANGLES[kind])
+    model = build_model(load(p))
+    assert model.kin.constants.circles
+    r = by_name(model)
+    assert all(v.holds for v in r.values()), {k: v.detail for k, v in r.items() if not v.holds}
+    for name in ("Hdot_minus_2C_skew_symmetric", "C_qd_equals_b", "newton_euler_equals_lagrangian",
+                 "linear_parametrization_Y"):
+        assert r[name].method == "exact" and "unit circle" in r[name].detail, (name, r[name])
+    # a wrong Coriolis matrix is still caught (numerically, since the constant angles are free)
+    C = ca.SX(model.C)
+    C[0, 0] = C[0, 0] + 1e-6 * model.qd[0]
+    assert not by_name(dataclasses.replace(model, C=C))["Hdot_minus_2C_skew_symmetric"].holds

@@ -19,7 +19,7 @@ typedef struct {
   double q[7], qd[7];
   double tau_a[7];         /* torque delivered by the actuators */
   long iw[1];
-  double w[394];
+  double w[489];
 } panda_plant_state;
 
 void panda_plant_init(panda_plant_state *st, const panda_plant_config *cfg, const double *q0, const double *qd0);

@@ -117,7 +117,7 @@ typedef struct {
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[7 * 10];                   /* last filtered regressor */
   long iw[1];
-  double w[394];                       /* kernel work array */
+  double w[489];                       /* kernel work array */
 } panda_slotine_li_composite_cf_state;
 
 int panda_slotine_li_composite_cf_init(panda_slotine_li_composite_cf_state *st, const panda_slotine_li_composite_cf_config *cfg, const double *a0);

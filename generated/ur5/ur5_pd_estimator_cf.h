@@ -117,7 +117,7 @@ typedef struct {
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[6 * 10];                   /* last filtered regressor */
   long iw[1];
-  double w[299];                       /* kernel work array */
+  double w[291];                       /* kernel work array */
 } ur5_pd_estimator_cf_state;
 
 int ur5_pd_estimator_cf_init(ur5_pd_estimator_cf_state *st, const ur5_pd_estimator_cf_config *cfg, const double *a0);

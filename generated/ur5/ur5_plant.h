@@ -19,7 +19,7 @@ typedef struct {
   double q[6], qd[6];
   double tau_a[6];         /* torque delivered by the actuators */
   long iw[1];
-  double w[299];
+  double w[291];
 } ur5_plant_state;
 
 void ur5_plant_init(ur5_plant_state *st, const ur5_plant_config *cfg, const double *q0, const double *qd0);
