@@ -172,6 +172,16 @@ RESERVED = set(ex.FUNCTIONS) | set(ex.BUILTIN_CONSTANTS) | {"base", "t"}
 
 
 _ELEMENT = "\x00"  # separates the element index inside a validator message (moved into the path)
+#: fields typed as plain numbers: a quoted number there is an error, not silently converted
+_NUMBER_ONLY = {"axis", "torque_limit", "nominal", "lower", "upper", "gravity"}
+
+
+def _looks_numeric(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 class _Strict(BaseModel):
@@ -190,6 +200,9 @@ class _Strict(BaseModel):
                 raise ValueError(f"{_ELEMENT}{where}{_ELEMENT}expected a number or expression, not a boolean")
             if isinstance(x, float) and not math.isfinite(x):
                 raise ValueError(f"{_ELEMENT}{where}{_ELEMENT}not a finite number ({x})")
+            if isinstance(x, str) and info.field_name in _NUMBER_ONLY and _looks_numeric(x):
+                raise ValueError(f"{_ELEMENT}{where}{_ELEMENT}expected a number, not a string "
+                                 "(expressions are not accepted in this field)")
             if isinstance(x, list):
                 stack.extend((y, f"{where}[{i}]") for i, y in enumerate(x))
         return v
@@ -383,6 +396,30 @@ _FLOAT_FUNCS = {
 }
 
 
+def _nonpositive_within_bounds(node, params: dict, nominal_env: dict, max_params: int = 10) -> dict | None:
+    """A corner of the declared parameters' bound box at which ``node`` (a mass) is ≤ 0, or None.
+
+    Only the parameters the expression uses and that have a bound move; a missing bound keeps the
+    nominal value on that side.  Corners decide exactly for masses affine in each parameter (the
+    usual case: a mass that *is* a parameter, or a sum of parameters)."""
+    import itertools
+    used = [k for k in ex.symbols_of(node) if k in params
+            and (params[k].lower is not None or params[k].upper is not None)]
+    if not used or len(used) > max_params:
+        return None
+    sides = [sorted({params[k].lower if params[k].lower is not None else params[k].nominal,
+                     params[k].upper if params[k].upper is not None else params[k].nominal}) for k in used]
+    for values in itertools.product(*sides):
+        env = {**nominal_env, **dict(zip(used, values))}
+        try:
+            v = float_value(node, env)
+        except (ValueError, ZeroDivisionError, OverflowError):
+            continue
+        if not v > 0:
+            return dict(zip(used, values))
+    return None
+
+
 def float_value(node, env) -> float:
     """Numeric value of an AST (constants/parameters from ``env``)."""
     return float(ex.evaluate(node, {"pi": math.pi, **env}, _FLOAT_FUNCS, float))
@@ -548,6 +585,11 @@ def validate(doc: Any, source: str = "") -> Robot:
             mv = c.value(f"{path}.mass", mass, nominal_env)
             if mv is not None and mv <= 0:
                 c.add(f"{path}.mass", "must be positive")
+            elif mv is not None:
+                corner = _nonpositive_within_bounds(mass, params, nominal_env)
+                if corner:
+                    c.add(f"{path}.mass", "not positive for parameter values within their bounds ("
+                                          + ", ".join(f"{k} = {v:g}" for k, v in corner.items()) + ")")
         if com is not None:
             for i, x in enumerate(com):
                 c.value(f"{path}.com[{i}]", x, nominal_env)
