@@ -396,8 +396,9 @@ _FLOAT_FUNCS = {
 }
 
 
-def _nonpositive_within_bounds(node, params: dict, nominal_env: dict, max_params: int = 10) -> dict | None:
-    """A corner of the declared parameters' bound box at which ``node`` (a mass) is ≤ 0, or None.
+def _negative_within_bounds(node, params: dict, nominal_env: dict, max_params: int = 10) -> dict | None:
+    """A corner of the declared parameters' bound box at which ``node`` (a mass) is < 0, or None
+    (a bound of exactly 0, e.g. "no payload", is allowed; the nominal mass must be > 0).
 
     Only the parameters the expression uses and that have a bound move; a missing bound keeps the
     nominal value on that side.  Corners decide exactly for masses affine in each parameter (the
@@ -415,7 +416,7 @@ def _nonpositive_within_bounds(node, params: dict, nominal_env: dict, max_params
             v = float_value(node, env)
         except (ValueError, ZeroDivisionError, OverflowError):
             continue
-        if not v > 0:
+        if not v >= 0:
             return dict(zip(used, values))
     return None
 
@@ -586,9 +587,9 @@ def validate(doc: Any, source: str = "") -> Robot:
             if mv is not None and mv <= 0:
                 c.add(f"{path}.mass", "must be positive")
             elif mv is not None:
-                corner = _nonpositive_within_bounds(mass, params, nominal_env)
+                corner = _negative_within_bounds(mass, params, nominal_env)
                 if corner:
-                    c.add(f"{path}.mass", "not positive for parameter values within their bounds ("
+                    c.add(f"{path}.mass", "negative for parameter values within their bounds ("
                                           + ", ".join(f"{k} = {v:g}" for k, v in corner.items()) + ")")
         if com is not None:
             for i, x in enumerate(com):

@@ -768,9 +768,9 @@ ROBUSTNESS_CASES = [
     Case("torque-limit-string", P, set_(Q0 + ("torque_limit",), "9"), "coordinates[0].torque_limit", "not a string"),
     Case("gravity-strings", P, set_(("gravity",), ["0", "-9.81", "0"]), "gravity[0]", "not a string"),
     Case("axis-strings", P, set_(J0 + ("axis",), ["0", "0", "1"]), "bodies[0].joint.axis[0]", "not a string"),
-    # a mass that the declared bounds let go non-positive
+    # a mass that the declared bounds let go negative
     Case("mass-parameter-bound-negative", P, set_(("parameters", "m2", "lower"), -5), "bodies[1].mass",
-         "not positive for parameter values within their bounds (m2 = -5)"),
+         "negative for parameter values within their bounds (m2 = -5)"),
     # constraint names become check names and C identifiers
     Case("constraint-name-not-identifier", FB, set_(("constraints", 0, "name"), "bad-name x"),
          "constraints[0].name", "is not a valid C identifier"),
