@@ -126,7 +126,10 @@ def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False
     """scalar → s·I, list → diag, list of rows → matrix; checks symmetric positive definite."""
     if value is None:
         return None
-    a = np.asarray(value, dtype=float)
+    a = _array(value)
+    if a is None:
+        problems.append((path, "rows of different lengths"))
+        return None
     if a.ndim == 0:
         M = float(a) * np.eye(k)
     elif a.ndim == 1:
@@ -153,10 +156,18 @@ def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False
     return M
 
 
+def _array(value):
+    """``value`` as a float array, or None if it is ragged (lists of different lengths)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (ValueError, TypeError):
+        return None
+
+
 def _m_hint(value) -> int:
     """The size of a gain given as a list or matrix (1 for a scalar: its norm is the scalar)."""
-    a = np.asarray(value, dtype=float)
-    return 1 if a.ndim == 0 else a.shape[0]
+    a = _array(value)
+    return 1 if a is None or a.ndim == 0 else a.shape[0]
 
 
 def load(path: str | Path) -> Scenario:
@@ -242,13 +253,13 @@ def load(path: str | Path) -> Scenario:
         if P0 is not None and np.linalg.norm(P0, 2) > g.k0 * (1 + 1e-12):
             problems.append(("gains.Gamma", f"BGF needs ‖P0‖ <= k0 (thesis §6.3); ‖P0‖ = "
                                             f"{np.linalg.norm(P0, 2):.6g} > k0 = {g.k0:.6g}"))
-        if g.lambda0 is not None and not g.lambda0 / doc.rates.controller_hz < 1:
+        if g.lambda0 is not None and doc.rates.controller_hz > 0 and not g.lambda0 / doc.rates.controller_hz < 1:
             problems.append(("gains.lambda0", "BGF's discrete update needs lambda0 · dt < 1"))
     for k in ("coulomb", "viscous"):
         v = getattr(doc.plant, k)
         if v is not None:
-            a = np.asarray(v, dtype=float)
-            if a.ndim > 1 or (a.ndim == 1 and a.size != n):
+            a = _array(v)
+            if a is None or a.ndim > 1 or (a.ndim == 1 and a.size != n):
                 problems.append((f"plant.{k}", f"expected a scalar or {n} values"))
             elif not np.all(np.isfinite(a)) or np.any(a < 0):
                 problems.append((f"plant.{k}", "friction coefficients must be finite and non-negative"))
@@ -280,7 +291,7 @@ def load(path: str | Path) -> Scenario:
             problems.append(("plant.payload.inertia", "expected a scalar (planar) or a 3x3 matrix"))
         else:
             col = _Collector()
-            _check_inertia(col, "plant.payload.inertia", I, False)
+            _check_inertia(col, "plant.payload.inertia", I, robot.planar)
             problems.extend(col.problems)
     if doc.plant.actuator_bandwidth < 0:
         problems.append(("plant.actuator_bandwidth", "must be non-negative"))

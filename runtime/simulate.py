@@ -93,7 +93,8 @@ def plant_parameters(model: Model, scn: Scenario) -> np.ndarray:
 def physical_problems(model: Model, pi: np.ndarray) -> list[tuple[str, str]]:
     """The true plant must be a physical body system: for every body whose standard parameters
     the scenario changed, m > 0 and the inertia about the centre of mass positive definite (and,
-    in space, the triangle inequality); friction coefficients non-negative."""
+    in space, the triangle inequality), unless all its parameters are zero (the body is absent,
+    e.g. no payload); friction coefficients non-negative."""
     from symbolic.description import _Collector, _check_inertia
     problems, by_owner = [], {}
     for i, p in enumerate(model.params):
@@ -107,6 +108,8 @@ def physical_problems(model: Model, pi: np.ndarray) -> list[tuple[str, str]]:
             continue
         v = {k: pi[i] for k, i in idx.items()}
         where = f"plant (true parameters of body {body})"
+        if all(x == 0 for x in v.values()):
+            continue                       # no such body in the true plant (e.g. no payload)
         if not v["m"] > 0:
             problems.append((where, f"mass {v['m']:.6g} is not positive"))
             continue

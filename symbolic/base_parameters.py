@@ -96,7 +96,8 @@ def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca
     method = "exact"
     try:
         if not exact:
-            raise NotExact("exact elimination not attempted for this robot size")
+            raise NotExact("exact elimination not attempted (above four coordinates, or constant angles "
+                           "with irrational cosine)")
         keys, entries = _exact_columns(fn, Y_U, angle_inputs, constant_inputs)
         mat = [[QQ(0)] * nU for _ in range(len(keys))]
         for (k, c), v in entries.items():

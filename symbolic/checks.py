@@ -100,7 +100,9 @@ class _Checker:
                                + (f" (with the {len(circles)} constant angle(s) of irrational cosine or sine as "
                                   "free points of the unit circle)" if circles else ""))
         except NotExact as err:
-            return self.sampled(name, fn, f"not in the exact fragment ({err})")
+            why = (f"{err}; decided numerically" if "time budget" in str(err)
+                   else f"not in the exact fragment ({err})")
+            return self.sampled(name, fn, why)
 
     def sampled(self, name, fn: ca.Function, why: str) -> CheckResult:
         worst = 0.0
@@ -228,7 +230,7 @@ def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:
         if m.kin.constants.circles:
             raise NotExact("constant angles with irrational cosine or sine")
         tr = TrigRing(fn, {"q": True}, {"kappa": m.kin.constants.exact})
-        (polys,) = normal_forms(fn, tr)
+        (polys,) = normal_forms(fn, tr, min(ck.deadline, time.monotonic() + EXACT_BUDGET_PER_CHECK))
         kinds = []
         for nm in tr.names:
             if nm.startswith("s_q"):

@@ -87,8 +87,10 @@ def _expanded_size(node, memo: dict) -> int:
     node shared by many aliases is counted once per reference without being walked again)."""
     key = id(node)
     if key in memo:
+        if memo[key] is None:      # still being walked: the node contains itself
+            raise DescriptionError([("<document>", "recursive alias (a node that contains itself)")])
         return memo[key]
-    memo[key] = 1                  # a cycle (recursive alias) counts once
+    memo[key] = None
     if isinstance(node, yaml.SequenceNode):
         size = 1 + sum(_expanded_size(x, memo) for x in node.value)
     elif isinstance(node, yaml.MappingNode):

@@ -239,6 +239,14 @@ def evaluate(node: tuple, env: Mapping[str, object], funcs: Mapping[str, Callabl
     if kind == "div":
         return a / b
     if kind == "pow":
+        try:
+            whole = float(b) == int(float(b))
+        except (TypeError, ValueError, OverflowError):
+            whole = False
+        if whole:                 # a computed whole exponent: the same limits as a literal one
+            if abs(float(b)) > MAX_INT_POWER:
+                raise ExpressionError(f"integer exponent {float(b):g} larger than {MAX_INT_POWER} in magnitude")
+            _check_size(a, abs(int(float(b))))
         return a ** b
     raise ExpressionError(f"unknown node {kind!r}")  # pragma: no cover - parser never builds one
 

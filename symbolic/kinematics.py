@@ -80,6 +80,9 @@ class ConstantTable:
         if abs(theta - k * np.pi / 2) < 1e-12:
             c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k % 4]
             return ca.SX(float(c)), ca.SX(float(s))
+        if -theta in self._circle_index:      # cos(−θ) = cos θ, sin(−θ) = −sin θ: the same circle point
+            c, s = self._circle_index[-theta]
+            return c, -s
         if theta not in self._circle_index:
             pair = []
             for v in (np.cos(theta), np.sin(theta)):

@@ -903,3 +903,27 @@ def test_console_script_rejects_bad_file(tmp_path):
     assert r.stdout == ""
     assert r.stderr.strip() == "error: bodies[0].mass: must be positive"
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text,reason", [
+    ("name: a\ngravity: &g [0, *g]\n" + VALID_TAIL, "recursive alias"),
+    ("x: &x 1\n" + "".join(f"y{i}: *x\n" for i in range(1100)) + "name: a\n" + VALID_TAIL, "more than 1000 aliases"),
+    ("name: a\n# " + "x" * 4_000_001 + "\n" + VALID_TAIL, "document larger than"),
+], ids=["recursive-alias", "too-many-aliases", "too-large"])
+def test_yaml_limits(text, reason):
+    with pytest.raises(DescriptionError) as info:
+        validate(load_yaml(text))
+    assert any(reason in r for _, r in info.value.problems), info.value.problems
+
+
+def test_computed_huge_exponent_is_refused():
+    doc = base("planar")
+    doc["constants"]["l1"] = "(1+1e-9)^(1000*1000*1000)"
+    assert_problem(problems_of(doc), "constants.l1", "integer exponent")
+
+
+def test_mass_bound_of_zero_is_allowed():
+    """A lower bound of exactly 0 (e.g. 'no payload') is a valid bound; only a negative mass is not."""
+    doc = base("planar")
+    doc["parameters"]["m2"]["lower"] = 0
+    validate(doc)

@@ -83,3 +83,17 @@ def test_every_difference_is_explained(runs):
             if not cl.check(runs) and not _text(cl.why_not, runs):
                 missing.append((st.key, cl.text))
     assert not missing, missing
+
+
+def test_the_premises_of_the_section_5_explanations(runs):
+    """The §5 explanations rest on facts about our runs; assert them, so that a stale reason
+    fails: the 9 N·m limit is active in the large-load adaptive run and removing it lowers the
+    errors; our PD error is larger than the thesis's (the move is harder for our model)."""
+    r, free = runs["s5_5_adaptive_load"], runs["s5_5_adaptive_load_no_saturation"]
+    assert np.abs(r.log["tau"] - r.log["tau_delivered"]).max() > 1.0
+    assert all(free.peak(j) < r.peak(j) for j in (0, 1))
+    assert runs["s5_3_pd"].peak(0) > 1.2 * 6.57
+    pd, pd_free = runs["s5_5_pd_load"], runs["s5_5_pd_load_no_saturation"]
+    assert pd_free.peak(0) < pd.peak(0)
+    # erratum 11: the commanded-torque CG run is bounded when the actuators are fast
+    assert max(runs["s7_3_cg_0_2_actuator100_commanded"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0

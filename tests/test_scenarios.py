@@ -83,6 +83,15 @@ BAD = [
         ("gains", "lambda_f"), 30, with_(("adaptation",), "composite-bgf")))), "gains.lambda0", "lambda0 · dt < 1"),
 ]
 
+BGF = with_(("gains", "k0"), 0.03, with_(("gains", "lambda0"), 4, with_(("gains", "lambda_f"), 30,
+                                                                        with_(("adaptation",), "composite-bgf"))))
+BAD += [
+    (with_(("rates", "controller_hz"), 0, BGF), "rates.controller_hz", "must be positive"),
+    (with_(("gains", "Gamma"), [[0.01, 0], [0]], BGF), "gains.Gamma", "rows of different lengths"),
+    (with_(("gains", "Kd"), [[3, 0], [0]]), "gains.Kd", "rows of different lengths"),
+    (with_(("plant", "coulomb"), [[0.1], [0.1, 0.2]]), "plant.coulomb", "expected a scalar or 2 values"),
+]
+
 SPATIAL_BAD_PAYLOAD = {"robot": str(ROOT / "robots" / "spatial_elbow.yaml"), "law": "pd",
                        "gains": {"Kp": 30, "Kd": 3},
                        "plant": {"payload": {"body": "link3", "mass": 1.0,
@@ -100,6 +109,18 @@ def test_bad_scenarios_rejected(doc, path, reason, tmp_path, monkeypatch):
         from symbolic.model import build_model
         controller_config(scn, build_model(scn.robot))
     assert any(pp == path and reason in r for pp, r in err.value.problems), err.value.problems
+
+
+def test_a_plant_without_its_load_and_a_planar_3x3_payload_inertia_are_valid(tmp_path):
+    """Zero parameters mean the body is absent (no load); a planar robot's 3x3 payload inertia
+    may carry only Izz, as in a planar description."""
+    from runtime.simulate import plant_parameters
+    from symbolic.model import build_model
+    doc = with_(("plant", "parameters"), {k: 0.0 for k in ("m_load", "mx_load", "my_load", "Izz_load")})
+    doc = with_(("plant", "payload"), {"body": "link2", "mass": 0.2, "inertia": [[0, 0, 0], [0, 0, 0], [0, 0, 1e-3]]},
+                doc)
+    scn = scenario.load(write(tmp_path, doc))
+    plant_parameters(build_model(scn.robot), scn)
 
 
 def test_spatial_payload_inertia_checked_like_a_description(tmp_path):
