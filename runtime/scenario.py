@@ -164,12 +164,6 @@ def _array(value):
         return None
 
 
-def _m_hint(value) -> int:
-    """The size of a gain given as a list or matrix (1 for a scalar: its norm is the scalar)."""
-    a = _array(value)
-    return 1 if a is None or a.ndim == 0 else a.shape[0]
-
-
 def load(path: str | Path) -> Scenario:
     """Load and validate a scenario file (and its robot description)."""
     path = Path(path)
@@ -248,13 +242,9 @@ def load(path: str | Path) -> Scenario:
             problems.append(("trajectory.waypoints_deg", f"expected at least two waypoints of {n} values"))
         if not doc.trajectory.move_time > 0 or doc.trajectory.rest_time < 0 or doc.trajectory.repeat < 1:
             problems.append(("trajectory", "move_time must be positive, rest_time non-negative, repeat >= 1"))
-    if ad is not None and ad.gain == "bgf" and g.k0 is not None and g.k0 > 0:
-        P0 = matrix(g.Gamma, _m_hint(g.Gamma), "gains.Gamma", [], pd=False) if g.Gamma is not None else None
-        if P0 is not None and np.linalg.norm(P0, 2) > g.k0 * (1 + 1e-12):
-            problems.append(("gains.Gamma", f"BGF needs ‖P0‖ <= k0 (thesis §6.3); ‖P0‖ = "
-                                            f"{np.linalg.norm(P0, 2):.6g} > k0 = {g.k0:.6g}"))
-        if g.lambda0 is not None and doc.rates.controller_hz > 0 and not g.lambda0 / doc.rates.controller_hz < 1:
-            problems.append(("gains.lambda0", "BGF's discrete update needs lambda0 · dt < 1"))
+    if ad is not None and ad.gain == "bgf" and g.lambda0 is not None and doc.rates.controller_hz > 0 \
+            and not g.lambda0 / doc.rates.controller_hz < 1:
+        problems.append(("gains.lambda0", "BGF's discrete update needs lambda0 · dt < 1"))
     for k in ("coulomb", "viscous"):
         v = getattr(doc.plant, k)
         if v is not None:

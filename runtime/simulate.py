@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.generate import write_sources
-from codegen.laws import c_name
+from codegen.laws import ADAPTATIONS, c_name
 from symbolic.description import DescriptionError
 from symbolic.model import Model, build_model
 
@@ -147,6 +147,11 @@ def controller_config(scn: Scenario, model: Model) -> tuple[dict, np.ndarray]:
     for k in ("lambda_h", "lambda_f", "lambda0", "k0", "k_end", "k_tau"):
         if getattr(g, k) is not None:
             cfg[k] = float(getattr(g, k))
+    if ADAPTATIONS[scn.adaptation].gain == "bgf" and "Gamma" in cfg and cfg.get("k0", 0) > 0:
+        norm = float(np.linalg.norm(cfg["Gamma"], 2))
+        if norm > cfg["k0"] * (1 + 1e-12):   # the generated init refuses it too (code -7)
+            problems.append(("gains.Gamma", f"BGF needs ‖P0‖ <= k0 (thesis §6.3); ‖P0‖ = {norm:.6g} > "
+                                            f"k0 = {cfg['k0']:.6g}"))
     for k in ("deadzone", "stiction"):
         v = getattr(g, k)
         if v is not None:
@@ -231,7 +236,8 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     h = dt / nsub
     a_true = model.base.K_array() @ pi_true[model.base.unknown] if model.m else np.zeros(0)
     # tau: commanded at t; tau_applied: the command reaching the actuators (after the delay);
-    # tau_delivered: what the joints receive at t (saturated, through the actuator dynamics)
+    # tau_delivered: the plant's delivered torque at t (saturated, through the actuator dynamics;
+    # for ideal actuators the previous sample's saturated torque), the one a torque sensor reads
     keys = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "tau_delivered", "a_hat", "s", "e", "gain_norm",
             "forgetting")
     log = {k: [] for k in keys}
@@ -256,12 +262,8 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
         queue.append(tau)
         tau_app = queue.pop(0)
         tau_next = queue[0] if late else tau_app
-        if doc.plant.actuator_bandwidth > 0:
-            tau_del = plant.tau_delivered
-        else:
-            tau_del = np.where(tau_max > 0, np.clip(tau_app, -np.abs(tau_max), np.abs(tau_max)), tau_app)
         for name, v in (("t", t), ("q", plant.q), ("qd", plant.qd), ("q_d", qd_des[0]), ("qd_d", qd_des[1]),
-                        ("tau", tau), ("tau_applied", tau_app), ("tau_delivered", tau_del),
+                        ("tau", tau), ("tau_applied", tau_app), ("tau_delivered", plant.tau_delivered),
                         ("a_hat", ctrl.estimates), ("s", ctrl.s), ("e", ctrl.prediction_error), ("gain_norm", ctrl.gain_norm),
                         ("forgetting", ctrl.forgetting)):
             log[name].append(v)

@@ -227,8 +227,7 @@ def evaluate(node: tuple, env: Mapping[str, object], funcs: Mapping[str, Callabl
         return funcs[node[1]](*(evaluate(a, env, funcs, number) for a in node[2]))
     a = evaluate(node[1], env, funcs, number)
     if kind == "pow" and node[2][0] == "num" and node[2][1].denominator == 1:
-        _check_size(a, abs(int(node[2][1])))
-        return a ** int(node[2][1])
+        return a ** _checked_power(a, int(node[2][1]))
     b = evaluate(node[2], env, funcs, number)
     if kind == "add":
         return a + b
@@ -244,11 +243,18 @@ def evaluate(node: tuple, env: Mapping[str, object], funcs: Mapping[str, Callabl
         except (TypeError, ValueError, OverflowError):
             whole = False
         if whole:                 # a computed whole exponent: the same limits as a literal one
-            if abs(float(b)) > MAX_INT_POWER:
-                raise ExpressionError(f"integer exponent {float(b):g} larger than {MAX_INT_POWER} in magnitude")
-            _check_size(a, abs(int(float(b))))
+            _checked_power(a, int(float(b)))
         return a ** b
     raise ExpressionError(f"unknown node {kind!r}")  # pragma: no cover - parser never builds one
+
+
+def _checked_power(base, n: int) -> int:
+    """``n`` if ``base ** n`` is allowed: |n| ≤ MAX_INT_POWER and, for an exact base, a result
+    within MAX_EXACT_BITS."""
+    if abs(n) > MAX_INT_POWER:
+        raise ExpressionError(f"integer exponent {n} larger than {MAX_INT_POWER} in magnitude")
+    _check_size(base, abs(n))
+    return n
 
 
 def _check_size(x, power: int = 1) -> None:
