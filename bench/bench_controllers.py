@@ -55,15 +55,15 @@ if str(ROOT) not in sys.path:
 import casadi as ca  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from codegen.controller_c import CONFIG_FIELDS  # noqa: E402
-from codegen.generate import BUNDLED_LAWS, CFLAGS, write_sources  # noqa: E402
-from codegen.laws import ADAPTATIONS, c_name  # noqa: E402
-from runtime.binding import Controller, eval_length  # noqa: E402
-from runtime.build import compiler  # noqa: E402
-from runtime.reference import ReferenceController  # noqa: E402
-from symbolic.description import load as load_robot  # noqa: E402
-from symbolic.model import Model, build_model  # noqa: E402
-from symbolic.trigpoly import function_normal_forms  # noqa: E402
+from roboadapt.codegen.controller_c import CONFIG_FIELDS  # noqa: E402
+from roboadapt.codegen.generate import BUNDLED_LAWS, CFLAGS, write_sources  # noqa: E402
+from roboadapt.codegen.laws import ADAPTATIONS, c_name  # noqa: E402
+from roboadapt.runtime.binding import Controller, eval_length  # noqa: E402
+from roboadapt.runtime.build import compiler  # noqa: E402
+from roboadapt.runtime.reference import ReferenceController  # noqa: E402
+from roboadapt.symbolic.description import load as load_robot  # noqa: E402
+from roboadapt.symbolic.model import Model, build_model  # noqa: E402
+from roboadapt.symbolic.trigpoly import function_normal_forms  # noqa: E402
 
 TOL = 1e-9
 DT = 0.005  # 200 Hz, the thesis sample rate
@@ -662,8 +662,8 @@ def bench_controller(b: RobotBuild, law: str, ad: str, s: Settings, errors: list
 
 
 def closed_loop(paths, repeats: int, log) -> list[dict]:
-    from runtime import scenario as scenario_mod
-    from runtime.simulate import compiled_library, run
+    from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import compiled_library, run
 
     out = []
     for path in paths:
@@ -789,7 +789,7 @@ def main(argv=None) -> int:
     else:
         # the plain-numpy column expands the regressor's exact normal form, which is practical
         # up to four coordinates; the 6-7 DOF URDF arms are benchmarked by bench_pinocchio.py
-        from symbolic.description import load as load_robot
+        from roboadapt.symbolic.description import load as load_robot
         robots = [r for r in robots if load_robot(r).n <= 4]
     laws = list(BUNDLED_LAWS)
     if args.laws:

@@ -86,9 +86,9 @@ def random_inputs(n: int, k: int, seed: int) -> np.ndarray:
 
 def worker(spec: dict) -> dict:
     t0 = time.perf_counter()
-    from codegen.generate import write_sources
-    from symbolic import description
-    from symbolic.model import build_model
+    from roboadapt.codegen.generate import write_sources
+    from roboadapt.symbolic import description
+    from roboadapt.symbolic.model import build_model
     t1 = time.perf_counter()
     robot = description.load(spec["yaml"])
     t2 = time.perf_counter()
@@ -161,8 +161,8 @@ def variants(robots, tmp: Path) -> list[dict]:
     """(robot, variant, YAML path, payload lines for the Pinocchio model)."""
     import yaml
 
-    from symbolic.description import load_yaml
-    from symbolic.urdf import import_urdf
+    from roboadapt.symbolic.description import load_yaml
+    from roboadapt.symbolic.urdf import import_urdf
     out = []
     for name in robots:
         path = ROOT / "robots" / f"{name}.yaml"
@@ -282,7 +282,7 @@ def cxx() -> str:
 
 
 def cc() -> str:
-    from runtime.build import compiler
+    from roboadapt.runtime.build import compiler
     return compiler()
 
 
@@ -480,8 +480,8 @@ const double *ra_estimates(int which)
 
 
 def link_harness(v: dict, gen: Path, objs: list[Path], env: dict, work: Path) -> Path:
-    from codegen.generate import CFLAGS
-    from codegen.laws import c_name
+    from roboadapt.codegen.generate import CFLAGS
+    from roboadapt.codegen.laws import c_name
     robot = v["info"]["robot"]
     law, adapt = (c_name(robot, l, a) for l, a in LAWS)
     src = (RA_ADAPTER.replace("@LAW@", law).replace("@ADAPT@", adapt).replace("@LU@", law.upper())
@@ -747,7 +747,7 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     machine = machine_info()
     env = pinocchio_env()
-    from codegen.generate import CFLAGS
+    from roboadapt.codegen.generate import CFLAGS
     work = Path(args.work_dir).resolve() if args.work_dir else Path(tempfile.mkdtemp(prefix="bench-pinocchio-"))
     work.mkdir(parents=True, exist_ok=True)
     problems: list[str] = []

@@ -1,7 +1,7 @@
 """The C emitter: one controller source and header per robot and (law, adaptation).
 
 The generated controller is plain C99 + libm; it calls the CasADi kernels of
-:mod:`codegen.kernels`, keeps every state in a caller-owned struct, allocates
+:mod:`roboadapt.codegen.kernels`, keeps every state in a caller-owned struct, allocates
 nothing and performs no I/O.  Its API and the discretization of every
 continuous-time law are documented in the header it writes (``HEADER_DOC``).
 """

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from symbolic.model import Model
+from roboadapt.symbolic.model import Model
 
 from .controller_c import controller_sources
 from .kernels import generate_kernels, work_sizes

@@ -1,9 +1,9 @@
 """CasADi-generated C kernels of a robot model: ``<robot>_kernels.c`` and ``.h``.
 
-The kernels are the numeric model functions of :class:`symbolic.model.Model`,
+The kernels are the numeric model functions of :class:`roboadapt.symbolic.model.Model`,
 with dense outputs stored column-major (CasADi's layout).  The control laws never
 form the dense regressor: they evaluate the torque at the estimates and Yᵀs by one
-recursive Newton–Euler pass each (:mod:`symbolic.newton_euler`):
+recursive Newton–Euler pass each (:mod:`roboadapt.symbolic.newton_euler`):
 
 =====================  ===================================  ===========================================
 kernel                 inputs                               outputs
@@ -36,7 +36,7 @@ import tempfile
 
 import casadi as ca
 
-from symbolic.model import Model
+from roboadapt.symbolic.model import Model
 
 CONTROLLER_KERNELS = ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")
 PLANT_KERNELS = ("plant_H", "plant_bias")

@@ -1,6 +1,6 @@
 """ctypes bindings of a generated controller and plant.
 
-The ``<P>_config`` struct is mirrored from :data:`codegen.controller_c.CONFIG_FIELDS`
+The ``<P>_config`` struct is mirrored from :data:`roboadapt.codegen.controller_c.CONFIG_FIELDS`
 (the list the C emitter writes the struct from) and checked against the C
 ``sizeof``; the state structs are opaque byte buffers owned by Python.
 """
@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from codegen.controller_c import CONFIG_FIELDS
+from roboadapt.codegen.controller_c import CONFIG_FIELDS
 
 _DP = ctypes.POINTER(ctypes.c_double)
 

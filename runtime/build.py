@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from codegen.generate import CFLAGS
+from roboadapt.codegen.generate import CFLAGS
 
 CACHE = Path(os.environ.get("ROBOADAPT_CACHE", Path(tempfile.gettempdir()) / "roboadapt-build"))
 

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from symbolic.base_parameters import format_expression
-from symbolic.description import DescriptionError, load
+from roboadapt.symbolic.base_parameters import format_expression
+from roboadapt.symbolic.description import DescriptionError, load
 
 
 def _check(args) -> int:
-    from symbolic.checks import check_model
-    from symbolic.model import build_model
+    from roboadapt.symbolic.checks import check_model
+    from roboadapt.symbolic.model import build_model
 
     t0 = time.perf_counter()
     robot = load(args.robot)
@@ -57,9 +57,9 @@ def _check(args) -> int:
 
 
 def _generate(args) -> int:
-    from codegen.generate import write_sources
-    from codegen.laws import LawError, check_combination
-    from symbolic.model import build_model
+    from roboadapt.codegen.generate import write_sources
+    from roboadapt.codegen.laws import LawError, check_combination
+    from roboadapt.symbolic.model import build_model
 
     try:
         check_combination(args.law, args.adaptation)
@@ -76,8 +76,8 @@ def _generate(args) -> int:
 
 
 def _generate_bundled(args) -> int:
-    from codegen.generate import BUNDLED_LAWS, write_sources
-    from symbolic.model import build_model
+    from roboadapt.codegen.generate import BUNDLED_LAWS, write_sources
+    from roboadapt.symbolic.model import build_model
 
     root = Path(args.root)
     for path in sorted((root / "robots").glob("*.yaml")):
@@ -88,8 +88,8 @@ def _generate_bundled(args) -> int:
 
 
 def _simulate(args) -> int:
-    from runtime import scenario as scenario_mod
-    from runtime.simulate import run
+    from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import run
 
     scn = scenario_mod.load(args.scenario)
     lib = None
@@ -102,7 +102,7 @@ def _simulate(args) -> int:
     if args.log:
         np.savez_compressed(args.log, **res.log)
     if args.plot:
-        from runtime.plot import plot
+        from roboadapt.runtime.plot import plot
         plot(res.log, m, args.plot)
     print(f"{scn.name}: {m['law']} / {m['adaptation']} on {m['robot']}, {m['duration']} s at {m['controller_hz']:g} Hz")
     if m.get("diverged_at") is not None:
@@ -118,7 +118,7 @@ def _simulate(args) -> int:
 
 
 def _reproduce(args) -> int:
-    from runtime.reproduce import reproduce
+    from roboadapt.runtime.reproduce import reproduce
 
     t0 = time.perf_counter()
     try:
@@ -135,8 +135,8 @@ def _reproduce(args) -> int:
 
 def _library_from(folder: Path, scn):
     """The shared library built (by its Makefile) in a generated folder, or compiled here."""
-    from codegen.laws import c_name
-    from runtime.build import build_shared, load as load_lib
+    from roboadapt.codegen.laws import c_name
+    from roboadapt.runtime.build import build_shared, load as load_lib
 
     name = scn.robot.name
     prefix = c_name(name, scn.law, scn.adaptation)
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
     p.add_argument("robot", help="robot description (YAML)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=_check)
-    from codegen.laws import ADAPTATIONS, CONTROL_LAWS
+    from roboadapt.codegen.laws import ADAPTATIONS, CONTROL_LAWS
     g = sub.add_parser("generate", help="emit C for a control law (and adaptation) into generated/<robot>/")
     g.add_argument("robot", nargs="?", help="robot description (YAML)")
     g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS))

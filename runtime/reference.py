@@ -2,7 +2,7 @@
 
 :class:`ReferenceController` performs, in numpy with the model's CasADi
 functions evaluated from Python, exactly the sampled algorithm that
-:mod:`codegen.controller_c` emits (same equations, same discretization, same
+:mod:`roboadapt.codegen.controller_c` emits (same equations, same discretization, same
 order of operations as documented in the generated header).  Tests require
 the compiled C to agree with it to ~1e-12; the benchmark times it against the C.
 """
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.laws import ADAPTATIONS
-from symbolic.model import Model
+from roboadapt.codegen.laws import ADAPTATIONS
+from roboadapt.symbolic.model import Model
 
 
 def _mat(cfg, name, k):

@@ -91,8 +91,8 @@ class Run:
 
 def _run_one(args):
     name, overrides = args
-    from runtime import scenario
-    from runtime.simulate import run
+    from roboadapt.runtime import scenario
+    from roboadapt.runtime.simulate import run
     scn = scenario.load(SCEN / f"{name}.yaml")
     doc = scn.doc
     if overrides.get("duration_scale") and doc.duration > 5:
@@ -169,9 +169,9 @@ class Study:
 
 def pe_condition_numbers() -> dict:
     """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory."""
-    from runtime import scenario
-    from runtime.simulate import trajectory_of
-    from symbolic.model import build_model
+    from roboadapt.runtime import scenario
+    from roboadapt.runtime.simulate import trajectory_of
+    from roboadapt.symbolic.model import build_model
     out = {}
     for name, label in (("s3_4_4_adaptive", "sinusoid (eq. 3-23), 3 s"),
                         ("s3_4_6_polyrest_adaptive", "polynomial + rest, 4 s"),

@@ -16,9 +16,9 @@ from typing import Literal, Optional, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from codegen.laws import ADAPTATIONS, CONTROL_LAWS, LawError, check_combination
-from symbolic import expressions as ex
-from symbolic.description import (DescriptionError, Robot, _Collector, _check_inertia, _path, load as load_robot,
+from roboadapt.codegen.laws import ADAPTATIONS, CONTROL_LAWS, LawError, check_combination
+from roboadapt.symbolic import expressions as ex
+from roboadapt.symbolic.description import (DescriptionError, Robot, _Collector, _check_inertia, _path, load as load_robot,
                                   load_yaml, read_text)
 
 Gain = Union[float, list[float], list[list[float]]]

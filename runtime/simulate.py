@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.generate import write_sources
-from codegen.laws import ADAPTATIONS, c_name
-from symbolic.description import DescriptionError
-from symbolic.model import Model, build_model
+from roboadapt.codegen.generate import write_sources
+from roboadapt.codegen.laws import ADAPTATIONS, c_name
+from roboadapt.symbolic.description import DescriptionError
+from roboadapt.symbolic.model import Model, build_model
 
 from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
@@ -38,8 +38,8 @@ from .trajectories import Expression, PointToPoint, Sinusoid, deg
 def trajectory_of(scn: Scenario):
     tr, n = scn.doc.trajectory, scn.robot.n
     if tr.type == "sinusoid":
-        from symbolic.description import float_value
-        from symbolic import expressions as ex
+        from roboadapt.symbolic.description import float_value
+        from roboadapt.symbolic import expressions as ex
 
         def vals(v, default):
             if v is None:
@@ -95,7 +95,7 @@ def physical_problems(model: Model, pi: np.ndarray) -> list[tuple[str, str]]:
     the scenario changed, m > 0 and the inertia about the centre of mass positive definite (and,
     in space, the triangle inequality), unless all its parameters are zero (the body is absent,
     e.g. no payload); friction coefficients non-negative."""
-    from symbolic.description import _Collector, _check_inertia
+    from roboadapt.symbolic.description import _Collector, _check_inertia
     problems, by_owner = [], {}
     for i, p in enumerate(model.params):
         if p.kind in ("fv", "fc"):

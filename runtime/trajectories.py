@@ -10,7 +10,7 @@
   with ``closed: false`` the moves go through the waypoints once and then hold
   (the experiments' A→B in 0.5 s and a 0.5 s rest, §5.2C).
 * ``expression`` — user-given q_d(t) per joint as expressions in ``t`` (whitelist
-  grammar, :mod:`symbolic.expressions`); velocities and accelerations are the
+  grammar, :mod:`roboadapt.symbolic.expressions`); velocities and accelerations are the
   exact symbolic derivatives.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from symbolic import expressions as ex
-from symbolic.kinematics import SYMPY_FUNCS
+from roboadapt.symbolic import expressions as ex
+from roboadapt.symbolic.kinematics import SYMPY_FUNCS
 
 
 class Sinusoid:

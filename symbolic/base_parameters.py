@@ -4,7 +4,7 @@ Given the regressor columns Y_j of the unknown standard parameters π_U (in a
 fixed, readable order: bodies in tree order; within a body Izz, Iyy, Ixx, Ixy,
 Ixz, Iyz, mx, my, mz, m; then friction), the base parameters are found by
 Gauss–Jordan elimination *over the rationals* of the coefficient matrix of the
-exact normal forms (:mod:`symbolic.trigpoly`) of those columns: the pivot
+exact normal forms (:mod:`roboadapt.symbolic.trigpoly`) of those columns: the pivot
 columns B are independent, and every other column is an exact rational
 combination Y_j = Σ_r K_rj Y_{B_r}.  Hence
 

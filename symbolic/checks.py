@@ -3,13 +3,13 @@
 Each check returns a :class:`CheckResult` with ``holds`` and ``method``:
 
 * ``"exact"`` — decided in the ring of trigonometric polynomials modulo
-  cᵢ² + sᵢ² − 1 (:mod:`symbolic.trigpoly`): the normal form of the difference
+  cᵢ² + sᵢ² − 1 (:mod:`roboadapt.symbolic.trigpoly`): the normal form of the difference
   of the two sides is the zero polynomial.  Kinematic constants, the exact
   base-parameter map K and nominal parameter values enter as exact rationals.
 * ``"exact (interval branch-and-bound)"`` — for H > 0: every leading principal
   minor of H at the nominal parameters is bounded below by a positive number
   on every box of a cover of the joint-limit box, with outward-rounded interval
-  arithmetic (:mod:`symbolic.interval`).  This is the 2-DOF argument of thesis
+  arithmetic (:mod:`roboadapt.symbolic.interval`).  This is the 2-DOF argument of thesis
   §2.2D (H₁₁ > 0 and det H > 0) made mechanical for any n.
 * ``"sampled"`` — evaluated at random states only, used when the expression
   leaves the exact fragment (the report says so).
@@ -311,7 +311,7 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
     * H symmetric — exact, structurally: H = ∂²T/∂q̇² is built by CasADi's symmetric Hessian
       construction, so H_ij and H_ji are the same expression graph.
     * Ḣ − 2C skew and C q̇ = b — exact, by construction: C is eq. 2-4 applied to ∂H/∂q
-      (:func:`symbolic.christoffel.coriolis_from_derivatives`), and both identities hold for
+      (:func:`roboadapt.symbolic.christoffel.coriolis_from_derivatives`), and both identities hold for
       *every* symmetric H — proved in the polynomial ring with the ∂H_ij/∂q_k as free
       (symmetric) symbols, so the proof does not grow with the robot's expressions.
     * τ = Y π (each torque form) — exact, structurally: ∂²τ/∂π² is structurally zero and

@@ -5,7 +5,7 @@ module turns a YAML file into a validated :class:`Robot`, or raises
 :class:`DescriptionError` listing every problem as ``path: reason`` (e.g.
 ``bodies[1].inertia: not positive definite``).  Nothing is evaluated with
 ``eval``: YAML is read with a safe loader that also rejects duplicate keys, and
-expressions go through :mod:`symbolic.expressions`.
+expressions go through :mod:`roboadapt.symbolic.expressions`.
 
 Decisions written down here:
 

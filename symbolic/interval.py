@@ -1,6 +1,6 @@
 """Rigorous interval bounds of trigonometric polynomials, for proving H(q) > 0.
 
-A polynomial in (sᵢ, cᵢ, x_j) (a normal form from :mod:`symbolic.trigpoly`) is
+A polynomial in (sᵢ, cᵢ, x_j) (a normal form from :mod:`roboadapt.symbolic.trigpoly`) is
 bounded over a box of coordinates by interval arithmetic on numpy arrays (many
 boxes at once), rounding every bound outward by one ulp after each operation
 (two ulps for libm's sin/cos).  Branch and bound splits boxes until the lower

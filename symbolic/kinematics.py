@@ -1,13 +1,13 @@
 """Forward kinematics of the body tree, as CasADi SX expressions in q.
 
 Each body's frame is its parent's frame composed with the body's elementary
-transforms (see :mod:`symbolic.description`).  Rotation angles that are affine
+transforms (see :mod:`roboadapt.symbolic.description`).  Rotation angles that are affine
 in the coordinates with integer coefficients, ``θ = Σ nᵢqᵢ + θ₀``, are built as
 ``cos(Σ nᵢqᵢ)·cos θ₀ − sin(Σ nᵢqᵢ)·sin θ₀`` (and likewise for sin) with
 ``cos θ₀, sin θ₀`` evaluated exactly by SymPy when they are rational (θ₀ a
 multiple of π/2; a decimal within 1e-12 of one, as URDF files write π/2, is
 taken as that multiple) — so the graph holds no spurious ``sin(π) ≈ 1.2e-16`` and the
-exact checker (:mod:`symbolic.trigpoly`) can work in the polynomial ring of the
+exact checker (:mod:`roboadapt.symbolic.trigpoly`) can work in the polynomial ring of the
 cᵢ = cos qᵢ, sᵢ = sin qᵢ.  Any other relation is built as written and is then
 checked by sampling only.
 """

@@ -1,7 +1,7 @@
 """Kinetic and potential energy, inertia matrix H and gravity vector g (thesis §2.1).
 
 Every body contributes, with its standard parameters π_b (see
-:mod:`symbolic.parameters`) and body-frame linear velocity v and angular
+:mod:`roboadapt.symbolic.parameters`) and body-frame linear velocity v and angular
 velocity ω of its frame origin,
 
     T_b = ½ m vᵀv + (m c)·(v × ω) + ½ ωᵀ I_o ω,        G_b = −gᵀ (m p + R (m c)),

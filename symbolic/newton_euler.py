@@ -1,6 +1,6 @@
 """H(q)q̈_r + C(q, q̇)q̇_r + g(q) in one recursive Newton–Euler pass (thesis §3.5, "Recursive computation").
 
-The Lagrangian construction (:mod:`symbolic.lagrangian`, :mod:`symbolic.christoffel`)
+The Lagrangian construction (:mod:`roboadapt.symbolic.lagrangian`, :mod:`roboadapt.symbolic.christoffel`)
 is the *definition* of H, the Christoffel C of eq. 2-4 and g; it forms H and
 ∂H/∂q, whose size grows like n³.  This module computes the Slotine–Li torque
 without ever forming them, at the cost of one Newton–Euler pass (after

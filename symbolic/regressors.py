@@ -1,10 +1,10 @@
 """Regressors of the adaptive laws, as CasADi expressions in the standard parameters.
 
 Because H, C, g and the friction term are linear in the standard parameters π
-(:mod:`symbolic.lagrangian`, :mod:`symbolic.friction`), each regressor is the
+(:mod:`roboadapt.symbolic.lagrangian`, :mod:`roboadapt.symbolic.friction`), each regressor is the
 exact Jacobian of the corresponding torque expression with respect to π; the
 columns are later restricted to the unknown base parameters a
-(:mod:`symbolic.base_parameters`).
+(:mod:`roboadapt.symbolic.base_parameters`).
 
 Derivation of the acceleration-free pieces of the filtered regressor (eq. 6-4 to
 6-6, 7-2).  With τ = H q̈ + C q̇ + g + F(q̇) = Y₁(q, q̇, q̈) a (eq. 6-4), the

@@ -25,7 +25,7 @@ A description may name a URDF instead of listing its coordinates and bodies::
 
 :func:`expand_urdf` turns such a document into a plain description (a new dict,
 without ``urdf``, ``coordinates_extra`` and ``unknown_bodies``) that
-:func:`symbolic.description.validate` accepts; a document without ``urdf`` is
+:func:`roboadapt.symbolic.description.validate` accepts; a document without ``urdf`` is
 returned unchanged.  :func:`import_urdf` does the same and also returns where
 every kept URDF link ended up (for forward kinematics of merged frames).
 
@@ -100,7 +100,7 @@ Decisions
   Other top-level keys are passed through to validation unchanged.
 * **Numbers** are written as Python floats (their ``repr`` is exact); angles
   are written as the floats they are (1.5707963267948966, not ``pi/2``).
-* **Errors** are :class:`symbolic.description.DescriptionError` (a
+* **Errors** are :class:`roboadapt.symbolic.description.DescriptionError` (a
   ``ValueError``) with ``path: reason`` lines, e.g. ``urdf.bogus: unknown
   key``, ``urdf.file: no such file ...``, ``urdf.package: no installed
   distribution ...``.
@@ -734,7 +734,7 @@ def expand_urdf(doc: dict, base_dir: Path) -> dict:
     """If ``doc`` has a ``urdf`` key, return a new plain description built from it; else ``doc``.
 
     ``base_dir`` is the folder of the YAML file (``urdf.file`` is relative to it).
-    Raises :class:`symbolic.description.DescriptionError` (a ``ValueError``).
+    Raises :class:`roboadapt.symbolic.description.DescriptionError` (a ``ValueError``).
     """
     if not isinstance(doc, dict) or "urdf" not in doc:
         return doc

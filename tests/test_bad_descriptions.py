@@ -26,7 +26,7 @@ from typing import Any, Callable
 import pytest
 import yaml
 
-from symbolic.description import DescriptionError, load, load_yaml, validate
+from roboadapt.symbolic.description import DescriptionError, load, load_yaml, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -812,7 +812,7 @@ def _run_cli(args: list[str], cwd: Path, console_script: bool = False) -> subpro
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["PYTHONDONTWRITEBYTECODE"] = "1"
-    cmd = [shutil.which("roboadapt")] if console_script else [sys.executable, "-m", "runtime.cli"]
+    cmd = [shutil.which("roboadapt")] if console_script else [sys.executable, "-m", "roboadapt.runtime.cli"]
     return subprocess.run(cmd + args, cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
 
 

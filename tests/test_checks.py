@@ -8,9 +8,9 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
-from symbolic.checks import check_model
-from symbolic.description import load
-from symbolic.model import build_model
+from roboadapt.symbolic.checks import check_model
+from roboadapt.symbolic.description import load
+from roboadapt.symbolic.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = sorted((ROOT / "robots").glob("*.yaml"))
@@ -93,7 +93,7 @@ def test_fourbar_reference_map_is_eq_3_20():
 
 
 def test_cli_json_and_exit_codes(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "runtime.cli", "check", "--json",
+    out = subprocess.run([sys.executable, "-m", "roboadapt.runtime.cli", "check", "--json",
                           str(ROOT / "robots" / "fourbar_arm.yaml")], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
@@ -103,7 +103,7 @@ def test_cli_json_and_exit_codes(tmp_path):
     text = (ROOT / "robots" / "fourbar_arm.yaml").read_text().replace("point: [-r_a, 0, 0]", "point: [-0.05, 0, 0]")
     bad = tmp_path / "fourbar_open.yaml"
     bad.write_text(text)
-    out = subprocess.run([sys.executable, "-m", "runtime.cli", "check", str(bad)],
+    out = subprocess.run([sys.executable, "-m", "roboadapt.runtime.cli", "check", str(bad)],
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 1
     assert "FAILS  loop_closure_coupler_pin" in out.stdout

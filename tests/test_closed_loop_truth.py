@@ -33,10 +33,10 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from runtime import scenario, simulate
-from runtime.reference import ReferenceController
-from symbolic.description import load as load_robot
-from symbolic.model import build_model
+from roboadapt.runtime import scenario, simulate
+from roboadapt.runtime.reference import ReferenceController
+from roboadapt.symbolic.description import load as load_robot
+from roboadapt.symbolic.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = ROOT / "robots" / "fourbar_arm.yaml"

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen.generate import BUNDLED_LAWS, CFLAGS, write_sources
-from codegen.laws import c_name
-from runtime.binding import Controller, Plant
-from runtime.build import build_shared, load as load_lib
-from runtime.reference import ReferenceController
-from symbolic.description import load
-from symbolic.model import build_model
+from roboadapt.codegen.generate import BUNDLED_LAWS, CFLAGS, write_sources
+from roboadapt.codegen.laws import c_name
+from roboadapt.runtime.binding import Controller, Plant
+from roboadapt.runtime.build import build_shared, load as load_lib
+from roboadapt.runtime.reference import ReferenceController
+from roboadapt.symbolic.description import load
+from roboadapt.symbolic.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = sorted(p.stem for p in (ROOT / "robots").glob("*.yaml"))
@@ -226,7 +226,7 @@ def test_ten_second_closed_loops_under_sanitizers(robot, models, tmp_path):
 
 
 def test_generate_cli(tmp_path):
-    exe = [sys.executable, "-m", "runtime.cli", "generate"]
+    exe = [sys.executable, "-m", "roboadapt.runtime.cli", "generate"]
     robot = str(ROOT / "robots" / "one_link.yaml")
     ok = subprocess.run(exe + [robot, "--law", "slotine-li", "--adaptation", "composite-bgf", "--out",
                                str(tmp_path / "gen")], capture_output=True, text=True, cwd=ROOT)

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import scenario
-from runtime.simulate import run
+from roboadapt.runtime import scenario
+from roboadapt.runtime.simulate import run
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ them hold, or breaks another claim, is noticed.
 import numpy as np
 import pytest
 
-from runtime.reproduce import STUDIES, run_all
+from roboadapt.runtime.reproduce import STUDIES, run_all
 
 KNOWN_DIFFERENCES = {
     "§5.4: adaptive max error no larger than computed torque's on joint 2",
@@ -53,14 +53,14 @@ def test_erratum_11_both_readings(runs):
 
 
 def test_pe_condition_numbers():
-    from runtime.reproduce import pe_condition_numbers
+    from roboadapt.runtime.reproduce import pe_condition_numbers
     c = pe_condition_numbers()
     vals = list(c.values())
     assert np.all(np.isfinite(vals)) and vals[0] < min(vals[1:])
 
 
 def test_reproduce_writes_report_and_figures(tmp_path):
-    from runtime.reproduce import reproduce
+    from roboadapt.runtime.reproduce import reproduce
     summary = reproduce(tmp_path, only="3.4.5", workers=2)
     text = (tmp_path / "report.md").read_text()
     assert "§3.4.5" in text and "Fig. 3-8" in text
@@ -72,7 +72,7 @@ def test_reproduce_writes_report_and_figures(tmp_path):
 def test_every_difference_is_explained(runs):
     """The report gives a reason for every quoted number that does not match and for every claim
     that does not hold (issue: 'differs, and why')."""
-    from runtime.reproduce import _text, quote_verdict
+    from roboadapt.runtime.reproduce import _text, quote_verdict
     missing = []
     for st in STUDIES:
         for qt in st.quotes:

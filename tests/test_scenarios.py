@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from runtime import scenario
-from runtime.simulate import run
-from symbolic.description import DescriptionError
+from roboadapt.runtime import scenario
+from roboadapt.runtime.simulate import run
+from roboadapt.symbolic.description import DescriptionError
 
 ROOT = Path(__file__).resolve().parents[1]
 FOURBAR = str(ROOT / "robots" / "fourbar_arm.yaml")
@@ -105,8 +105,8 @@ def test_bad_scenarios_rejected(doc, path, reason, tmp_path, monkeypatch):
     p = write(tmp_path, doc)
     with pytest.raises(DescriptionError) as err:
         scn = scenario.load(p)
-        from runtime.simulate import controller_config
-        from symbolic.model import build_model
+        from roboadapt.runtime.simulate import controller_config
+        from roboadapt.symbolic.model import build_model
         controller_config(scn, build_model(scn.robot))
     assert any(pp == path and reason in r for pp, r in err.value.problems), err.value.problems
 
@@ -114,8 +114,8 @@ def test_bad_scenarios_rejected(doc, path, reason, tmp_path, monkeypatch):
 def test_a_plant_without_its_load_and_a_planar_3x3_payload_inertia_are_valid(tmp_path):
     """Zero parameters mean the body is absent (no load); a planar robot's 3x3 payload inertia
     may carry only Izz, as in a planar description."""
-    from runtime.simulate import plant_parameters
-    from symbolic.model import build_model
+    from roboadapt.runtime.simulate import plant_parameters
+    from roboadapt.symbolic.model import build_model
     doc = with_(("plant", "parameters"), {k: 0.0 for k in ("m_load", "mx_load", "my_load", "Izz_load")})
     doc = with_(("plant", "payload"), {"body": "link2", "mass": 0.2, "inertia": [[0, 0, 0], [0, 0, 0], [0, 0, 1e-3]]},
                 doc)
@@ -136,8 +136,8 @@ def test_spatial_payload_inertia_checked_like_a_description(tmp_path):
                                                ({"fv_q1": -0.1}, "non-negative")])
 def test_true_plant_parameters_must_be_physical(parameters, reason, tmp_path):
     """plant.parameters (standard-parameter names) that make the plant unphysical are rejected."""
-    from runtime.simulate import plant_parameters
-    from symbolic.model import build_model
+    from roboadapt.runtime.simulate import plant_parameters
+    from roboadapt.symbolic.model import build_model
     scn = scenario.load(write(tmp_path, with_(("plant", "parameters"), parameters)))
     with pytest.raises(DescriptionError) as err:
         plant_parameters(build_model(scn.robot), scn)
@@ -149,7 +149,7 @@ def test_cli_rejects_before_compiling(doc, path, reason, tmp_path):
     p = write(tmp_path, doc)
     env = {**os.environ, "ROBOADAPT_CACHE": str(tmp_path / "cache"), "TMPDIR": str(tmp_path / "tmp")}
     (tmp_path / "tmp").mkdir()
-    r = subprocess.run([sys.executable, "-m", "runtime.cli", "simulate", str(p), "--json", str(tmp_path / "m.json")],
+    r = subprocess.run([sys.executable, "-m", "roboadapt.runtime.cli", "simulate", str(p), "--json", str(tmp_path / "m.json")],
                        capture_output=True, text=True, cwd=ROOT, env=env)
     assert r.returncode == 2, r.stderr
     assert f"error: {path}: " in r.stderr and reason in r.stderr
@@ -159,7 +159,7 @@ def test_cli_rejects_before_compiling(doc, path, reason, tmp_path):
 
 def test_simulate_cli_outputs(tmp_path):
     p = write(tmp_path, with_(("duration",), 1.0))
-    r = subprocess.run([sys.executable, "-m", "runtime.cli", "simulate", str(p), "--json", str(tmp_path / "m.json"),
+    r = subprocess.run([sys.executable, "-m", "roboadapt.runtime.cli", "simulate", str(p), "--json", str(tmp_path / "m.json"),
                         "--log", str(tmp_path / "log.npz"), "--plot", str(tmp_path / "f.png")],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
@@ -181,7 +181,7 @@ def test_saturation_limits_the_delivered_torque(tmp_path):
     doc = with_(("plant", "saturation"), [0.5, 0.5], with_(("duration",), 1.0))
     res = run(scenario.load(write(tmp_path, doc)))
     assert np.abs(res.log["tau"]).max() > 0.5          # the controller asks for more
-    from runtime.binding import Plant  # noqa: F401  (the plant clamps internally)
+    from roboadapt.runtime.binding import Plant  # noqa: F401  (the plant clamps internally)
     free = _metrics(tmp_path, with_(("duration",), 1.0), "free.yaml")
     assert max(res.metrics["peak_abs_error_deg"]) > max(free["peak_abs_error_deg"])
 

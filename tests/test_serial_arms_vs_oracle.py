@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from symbolic.description import load
-from symbolic.model import build_model
+from roboadapt.symbolic.description import load
+from roboadapt.symbolic.model import build_model
 
 try:  # rootdir on sys.path (python -m pytest)
     from tests.oracle import newton_euler as ne

@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from symbolic.description import load
-from symbolic.model import build_model
+from roboadapt.symbolic.description import load
+from roboadapt.symbolic.model import build_model
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 TOL = 1e-12

@@ -3,7 +3,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic.trigpoly import NotExact, function_normal_forms
+from roboadapt.symbolic.trigpoly import NotExact, function_normal_forms
 
 
 def nf(expr, q, *others, angles=True):
@@ -70,6 +70,6 @@ def test_constant_inputs_are_exact():
     x = ca.SX.sym("x")
     # l1^2 computed from the symbol equals the exact square of 37/100
     fn = ca.Function("f", [q, x, k], [k[0] * k[0] * x - k[1] * x], ["q", "x", "kappa"], ["r"])
-    from symbolic.trigpoly import TrigRing, normal_forms
+    from roboadapt.symbolic.trigpoly import TrigRing, normal_forms
     tr = TrigRing(fn, {"q": True}, {"kappa": [Fraction(37, 100), Fraction(1369, 10000)]})
     assert normal_forms(fn, tr)[0][0] == 0

@@ -1,10 +1,10 @@
 """URDF import (``symbolic/urdf.py``) against Pinocchio's own URDF parser.
 
-For each robot the chain is URDF -> :func:`symbolic.urdf.expand_urdf` -> our
-description dict -> :func:`symbolic.description.validate`, and then
+For each robot the chain is URDF -> :func:`roboadapt.symbolic.urdf.expand_urdf` -> our
+description dict -> :func:`roboadapt.symbolic.description.validate`, and then
 
 * forward kinematics: every kept link frame (bodies *and* merged links), from
-  our own :mod:`symbolic.kinematics` on the validated robot, against
+  our own :mod:`roboadapt.symbolic.kinematics` on the validated robot, against
   ``pinocchio.framesForwardKinematics`` of the model Pinocchio builds from the
   same file;
 * dynamics: the expanded description is converted (here, by hand-written code)
@@ -36,10 +36,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import expressions as ex
-from symbolic.description import DescriptionError, float_value, validate
-from symbolic.kinematics import ConstantTable, forward_kinematics
-from symbolic.urdf import DEFAULT_GRAVITY, expand_urdf, import_urdf
+from roboadapt.symbolic import expressions as ex
+from roboadapt.symbolic.description import DescriptionError, float_value, validate
+from roboadapt.symbolic.kinematics import ConstantTable, forward_kinematics
+from roboadapt.symbolic.urdf import DEFAULT_GRAVITY, expand_urdf, import_urdf
 
 try:  # rootdir on sys.path (python -m pytest)
     from tests.oracle import newton_euler as ne
@@ -255,7 +255,7 @@ def test_dynamics_against_pinocchio(key):
 @pytest.mark.parametrize("key", ROBOTS)
 def test_symbolic_model_against_pinocchio(key):
     """Our own dynamics (symbolic/model.py) of the imported robot: H, C q̇ + g, g and F."""
-    from symbolic.model import build_model
+    from roboadapt.symbolic.model import build_model
 
     res, robot = _imported(key)
     model = build_model(robot)
@@ -280,7 +280,7 @@ def test_symbolic_model_against_pinocchio(key):
 
 
 def test_rpy_round_trip_including_gimbal_lock():
-    from symbolic.urdf import _matrix_rpy
+    from roboadapt.symbolic.urdf import _matrix_rpy
 
     rng = np.random.default_rng(5)
     mats = [ne.rpy_to_matrix(rng.uniform(-4, 4, 3)) @ ne.rpy_to_matrix(rng.uniform(-4, 4, 3)) for _ in range(200)]

@@ -16,12 +16,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from codegen.generate import write_sources
-from codegen.laws import c_name
-from runtime.binding import Controller, Plant
-from runtime.build import build_shared, load as load_lib
-from symbolic.description import load
-from symbolic.model import build_model
+from roboadapt.codegen.generate import write_sources
+from roboadapt.codegen.laws import c_name
+from roboadapt.runtime.binding import Controller, Plant
+from roboadapt.runtime.build import build_shared, load as load_lib
+from roboadapt.symbolic.description import load
+from roboadapt.symbolic.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 
