@@ -5,8 +5,20 @@ The package's sub-packages live at the repository root, as the project's layout 
 backend maps them to ``roboadapt.symbolic``, ``roboadapt.codegen``, ``roboadapt.runtime``
 and ``roboadapt.robots`` (``[tool.setuptools.package-dir]`` in ``pyproject.toml``).
 Importing :mod:`roboadapt` itself is cheap: nothing heavy (CasADi, numpy) is loaded
-until a sub-package is used.
+until a function is called.
+
+The Python API is :mod:`roboadapt.api`: :func:`load`, :func:`simulate`, and the
+:class:`~roboadapt.api.Robot` they return.
 """
 from __future__ import annotations
 
 __version__ = "0.2.0"
+__all__ = ["load", "simulate", "__version__"]
+
+
+def __getattr__(name: str):
+    if name in ("load", "simulate", "Robot", "BaseParameter"):
+        from roboadapt import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'roboadapt' has no attribute {name!r}")

@@ -1,0 +1,1 @@
+"""The robot descriptions, scenarios and thesis studies bundled with roboadapt (package data)."""
