@@ -17,7 +17,7 @@ Y₁ = Ẏ_p + Y_b, and for the first-order filter F = λ_f/(p + λ_f),
 
     W = F[Y₁] = λ_f p/(p+λ_f)[Y_p] + F[Y_b] = λ_f (Y_p − F[Y_p]) + F[Y_b]
 
-(up to exponentially decaying initial-condition terms, erratum 8), computed from
+(up to exponentially decaying initial-condition terms, note 8 of docs/thesis-notes.md), computed from
 q and q̇ alone; the filtered torque y = F[τ] satisfies y = W a (eq. 7-2).
 """
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 W. Li, *Adaptive Control of Robot Motion*, MIT 1990 (``/work/shared/thesis``), four-bar arm
 of §3.4.1 (``robots/fourbar_arm.yaml``, a = (0.15, 0.04, 0.03, 0.025) kg m²), sinusoids of
-eq. 3-23, zero initial tracking errors (erratum 9).
+eq. 3-23, zero initial tracking errors (note 9 of docs/thesis-notes.md).
 
 1. ``runtime.simulate.run`` (generated C controller + generated C RK4 plant) against a
    closed loop written here: controller = ``runtime.reference.ReferenceController`` (numpy +
@@ -365,7 +365,7 @@ def test_slotine_li_beats_pd_on_thesis_setup(tmp_path):
     ea, ep = np.degrees(ad["q"] - ad["q_d"]), np.degrees(pd["q"] - pd["q_d"])
     peak_a, peak_p = np.abs(ea).max(axis=0), np.abs(ep).max(axis=0)
     assert np.all(peak_a < peak_p), (peak_a, peak_p)   # measured (3.06, 0.71)° vs (6.69, 4.23)°
-    # the thesis numbers (§3.4.4, joints swapped per erratum 9): adaptive -3.1°, -0.7°;
+    # the thesis numbers (§3.4.4, joints swapped per note 9 of docs/thesis-notes.md): adaptive -3.1°, -0.7°;
     # PD's initial lag -6.5°, -2°.  Read off figures, so ±15 %.
     first = ad["t"] <= 1.0
     np.testing.assert_allclose(ea[first].min(axis=0), [-3.1, -0.7], rtol=0.15)

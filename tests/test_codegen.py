@@ -92,7 +92,7 @@ def test_c_matches_python_evaluation_for_every_law(robot, models):
         r = ReferenceController(model, law, adaptation, cfg, a0)
         for k in range(40):
             x = [rng.normal(size=n) for _ in range(5)]
-            if k >= 20:  # second half: the prediction error uses a measured torque (erratum 11)
+            if k >= 20:  # second half: the prediction error uses a measured torque (note 11 of docs/thesis-notes.md)
                 tm = rng.normal(size=n)
                 c.set_measured_torque(tm)
                 r.set_measured_torque(tm)

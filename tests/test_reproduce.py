@@ -9,7 +9,8 @@ them hold, or breaks another claim, is noticed.
 import numpy as np
 import pytest
 
-from roboadapt.runtime.reproduce import STUDIES, run_all
+from roboadapt.runtime.studies import STUDIES
+from roboadapt.runtime.study_runs import run_all
 
 KNOWN_DIFFERENCES = {
     "§5.4: adaptive max error no larger than computed torque's on joint 2",
@@ -34,14 +35,14 @@ def test_study_claims(study, runs):
 
 
 def test_thesis_numbers_of_3_4_4(runs):
-    """§3.4.4 (erratum 9): adaptive −3.1°, −0.7°; PD −6.5°, −2° — within 10 %."""
+    """§3.4.4 (note 9 of docs/thesis-notes.md): adaptive −3.1°, −0.7°; PD −6.5°, −2° — within 10 %."""
     a, p = runs["s3_4_4_adaptive"], runs["s3_4_4_pd"]
     for ours, thesis in ((a.most_negative(0, 1.0), -3.1), (a.most_negative(1, 1.0), -0.7),
                          (p.most_negative(0, 1.0), -6.5), (p.most_negative(1, 1.0), -2.0)):
         assert abs(ours / thesis - 1) < 0.10, (ours, thesis)
 
 
-def test_erratum_11_both_readings(runs):
+def test_note_11_both_readings(runs):
     """§7.3.3 with 30 rad/s actuators at P = 0.2 I: with the delivered torque in the prediction
     error, CG stays within 1° after the initial adaptation and beats TEB; with the commanded
     torque the biased prediction error drives CG unstable (diverges or ends far worse)."""
@@ -53,7 +54,7 @@ def test_erratum_11_both_readings(runs):
 
 
 def test_pe_condition_numbers():
-    from roboadapt.runtime.reproduce import pe_condition_numbers
+    from roboadapt.runtime.studies import pe_condition_numbers
     c = pe_condition_numbers()
     vals = list(c.values())
     assert np.all(np.isfinite(vals)) and vals[0] < min(vals[1:])
@@ -72,7 +73,8 @@ def test_reproduce_writes_report_and_figures(tmp_path):
 def test_every_difference_is_explained(runs):
     """The report gives a reason for every quoted number that does not match and for every claim
     that does not hold (issue: 'differs, and why')."""
-    from roboadapt.runtime.reproduce import _text, quote_verdict
+    from roboadapt.runtime.reproduce import _text
+    from roboadapt.runtime.verdicts import quote_verdict
     missing = []
     for st in STUDIES:
         for qt in st.quotes:
@@ -95,5 +97,5 @@ def test_the_premises_of_the_section_5_explanations(runs):
     assert runs["s5_3_pd"].peak(0) > 1.2 * 6.57
     pd, pd_free = runs["s5_5_pd_load"], runs["s5_5_pd_load_no_saturation"]
     assert pd_free.peak(0) < pd.peak(0)
-    # erratum 11: the commanded-torque CG run is bounded when the actuators are fast
+    # note 11 of docs/thesis-notes.md: the commanded-torque CG run is bounded when the actuators are fast
     assert max(runs["s7_3_cg_0_2_actuator100_commanded"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0

@@ -1,5 +1,5 @@
 # Thesis §3.4.4: the adaptive controller on the sinusoids of eq. 3-23, gamma = 0.03, k_d = 3,
-# lambda = 10, a_hat(0) = 0, zero initial tracking errors (erratum 9); ideal plant, 200 Hz.
+# lambda = 10, a_hat(0) = 0, zero initial tracking errors (note 9 of docs/thesis-notes.md); ideal plant, 200 Hz.
 name: fourbar_slotine_li
 robot: ../fourbar_arm.yaml
 law: slotine-li

@@ -1,4 +1,4 @@
-# §3.4.4, Fig. 3-7: PD with the adaptive controller's PD part (K_d = 3, K_p = k_d lambda = 30; erratum 3)
+# §3.4.4, Fig. 3-7: PD with the adaptive controller's PD part (K_d = 3, K_p = k_d lambda = 30; note 3 of docs/thesis-notes.md)
 name: s3_4_4_pd
 robot: ../../fourbar_arm.yaml
 law: pd

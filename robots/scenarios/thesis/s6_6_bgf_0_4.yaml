@@ -1,4 +1,4 @@
-# §6.6, Fig. 6-3: BGF k0 = 0.4, lambda0 = 4 (erratum 10: 'GBF' = BGF)
+# §6.6, Fig. 6-3: BGF k0 = 0.4, lambda0 = 4 (note 10 of docs/thesis-notes.md: 'GBF' = BGF)
 name: s6_6_bgf_0_4
 robot: ../../fourbar_arm.yaml
 law: pd

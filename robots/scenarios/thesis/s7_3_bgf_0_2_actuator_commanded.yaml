@@ -1,4 +1,4 @@
-# §7.3.3, Fig. 7-9: composite-bgf, P = 0.2 I, 30 rad/s actuators, commanded torque in the prediction error (erratum 11)
+# §7.3.3, Fig. 7-9: composite-bgf, P = 0.2 I, 30 rad/s actuators, commanded torque in the prediction error (note 11 of docs/thesis-notes.md)
 name: s7_3_bgf_0_2_actuator_commanded
 robot: ../../fourbar_arm.yaml
 law: slotine-li

@@ -1,4 +1,4 @@
-# (ours, diagnostic for erratum 11) §7.3.3 with faster 100 rad/s actuators, commanded torque in the prediction error
+# (ours, diagnostic for note 11 of docs/thesis-notes.md) §7.3.3 with faster 100 rad/s actuators, commanded torque in the prediction error
 name: s7_3_cg_0_2_actuator100_commanded
 robot: ../../fourbar_arm.yaml
 law: slotine-li

@@ -1,0 +1,548 @@
+"""The thesis studies that ``roboadapt reproduce`` runs: for each section, its scenario files, the
+numbers the thesis quotes, the qualitative claims it makes (each a check on our runs), our
+explanations where a number differs or a claim does not hold, and the readings of ambiguous or
+mistyped text we chose (``docs/thesis-notes.md``, cited as "note N").
+
+``tests/test_reproduce.py`` asserts the same claims at reduced duration.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .study_runs import SCEN
+from .verdicts import Claim, Quote, Study
+
+A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
+
+
+def pe_condition_numbers() -> dict:
+    """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory."""
+    from roboadapt.runtime import scenario
+    from roboadapt.runtime.simulate import trajectory_of
+    from roboadapt.symbolic.model import build_model
+    out = {}
+    for name, label in (("s3_4_4_adaptive", "sinusoid (eq. 3-23), 3 s"),
+                        ("s3_4_6_polyrest_adaptive", "polynomial + rest, 4 s"),
+                        ("s3_4_6_poly_adaptive", "polynomial, 4 s")):
+        scn = scenario.load(SCEN / f"{name}.yaml")
+        model = build_model(scn.robot)
+        traj, Y = trajectory_of(scn), model.function("Y")
+        ts = np.linspace(0.0, scn.doc.duration, int(scn.doc.duration * 1000) + 1)
+        M = np.zeros((model.m, model.m))
+        for t in ts:
+            q, qd, qdd = traj(t)
+            Yd = np.array(Y(q, qd, qd, qdd)[0])
+            M += Yd.T @ Yd * (ts[1] - ts[0])
+        w = np.linalg.eigvalsh(M)
+        out[label] = float(w[-1] / w[0])
+    return out
+
+
+def _q(run, fn):
+    return lambda R: fn(R[run])
+
+
+def _fmt(x: float) -> str:
+    return "∞ (diverged)" if x == float("inf") else f"{x:.3g}"
+
+
+def _m(*items):
+    """Our numbers for a claim: ``(label, run, fn)`` items, ``fn(Run) -> float``."""
+    return lambda R: "; ".join(f"{lab} {_fmt(fn(R[run]))}" for lab, run, fn in items)
+
+
+def _pk(j, **kw):
+    return lambda r: r.peak(j, **kw)
+
+
+def _late(r):
+    return max(r.peak(j, t_min=1.0) for j in (0, 1))
+
+
+def _ae(time=None):
+    return lambda r: r.a_err(time)
+
+
+def _osc(r):
+    return r.oscillation()
+
+
+def _gn(r):
+    return float(r.log["gain_norm"].max())
+
+
+def _peak_time(r, j, t_max=0.5):
+    e, t = np.abs(r.err()[:, j]), r.t()
+    m = t <= t_max
+    return float(t[m][np.argmax(e[m])])
+
+
+def _N_MODEL(R) -> str:
+    return ("the experimental arm's true a is unknown (§5.2) and our plant is the §3.4.1 model: our PD "
+            f"joint-1 error is {R['s5_3_pd'].peak(0) / 6.57:.2f}× the thesis's as well, so this move is harder "
+            "for our model than it was for the real arm")
+
+
+def _N_END(R) -> str:
+    return ("at the end of the move our adaptive run is still in its lag transient (max "
+            f"{_fmt(R['s5_3_adaptive'].peak(0))}° on joint 1); " + _N_MODEL(R))
+
+
+def _N_SAT(R) -> str:
+    return ("the 9 N·m limit is active in our transients: without it the adaptive max errors are "
+            f"{_fmt(R['s5_5_adaptive_load_no_saturation'].peak(0))}° and "
+            f"{_fmt(R['s5_5_adaptive_load_no_saturation'].peak(1))}°; " + _N_MODEL(R))
+
+
+def _N_CMD(R) -> str:
+    r100 = R.get("s7_3_cg_0_2_actuator100_commanded")
+    tail = "" if r100 is None else (
+        f"; with 100 rad/s actuators the same commanded-τ run stays bounded (max |q̃| after 1 s "
+        f"{_fmt(_late(r100))}°), so the 30 rad/s lag is the cause")
+    return ("with the commanded torque u in y = F[u] while the plant receives 30/(p+30)·u, the prediction error "
+            "is biased by the actuator lag and, at P = 0.2 I, drives the estimates away: the thesis's result needs "
+            "the delivered torque (note 11 of docs/thesis-notes.md)" + tail)
+
+
+STUDIES: list[Study] = [
+    Study("3.4.4", "Adaptive vs PD on the sinusoids of eq. 3-23",
+          ["s3_4_4_adaptive", "s3_4_4_pd"], {"s3_4_4_adaptive": "Fig. 3-6", "s3_4_4_pd": "Fig. 3-7"},
+          quotes=[
+              Quote("adaptive, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0))),
+              Quote("adaptive, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))),
+              Quote("PD, most negative error, joint 1", -6.5, _q("s3_4_4_pd", lambda r: r.most_negative(0, 1.0))),
+              Quote("PD, most negative error, joint 2", -2.0, _q("s3_4_4_pd", lambda r: r.most_negative(1, 1.0))),
+              Quote("adaptive τ1 initial peak (thesis: larger than 4 N·m, at about 0.1 s)", 4.0,
+                    _q("s3_4_4_adaptive", lambda r: r.torque_peak(0)[0]), "N·m", kind="greater"),
+              Quote("adaptive, ‖â − a‖ at 3 s (â → a)", 0.0, _q("s3_4_4_adaptive", lambda r: r.a_err()), "kg·m²"),
+          ],
+          claims=[
+              Claim("adaptive peak errors are smaller than PD's on both joints",
+                    lambda R: all(R["s3_4_4_adaptive"].peak(j) < R["s3_4_4_pd"].peak(j) for j in (0, 1)),
+                    measure=_m(("adaptive |q̃1|max", "s3_4_4_adaptive", _pk(0)), ("PD", "s3_4_4_pd", _pk(0)),
+                               ("adaptive |q̃2|max", "s3_4_4_adaptive", _pk(1)), ("PD", "s3_4_4_pd", _pk(1)))),
+              Claim("adaptive errors converge (last 0.3 s below 0.2°), PD's do not (above 0.5°)",
+                    lambda R: max(R["s3_4_4_adaptive"].window(j, 0.3) for j in (0, 1)) < 0.2
+                    and max(R["s3_4_4_pd"].window(j, 0.3) for j in (0, 1)) > 0.5,
+                    measure=_m(("adaptive, last 0.3 s", "s3_4_4_adaptive", lambda r: max(r.window(j, 0.3) for j in (0, 1))),
+                               ("PD", "s3_4_4_pd", lambda r: max(r.window(j, 0.3) for j in (0, 1))))),
+              Claim("estimates converge to a = (0.15, 0.04, 0.03, 0.025): ‖â − a‖ < 10 % of ‖a‖ at 3 s",
+                    lambda R: R["s3_4_4_adaptive"].a_err() < 0.1 * np.linalg.norm(A_TRUE),
+                    measure=_m(("‖â − a‖ at 3 s", "s3_4_4_adaptive", _ae()), ("at 1 s", "s3_4_4_adaptive", _ae(1.0)))),
+              Claim("both controllers' errors first grow negatively (lag)",
+                    lambda R: all(R[n].err()[5, j] < 0 for n in ("s3_4_4_adaptive", "s3_4_4_pd") for j in (0, 1)),
+                    measure=_m(("adaptive q̃1 at the 6th sample", "s3_4_4_adaptive", lambda r: r.err()[5, 0]),
+                               ("PD", "s3_4_4_pd", lambda r: r.err()[5, 0]))),
+              Claim("the adaptive τ1 has its sharp peak (> 4 N·m) near 0.1 s",
+                    lambda R: abs(R["s3_4_4_adaptive"].torque_peak(0)[0]) > 4.0
+                    and R["s3_4_4_adaptive"].torque_peak(0)[1] < 0.25,
+                    measure=_m(("τ1 peak (N·m)", "s3_4_4_adaptive", lambda r: r.torque_peak(0)[0]),
+                               ("at t (s)", "s3_4_4_adaptive", lambda r: r.torque_peak(0)[1]))),
+          ],
+          readings=["Note 9 (docs/thesis-notes.md): the quoted peaks of 'the first joint' and 'the second joint' belong to joints 2 "
+                    "and 1; zero initial *tracking* errors, q(0) = q_d(0).",
+                    "Note 3 (docs/thesis-notes.md): the PD law uses each joint's own error, K_p = k_d λ = 30.",
+                    "Note 5 (docs/thesis-notes.md): λ in 1/s.  The adapted parameters are exactly eq. 3-20's a (the description's "
+                    "reference_parameters), so γ = 0.03 has the thesis's meaning.",
+                    "'Peak' is the most negative error of the first second (the lag the thesis describes)."]),
+    Study("3.4.4-rates", "§3.4.4 at 10 kHz, 1 kHz and 200 Hz controller rates",
+          ["s3_4_4_adaptive_10khz", "s3_4_4_adaptive", "s3_4_4_adaptive_200hz"],
+          {"s3_4_4_adaptive_10khz": "Fig. 3-6 (10 kHz)", "s3_4_4_adaptive_200hz": "Fig. 3-6 (200 Hz)"},
+          quotes=[
+              Quote("10 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0))),
+              Quote("10 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0))),
+              Quote("1 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0))),
+              Quote("1 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))),
+              Quote("200 Hz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(0, 1.0))),
+              Quote("200 Hz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(1, 1.0))),
+          ],
+          claims=[Claim("(ours) 200 Hz sampling moves the peak errors by less than 10 % from the 10 kHz values",
+                        lambda R: all(abs(R["s3_4_4_adaptive_200hz"].most_negative(j, 1.0) /
+                                          R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) - 1) < 0.10 for j in (0, 1)),
+                        measure=_m(("200 Hz q̃1 min", "s3_4_4_adaptive_200hz", lambda r: r.most_negative(0, 1.0)),
+                                   ("10 kHz", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0)),
+                                   ("200 Hz q̃2 min", "s3_4_4_adaptive_200hz", lambda r: r.most_negative(1, 1.0)),
+                                   ("10 kHz", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0)))),
+                  Claim("(ours) 1 kHz is within 2 % of 10 kHz, so the simulation studies use 1 kHz",
+                        lambda R: all(abs(R["s3_4_4_adaptive"].most_negative(j, 1.0) /
+                                          R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) - 1) < 0.02 for j in (0, 1)),
+                        measure=_m(("1 kHz q̃1 min", "s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0)),
+                                   ("q̃2 min", "s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))))],
+          readings=["The thesis simulations are continuous-time; 10 kHz stands for that.  The simulation "
+                    "studies (ch. 3, 4, 6, 7) run at 1 kHz, the experiments (ch. 5) at the hardware's 200 Hz."]),
+    Study("3.4.5", "Effects of the design parameters",
+          ["s3_4_4_adaptive", "s3_4_5_gamma_0_1", "s3_4_5_gamma_0_4", "s3_4_5_kd6_lambda5", "s3_4_5_lambda20"],
+          {"s3_4_5_gamma_0_1": "Fig. 3-8", "s3_4_5_gamma_0_4": "Fig. 3-9", "s3_4_5_kd6_lambda5": "Fig. 3-10",
+           "s3_4_5_lambda20": "Fig. 3-11"},
+          claims=[
+              Claim("γ = 0.1: tracking errors smaller than with γ = 0.03 on both joints (joint 1 by > 20 %)",
+                    lambda R: all(R["s3_4_5_gamma_0_1"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1))
+                    and R["s3_4_5_gamma_0_1"].peak(0) < 0.8 * R["s3_4_4_adaptive"].peak(0),
+                    measure=_m(("γ=0.1 |q̃1|max", "s3_4_5_gamma_0_1", _pk(0)), ("γ=0.03", "s3_4_4_adaptive", _pk(0)),
+                               ("γ=0.1 |q̃2|max", "s3_4_5_gamma_0_1", _pk(1)), ("γ=0.03", "s3_4_4_adaptive", _pk(1)))),
+              Claim("γ = 0.1: estimates converge faster (‖â − a‖ at 3 s smaller)",
+                    lambda R: R["s3_4_5_gamma_0_1"].a_err() < R["s3_4_4_adaptive"].a_err(),
+                    measure=_m(("γ=0.1 ‖â − a‖", "s3_4_5_gamma_0_1", _ae()), ("γ=0.03", "s3_4_4_adaptive", _ae()))),
+              Claim("γ = 0.1: more oscillatory estimates than γ = 0.03",
+                    lambda R: R["s3_4_5_gamma_0_1"].oscillation() > R["s3_4_4_adaptive"].oscillation(),
+                    measure=_m(("oscillation γ=0.1", "s3_4_5_gamma_0_1", _osc), ("γ=0.03", "s3_4_4_adaptive", _osc))),
+              Claim("γ = 0.4: convergence worse than γ = 0.1 (larger ‖â − a‖ at 3 s or more oscillation)",
+                    lambda R: R["s3_4_5_gamma_0_4"].a_err() > R["s3_4_5_gamma_0_1"].a_err()
+                    or R["s3_4_5_gamma_0_4"].oscillation() > R["s3_4_5_gamma_0_1"].oscillation(),
+                    measure=_m(("‖â − a‖ γ=0.4", "s3_4_5_gamma_0_4", _ae()), ("γ=0.1", "s3_4_5_gamma_0_1", _ae()),
+                               ("oscillation γ=0.4", "s3_4_5_gamma_0_4", _osc), ("γ=0.1", "s3_4_5_gamma_0_1", _osc))),
+              Claim("K_d = 6, Λ = 5: initial tracking errors smaller than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_kd6_lambda5"].peak(j, 0.5) < R["s3_4_4_adaptive"].peak(j, 0.5) for j in (0, 1)),
+                    measure=_m(("first 0.5 s |q̃1|max", "s3_4_5_kd6_lambda5", _pk(0, t_max=0.5)),
+                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(0, t_max=0.5)),
+                               ("|q̃2|max", "s3_4_5_kd6_lambda5", _pk(1, t_max=0.5)),
+                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(1, t_max=0.5)))),
+              Claim("K_d = 6, Λ = 5: smaller initial τ1 peak",
+                    lambda R: abs(R["s3_4_5_kd6_lambda5"].torque_peak(0)[0]) < abs(R["s3_4_4_adaptive"].torque_peak(0)[0]),
+                    measure=_m(("τ1 peak (N·m)", "s3_4_5_kd6_lambda5", lambda r: r.torque_peak(0)[0]),
+                               ("Fig. 3-6", "s3_4_4_adaptive", lambda r: r.torque_peak(0)[0]))),
+              Claim("K_d = 6, Λ = 5: estimates more sluggish (‖â − a‖ at 1 s larger)",
+                    lambda R: R["s3_4_5_kd6_lambda5"].a_err(1.0) > R["s3_4_4_adaptive"].a_err(1.0),
+                    measure=_m(("‖â − a‖ at 1 s", "s3_4_5_kd6_lambda5", _ae(1.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(1.0)))),
+              Claim("Λ = 20: tracking errors better than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_lambda20"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1)),
+                    measure=_m(("Λ=20 |q̃1|max", "s3_4_5_lambda20", _pk(0)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(0)),
+                               ("|q̃2|max", "s3_4_5_lambda20", _pk(1)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(1)))),
+              Claim("Λ = 20: estimates somewhat worse (‖â − a‖ at 3 s larger)",
+                    lambda R: R["s3_4_5_lambda20"].a_err() > R["s3_4_4_adaptive"].a_err(),
+                    measure=_m(("‖â − a‖ Λ=20", "s3_4_5_lambda20", _ae()), ("Fig. 3-6", "s3_4_4_adaptive", _ae()))),
+          ],
+          readings=["'Oscillatory' is measured as the total variation of â over its net change."]),
+    Study("3.4.6", "Polynomial(+rest) trajectories: accurate tracking with inaccurate parameters",
+          ["s3_4_6_polyrest_adaptive", "s3_4_6_polyrest_adaptive_x10", "s3_4_6_polyrest_pd",
+           "s3_4_6_poly_adaptive", "s3_4_6_poly_adaptive_x10"],
+          {"s3_4_6_polyrest_adaptive": "Fig. 3-14", "s3_4_6_polyrest_adaptive_x10": "Fig. 3-15",
+           "s3_4_6_polyrest_pd": "Fig. 3-16", "s3_4_6_poly_adaptive": "Fig. 3-18",
+           "s3_4_6_poly_adaptive_x10": "Fig. 3-18 (ten times)"},
+          claims=[
+              Claim("after the repetitions the tracking errors are small (last 4 s below 0.5°)",
+                    lambda R: max(R["s3_4_6_polyrest_adaptive_x10"].peak(j, t_min=R["s3_4_6_polyrest_adaptive_x10"].t()[-1] - 4)
+                                  for j in (0, 1)) < 0.5,
+                    measure=_m(("last 4 s max |q̃|", "s3_4_6_polyrest_adaptive_x10", lambda r: max(r.peak(j, t_min=r.t()[-1] - 4) for j in (0, 1))))),
+              Claim("... but the estimates are far from a (‖â − a‖ > 20 % of ‖a‖), unlike on the sinusoid",
+                    lambda R: R["s3_4_6_polyrest_adaptive_x10"].a_err() > 0.2 * np.linalg.norm(A_TRUE),
+                    measure=lambda R: (f"‖â − a‖ {_fmt(R['s3_4_6_polyrest_adaptive_x10'].a_err())} "
+                                       f"(‖a‖ = {np.linalg.norm(A_TRUE):.3g}); sinusoid {_fmt(R['s3_4_4_adaptive'].a_err())}")),
+              Claim("the same holds without rests", lambda R: R["s3_4_6_poly_adaptive_x10"].a_err() > 0.2 * np.linalg.norm(A_TRUE)
+                    and max(R["s3_4_6_poly_adaptive_x10"].peak(j, t_min=R["s3_4_6_poly_adaptive_x10"].t()[-1] - 4)
+                            for j in (0, 1)) < 0.5,
+                    measure=_m(("‖â − a‖", "s3_4_6_poly_adaptive_x10", _ae()),
+                               ("last 4 s max |q̃|", "s3_4_6_poly_adaptive_x10", lambda r: max(r.peak(j, t_min=r.t()[-1] - 4) for j in (0, 1))))),
+              Claim("without rests the errors converge faster than with rests (max |q̃| over the last cycle)",
+                    lambda R: max(R["s3_4_6_poly_adaptive_x10"].peak(j, t_min=R["s3_4_6_poly_adaptive_x10"].t()[-1] - 2)
+                                  for j in (0, 1))
+                    < max(R["s3_4_6_polyrest_adaptive_x10"].peak(j, t_min=R["s3_4_6_polyrest_adaptive_x10"].t()[-1] - 4)
+                          for j in (0, 1)),
+                    measure=_m(("no rests, last 2-s cycle", "s3_4_6_poly_adaptive_x10",
+                                lambda r: max(r.peak(j, t_min=r.t()[-1] - 2) for j in (0, 1))),
+                               ("with rests, last 4-s cycle", "s3_4_6_polyrest_adaptive_x10", lambda r: max(r.peak(j, t_min=r.t()[-1] - 4) for j in (0, 1))))),
+              Claim("in the first second adaptive and PD errors differ little (ratio of peaks > 0.6)",
+                    lambda R: all(R["s3_4_6_polyrest_adaptive"].peak(j, 1.0) > 0.6 * R["s3_4_6_polyrest_pd"].peak(j, 1.0)
+                                  for j in (0, 1)),
+                    measure=_m(("first 1 s |q̃1|max adaptive", "s3_4_6_polyrest_adaptive", _pk(0, t_max=1.0)),
+                               ("PD", "s3_4_6_polyrest_pd", _pk(0, t_max=1.0)),
+                               ("|q̃2|max adaptive", "s3_4_6_polyrest_adaptive", _pk(1, t_max=1.0)),
+                               ("PD", "s3_4_6_polyrest_pd", _pk(1, t_max=1.0)))),
+              Claim("no initial torque peak (zero initial desired acceleration): |τ| < 1 N·m in the first 0.1 s",
+                    lambda R: np.abs(R["s3_4_6_polyrest_adaptive"].log["tau"][R["s3_4_6_polyrest_adaptive"].t() < 0.1]).max() < 1.0,
+                    measure=_m(("max |τ| in the first 0.1 s (N·m)", "s3_4_6_polyrest_adaptive",
+                                lambda r: np.abs(r.log["tau"][r.t() < 0.1]).max()))),
+          ],
+          readings=["Note 4 (docs/thesis-notes.md): eq. 3-24 is the quintic 10τ³ − 15τ⁴ + 6τ⁵; 'Figure 3.11' in §3.4.6B means 3.12.",
+                    "The polynomial trajectory without rests is the A→B→A cycle of 2 s; 'ten times' is read as ten "
+                    "4-s windows (40 s) for both trajectories."]),
+    Study("3.4.7", "Non-parametric uncertainties: Coulomb friction and actuator dynamics",
+          ["s3_4_7_coulomb_sin", "s3_4_7_coulomb_polyrest", "s3_4_7_actuator_sin", "s3_4_7_actuator_polyrest",
+           "s3_4_6_polyrest_adaptive"],
+          {"s3_4_7_coulomb_sin": "Fig. 3-19", "s3_4_7_coulomb_polyrest": "Fig. 3-20",
+           "s3_4_7_actuator_sin": "Fig. 3-21", "s3_4_7_actuator_polyrest": "Fig. 3-22"},
+          quotes=[Quote("Coulomb 0.3 N·m, sinusoid: errors converge to within (deg)", 1.0,
+                        _q("s3_4_7_coulomb_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))), kind="less")],
+          claims=[
+              Claim("Coulomb friction, sinusoid: errors within 1° in the last second",
+                    lambda R: max(R["s3_4_7_coulomb_sin"].window(j, 1.0) for j in (0, 1)) < 1.0,
+                    measure=_m(("last 1 s max |q̃|", "s3_4_7_coulomb_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
+              Claim("Coulomb friction, sinusoid: estimates stay near a (‖â − a‖ < 30 % of ‖a‖)",
+                    lambda R: R["s3_4_7_coulomb_sin"].a_err() < 0.3 * np.linalg.norm(A_TRUE),
+                    measure=_m(("‖â − a‖", "s3_4_7_coulomb_sin", _ae()))),
+              Claim("Coulomb friction, polynomial + rest: still performs well (peak < 1.5 × frictionless)",
+                    lambda R: all(R["s3_4_7_coulomb_polyrest"].peak(j) < 1.5 * R["s3_4_6_polyrest_adaptive"].peak(j) + 0.2
+                                  for j in (0, 1)),
+                    measure=_m(("|q̃1|max", "s3_4_7_coulomb_polyrest", _pk(0)), ("frictionless", "s3_4_6_polyrest_adaptive", _pk(0)),
+                               ("|q̃2|max", "s3_4_7_coulomb_polyrest", _pk(1)), ("frictionless", "s3_4_6_polyrest_adaptive", _pk(1)))),
+              Claim("actuator dynamics: performs well on both trajectories (last second below 1°)",
+                    lambda R: all(R[n].window(j, 1.0) < 1.0 for n in ("s3_4_7_actuator_sin", "s3_4_7_actuator_polyrest")
+                                  for j in (0, 1)),
+                    measure=_m(("last 1 s max |q̃| sinusoid", "s3_4_7_actuator_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))),
+                               ("polynomial + rest", "s3_4_7_actuator_polyrest", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
+          ]),
+    Study("4.3", "Persistent excitation: condition number of ∫ Y_dᵀ Y_d", [], {},
+          claims=[], extra=pe_condition_numbers,
+          readings=["Y_d = Y(q_d, q̇_d, q̇_d, q̈_d) of the adapted parameters, integrated at 1 kHz over the "
+                    "trajectory's duration."]),
+    Study("5.3-5.5", "The experiments, simulated under the §5.1 hardware conditions",
+          ["s5_3_pd", "s5_3_adaptive", "s5_4_computed_torque", "s5_4_adaptive", "s5_5_pd_load",
+           "s5_5_computed_torque_load", "s5_5_adaptive_load", "s5_5_adaptive_load_second_run",
+           "s5_5_pd_load_no_saturation", "s5_5_adaptive_load_no_saturation"],
+          {"s5_3_pd": "Fig. 5-4", "s5_3_adaptive": "Fig. 5-5", "s5_4_computed_torque": "Fig. 5-6",
+           "s5_4_adaptive": "Fig. 5-7", "s5_5_pd_load": "Fig. 5-8", "s5_5_computed_torque_load": "Fig. 5-9",
+           "s5_5_adaptive_load": "Fig. 5-10", "s5_5_adaptive_load_second_run": "§5.5 second run"},
+          quotes=[
+              Quote("§5.3 PD max error, joint 1 (magnitude)", 6.57, _q("s5_3_pd", lambda r: r.peak(0)), note=_N_MODEL),
+              Quote("§5.3 PD max error, joint 2 (magnitude)", 4.0, _q("s5_3_pd", lambda r: r.peak(1)), note=_N_MODEL),
+              Quote("§5.3 adaptive max error, joint 1 (magnitude)", 2.12, _q("s5_3_adaptive", lambda r: r.peak(0)),
+                    note=_N_MODEL),
+              Quote("§5.3 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_3_adaptive", lambda r: r.peak(1)),
+                    note=_N_MODEL),
+              Quote("§5.3 adaptive error at t = 0.5 s, joint 1", -0.4, _q("s5_3_adaptive", lambda r: r.at(0, 0.5)),
+                    note=_N_END),
+              Quote("§5.3 adaptive error at t = 0.5 s, joint 2", -0.4, _q("s5_3_adaptive", lambda r: r.at(1, 0.5)),
+                    note=_N_END),
+              Quote("§5.4 computed torque max error, joint 1 (magnitude)", 1.0, _q("s5_4_computed_torque", lambda r: r.peak(0))),
+              Quote("§5.4 computed torque max error, joint 2 (magnitude)", 2.5, _q("s5_4_computed_torque", lambda r: r.peak(1)),
+                    note="our computed torque's only model error is the rough estimates; the thesis's arm also "
+                         "carried the force sensor's unmodeled mass (§5.4) and unmodeled link friction (§5.6a)"),
+              Quote("§5.4 adaptive max error, joint 1 (magnitude)", 0.95, _q("s5_4_adaptive", lambda r: r.peak(0)),
+                    note=_N_MODEL),
+              Quote("§5.4 adaptive max error, joint 2 (magnitude)", 0.96, _q("s5_4_adaptive", lambda r: r.peak(1)),
+                    note=_N_MODEL),
+              Quote("§5.5 PD max error, joint 1", 10.2, _q("s5_5_pd_load", lambda r: r.peak(0)),
+                    note=lambda R: "the 9 N·m limit: with our 0.3 kg load PD saturates on joint 1 (without the limit "
+                                   f"{_fmt(R['s5_5_pd_load_no_saturation'].peak(0))}°); the clutch is given only as "
+                                   "'roughly half the size and weight of the second link' (our reading: 0.3 kg at "
+                                   "the hand), and the move is harder for our model (see §5.3)"),
+              Quote("§5.5 PD max error, joint 2", 7.4, _q("s5_5_pd_load", lambda r: r.peak(1)), note=_N_MODEL),
+              Quote("§5.5 PD final error, joint 1", 1.3, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 0]))),
+              Quote("§5.5 PD final error, joint 2", 0.9, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 1])),
+                    note=_N_MODEL),
+              Quote("§5.5 computed torque max error, joint 1 (magnitude)", 1.9, _q("s5_5_computed_torque_load", lambda r: r.peak(0)),
+                    note=lambda R: "in our model the load partly offsets the rough estimates' joint-1 error (§5.4 "
+                                   f"{_fmt(R['s5_4_computed_torque'].peak(0))}° → {_fmt(R['s5_5_computed_torque_load'].peak(0))}° "
+                                   "with the load); on the real arm it added 0.9°.  Our load, at the hand of link 2, "
+                                   "changes mainly the joint-2 dynamics, which the thesis also notes"),
+              Quote("§5.5 computed torque max error, joint 2 (magnitude)", 4.7, _q("s5_5_computed_torque_load", lambda r: r.peak(1))),
+              Quote("§5.5 adaptive max error, joint 1 (magnitude)", 0.9, _q("s5_5_adaptive_load", lambda r: r.peak(0)),
+                    note=_N_SAT),
+              Quote("§5.5 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_5_adaptive_load", lambda r: r.peak(1)),
+                    note=_N_SAT),
+              Quote("§5.5 second run, max |error| (within 1°)", 1.0,
+                    _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))), kind="less",
+                    note=lambda R: "it starts from our first run's final estimates and meets the same 9 N·m limit "
+                                   "in its transients; " + _N_SAT(R)),
+          ],
+          claims=[
+              Claim("§5.3: adaptive max errors smaller than PD's on both joints",
+                    lambda R: all(R["s5_3_adaptive"].peak(j) < R["s5_3_pd"].peak(j) for j in (0, 1)),
+                    measure=_m(("adaptive |q̃1|max", "s5_3_adaptive", _pk(0)), ("PD", "s5_3_pd", _pk(0)),
+                               ("adaptive |q̃2|max", "s5_3_adaptive", _pk(1)), ("PD", "s5_3_pd", _pk(1)))),
+              Claim("§5.3: the adaptive errors stop growing early (joint-1 |q̃| peaks within the first 0.25 s), "
+                    "while PD's keep growing through the move",
+                    lambda R: _peak_time(R["s5_3_adaptive"], 0) < 0.25 < _peak_time(R["s5_3_pd"], 0),
+                    measure=_m(("adaptive peak at t (s)", "s5_3_adaptive", lambda r: _peak_time(r, 0)),
+                               ("PD", "s5_3_pd", lambda r: _peak_time(r, 0)))),
+              Claim("§5.4: adaptive max error no larger than computed torque's on joint 2",
+                    lambda R: R["s5_4_adaptive"].peak(1) <= R["s5_4_computed_torque"].peak(1),
+                    why_not="in our model the rough estimates already give computed torque a small joint-2 "
+                            "error; the two differ by about 1 %, while the thesis's arm (with an unmodeled force "
+                            "sensor, §5.4) had 2.5° for computed torque",
+                    measure=_m(("adaptive |q̃2|max", "s5_4_adaptive", _pk(1)),
+                               ("computed torque", "s5_4_computed_torque", _pk(1)))),
+              Claim("§5.5: under the large load, adaptive < computed torque < PD (largest joint error)",
+                    lambda R: max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1))
+                    < max(R["s5_5_computed_torque_load"].peak(j) for j in (0, 1))
+                    < max(R["s5_5_pd_load"].peak(j) for j in (0, 1)),
+                    why_not="with the 9 N·m limit active in the transients, our adaptive run's joint-1 error is "
+                            "larger than computed torque's; the thesis's arm needed less torque than our model",
+                    measure=_m(("adaptive", "s5_5_adaptive_load", lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("computed torque", "s5_5_computed_torque_load", lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("PD", "s5_5_pd_load", lambda r: max(r.peak(j) for j in (0, 1))))),
+              Claim("§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, "
+                    "2.0° vs 4.7°)",
+                    lambda R: all(R["s5_5_adaptive_load"].peak(j) < R["s5_5_computed_torque_load"].peak(j) for j in (0, 1)),
+                    why_not=lambda R: "not on joint 1: " + _N_SAT(R) + "; and in our model the load lowers computed "
+                                      "torque's joint-1 error (see the table)",
+                    measure=_m(("adaptive |q̃1|max", "s5_5_adaptive_load", _pk(0)),
+                               ("computed torque", "s5_5_computed_torque_load", _pk(0)),
+                               ("adaptive |q̃2|max", "s5_5_adaptive_load", _pk(1)),
+                               ("computed torque", "s5_5_computed_torque_load", _pk(1)))),
+              Claim("§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
+                    lambda R: R["s5_5_adaptive_load"].peak(0) <= 1.1 * R["s5_4_adaptive"].peak(0),
+                    why_not=_N_SAT,
+                    measure=_m(("with load |q̃1|max", "s5_5_adaptive_load", _pk(0)),
+                               ("§5.4 without", "s5_4_adaptive", _pk(0)),
+                               ("with load, no torque limit", "s5_5_adaptive_load_no_saturation", _pk(0)))),
+              Claim("§5.5: the second run's maximum errors stay within 1° on both joints",
+                    lambda R: max(R["s5_5_adaptive_load_second_run"].peak(j) for j in (0, 1)) < 1.0,
+                    why_not=lambda R: "our second run starts from the first run's estimates and meets the same "
+                                      "torque limit; " + _N_SAT(R),
+                    measure=_m(("second run max |q̃|", "s5_5_adaptive_load_second_run",
+                                lambda r: max(r.peak(j) for j in (0, 1))))),
+              Claim("(ours) §5.5: the second run starting from the first run's estimates is no worse than the first",
+                    lambda R: max(R["s5_5_adaptive_load_second_run"].peak(j) for j in (0, 1))
+                    <= 1.05 * max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1)),
+                    measure=_m(("second run", "s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("first run", "s5_5_adaptive_load", lambda r: max(r.peak(j) for j in (0, 1))))),
+          ],
+          readings=["The thesis quotes §5 maxima with and without signs; they are compared by magnitude.",
+                    "Hardware conditions (§5.1): 200 Hz, 9 N·m saturation, 12 bits/180° encoders, velocity noise "
+                    "(0.02 rad/s) through a four-pole 50 Hz tachometer filter, unmodeled Coulomb friction 0.17 N·m "
+                    "(the stiction level of §5.3).",
+                    "Computation delay: read as the sample-and-hold delay of §5.6d (the torque computed from the "
+                    "samples at t_k acts over [t_k, t_k+Δ]).  An additional full-sample delay together with the "
+                    "tachometer lag makes the adaptive loop unstable at these gains in our model "
+                    "(`plant.delay_samples: 1`), so it is not used.",
+                    "Trajectory (§5.2C): A→B in 0.5 s by a quintic, then 0.5 s rest.  The experiments' true a "
+                    "is unknown; the plant is the simulation model, a = (0.15, 0.04, 0.03, 0.025).",
+                    "§5.3 gives K_p = diag(40, 30) with K_d = diag(2, 1.5) and also λ = (20, 15); these "
+                    "disagree for joint 2 (1.5 × 15 = 22.5): the adaptive run uses the stated Λ, PD the stated K_p.",
+                    "The large load (a clutch of half the second link's mass): 0.3 kg at the hand.  Known "
+                    "parameter bounds stop adaptation (§5.4): lower (0.05, 0.01, 0, −0.05), upper (0.3, 0.12, 0.1, "
+                    "0.05).",
+                    "Dead zones on s of 0.02 rad/s and stiction compensation (0.15, 0.10) N·m as in §5.3."]),
+    Study("6.6", "The estimators on data from the PD run",
+          ["s6_6_gradient_0_4", "s6_6_sls_0_4", "s6_6_bgf_0_4", "s6_6_cf_0_4", "s6_6_gradient_0_03",
+           "s6_6_sls_0_03", "s6_6_bgf_0_03", "s6_6_cf_0_03"],
+          {"s6_6_gradient_0_4": "Fig. 6-1", "s6_6_sls_0_4": "Fig. 6-2", "s6_6_bgf_0_4": "Fig. 6-3",
+           "s6_6_cf_0_4": "Fig. 6-4", "s6_6_gradient_0_03": "Fig. 6-5(a,b)", "s6_6_sls_0_03": "Fig. 6-5(c,d)",
+           "s6_6_bgf_0_03": "Fig. 6-6", "s6_6_cf_0_03": "Fig. 6-6"},
+          claims=[
+              Claim("gradient P = 0.4 I: very oscillatory (more than SLS)",
+                    lambda R: R["s6_6_gradient_0_4"].oscillation() > R["s6_6_sls_0_4"].oscillation(),
+                    measure=_m(("oscillation gradient", "s6_6_gradient_0_4", _osc), ("SLS", "s6_6_sls_0_4", _osc))),
+              Claim("SLS: smooth convergence (oscillation index under half the gradient estimator's)",
+                    lambda R: R["s6_6_sls_0_4"].oscillation() < 0.5 * R["s6_6_gradient_0_4"].oscillation(),
+                    measure=_m(("oscillation SLS", "s6_6_sls_0_4", _osc), ("gradient", "s6_6_gradient_0_4", _osc))),
+              Claim("BGF: smoother than gradient and faster than SLS (‖â − a‖ at 3 s)",
+                    lambda R: R["s6_6_bgf_0_4"].oscillation() < R["s6_6_gradient_0_4"].oscillation()
+                    and R["s6_6_bgf_0_4"].a_err() < R["s6_6_sls_0_4"].a_err(),
+                    measure=_m(("oscillation BGF", "s6_6_bgf_0_4", _osc), ("gradient", "s6_6_gradient_0_4", _osc),
+                               ("‖â − a‖ BGF", "s6_6_bgf_0_4", _ae()), ("SLS", "s6_6_sls_0_4", _ae()))),
+              Claim("CF ≈ BGF (final estimates within 10 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s6_6_cf_0_4"].a_final() - R["s6_6_bgf_0_4"].a_final()) < 0.1 * np.linalg.norm(A_TRUE),
+                    measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s6_6_cf_0_4'].a_final() - R['s6_6_bgf_0_4'].a_final()):.3g}"
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+              Claim("gradient P = 0.03 I: smoother than P = 0.4 I",
+                    lambda R: R["s6_6_gradient_0_03"].oscillation() < R["s6_6_gradient_0_4"].oscillation(),
+                    measure=_m(("oscillation 0.03", "s6_6_gradient_0_03", _osc), ("0.4", "s6_6_gradient_0_4", _osc))),
+              Claim("SLS with P(0) = 0.03 I converges more slowly than with 0.4 I",
+                    lambda R: R["s6_6_sls_0_03"].a_err() > R["s6_6_sls_0_4"].a_err(),
+                    measure=_m(("‖â − a‖ 0.03", "s6_6_sls_0_03", _ae()), ("0.4", "s6_6_sls_0_4", _ae()))),
+              Claim("BGF and CF gains stay below their bounds (‖P‖ ≤ k0, and ‖P‖ ≤ ‖K0‖ for CF)",
+                    lambda R: all(_gn(R[n]) <= b * (1 + 1e-9) for n, b in (
+                        ("s6_6_bgf_0_4", 0.4), ("s6_6_cf_0_4", 0.4), ("s6_6_bgf_0_03", 0.03), ("s6_6_cf_0_03", 0.03))),
+                    measure=_m(("max ‖P‖ BGF 0.4", "s6_6_bgf_0_4", _gn), ("CF 0.4", "s6_6_cf_0_4", _gn),
+                               ("BGF 0.03", "s6_6_bgf_0_03", _gn), ("CF 0.03", "s6_6_cf_0_03", _gn))),
+              Claim("BGF and CF (0.03) converge faster than gradient and SLS (0.03)",
+                    lambda R: max(R["s6_6_bgf_0_03"].a_err(), R["s6_6_cf_0_03"].a_err())
+                    < min(R["s6_6_gradient_0_03"].a_err(), R["s6_6_sls_0_03"].a_err()),
+                    measure=_m(("‖â − a‖ BGF", "s6_6_bgf_0_03", _ae()), ("CF", "s6_6_cf_0_03", _ae()),
+                               ("gradient", "s6_6_gradient_0_03", _ae()), ("SLS", "s6_6_sls_0_03", _ae()))),
+          ],
+          readings=["Note 10 (docs/thesis-notes.md): 'GBF'/'GAF' mean BGF.  The estimators run alongside the PD controller of "
+                    "Fig. 3-7 (their estimates are not used for control), λ_f = 30 rad/s, â(0) = 0, "
+                    "P(0) = the stated gain, CF bound K₀ = the same gain."]),
+    Study("7.3", "Composite adaptation",
+          ["s3_4_4_adaptive", "s7_3_cg_0_03", "s7_3_bgf_0_03", "s7_3_cf_0_03", "s7_3_bgf_0_03_polyrest",
+           "s3_4_6_polyrest_adaptive", "s7_3_cg_0_4", "s7_3_bgf_0_4", "s7_3_cf_0_4", "s3_4_5_gamma_0_4",
+           "s7_3_teb_0_2_actuator", "s7_3_cg_0_2_actuator_commanded", "s7_3_cg_0_2_actuator_delivered",
+           "s7_3_bgf_0_2_actuator_commanded", "s7_3_bgf_0_2_actuator_delivered", "s7_3_cf_0_2_actuator_delivered",
+           "s7_3_cg_0_2_actuator100_commanded"],
+          {"s7_3_cg_0_03": "Fig. 7-1", "s7_3_bgf_0_03": "Fig. 7-2", "s7_3_cf_0_03": "Fig. 7-3",
+           "s7_3_bgf_0_03_polyrest": "Fig. 7-4", "s7_3_cg_0_4": "Fig. 7-5", "s7_3_bgf_0_4": "Fig. 7-6",
+           "s7_3_cf_0_4": "§7.3.2 CF", "s7_3_teb_0_2_actuator": "Fig. 7-7",
+           "s7_3_cg_0_2_actuator_commanded": "Fig. 7-8 (commanded τ)", "s7_3_cg_0_2_actuator_delivered": "Fig. 7-8 (delivered τ)",
+           "s7_3_bgf_0_2_actuator_commanded": "Fig. 7-9 (commanded τ)", "s7_3_bgf_0_2_actuator_delivered": "Fig. 7-9 (delivered τ)",
+           "s7_3_cf_0_2_actuator_delivered": "§7.3.3 CF (delivered τ)"},
+          quotes=[Quote("CG, P = 0.2 I, actuator dynamics, commanded τ: errors after the initial adaptation within (deg)", 1.0,
+                        _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
+                        kind="less", note=lambda R: _N_CMD(R)),
+                  Quote("CG, P = 0.2 I, actuator dynamics, delivered τ: errors after the initial adaptation within (deg)", 1.0,
+                        _q("s7_3_cg_0_2_actuator_delivered", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
+                        kind="less")],
+          claims=[
+              Claim("CG (P0 = 0.03 I): tracking and parameter errors converge better than TEB at the same gain",
+                    lambda R: R["s7_3_cg_0_03"].a_err() < R["s3_4_4_adaptive"].a_err()
+                    and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) <= max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)) + 0.02,
+                    measure=_m(("‖â − a‖ CG", "s7_3_cg_0_03", _ae()), ("TEB", "s3_4_4_adaptive", _ae()),
+                               ("last 1 s max |q̃| CG", "s7_3_cg_0_03", lambda r: max(r.window(j, 1.0) for j in (0, 1))), ("TEB", "s3_4_4_adaptive", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
+              Claim("BGF (k0 = 0.03): smooth (less oscillation than TEB) and ‖P‖ ≤ k0",
+                    lambda R: R["s7_3_bgf_0_03"].oscillation() < R["s3_4_4_adaptive"].oscillation()
+                    and R["s7_3_bgf_0_03"].log["gain_norm"].max() <= 0.03 * (1 + 1e-9),
+                    measure=_m(("oscillation BGF", "s7_3_bgf_0_03", _osc), ("TEB", "s3_4_4_adaptive", _osc),
+                               ("max ‖P‖", "s7_3_bgf_0_03", _gn))),
+              Claim("CF (K0 = 0.03 I) ≈ BGF (final estimates within 5 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s7_3_cf_0_03"].a_final() - R["s7_3_bgf_0_03"].a_final()) < 0.05 * np.linalg.norm(A_TRUE),
+                    measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s7_3_cf_0_03'].a_final() - R['s7_3_bgf_0_03'].a_final()):.3g}"
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+              Claim("CF gain: ‖P‖ ≤ ‖K0‖ (K0 = 0.03 I and 0.4 I)",
+                    lambda R: _gn(R["s7_3_cf_0_03"]) <= 0.03 * (1 + 1e-9) and _gn(R["s7_3_cf_0_4"]) <= 0.4 * (1 + 1e-9),
+                    measure=_m(("max ‖P‖ CF 0.03", "s7_3_cf_0_03", _gn), ("CF 0.4", "s7_3_cf_0_4", _gn))),
+              Claim("BGF on polynomial + rest: similar to, somewhat better than TEB (peak errors no larger)",
+                    lambda R: all(R["s7_3_bgf_0_03_polyrest"].peak(j) <= 1.05 * R["s3_4_6_polyrest_adaptive"].peak(j) for j in (0, 1)),
+                    measure=_m(("BGF |q̃1|max", "s7_3_bgf_0_03_polyrest", _pk(0)), ("TEB", "s3_4_6_polyrest_adaptive", _pk(0)),
+                               ("BGF |q̃2|max", "s7_3_bgf_0_03_polyrest", _pk(1)), ("TEB", "s3_4_6_polyrest_adaptive", _pk(1)))),
+              Claim("CG with P0 = 0.4 I converges much better than with 0.03 I (‖â − a‖ at 3 s, and peak errors)",
+                    lambda R: R["s7_3_cg_0_4"].a_err() < 0.5 * R["s7_3_cg_0_03"].a_err()
+                    and all(R["s7_3_cg_0_4"].peak(j) < R["s7_3_cg_0_03"].peak(j) for j in (0, 1)),
+                    measure=_m(("‖â − a‖ 0.4", "s7_3_cg_0_4", _ae()), ("0.03", "s7_3_cg_0_03", _ae()),
+                               ("|q̃1|max 0.4", "s7_3_cg_0_4", _pk(0)), ("0.03", "s7_3_cg_0_03", _pk(0)))),
+              Claim("CG at P0 = 0.4 I is smooth, unlike TEB at the same gain (less oscillation)",
+                    lambda R: R["s7_3_cg_0_4"].oscillation() < R["s3_4_5_gamma_0_4"].oscillation(),
+                    measure=_m(("oscillation CG", "s7_3_cg_0_4", _osc), ("TEB", "s3_4_5_gamma_0_4", _osc))),
+              Claim("BGF (k0 = 0.4): smooth convergence and ‖P‖ ≤ k0",
+                    lambda R: R["s7_3_bgf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
+                    and R["s7_3_bgf_0_4"].a_err() < R["s7_3_bgf_0_03"].a_err(),
+                    measure=_m(("max ‖P‖", "s7_3_bgf_0_4", _gn), ("‖â − a‖ k0=0.4", "s7_3_bgf_0_4", _ae()),
+                               ("k0=0.03", "s7_3_bgf_0_03", _ae()))),
+              Claim("CF (K0 = 0.4 I) ≈ BGF (k0 = 0.4) (final estimates within 5 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s7_3_cf_0_4"].a_final() - R["s7_3_bgf_0_4"].a_final()) < 0.05 * np.linalg.norm(A_TRUE),
+                    measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s7_3_cf_0_4'].a_final() - R['s7_3_bgf_0_4'].a_final()):.3g}"
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+              Claim("actuator dynamics, P = 0.2 I: TEB has poor results (errors above 2° after 1 s)",
+                    lambda R: max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)) > 2.0,
+                    measure=_m(("TEB max |q̃| after 1 s", "s7_3_teb_0_2_actuator", _late))),
+              Claim("actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_commanded"].peak(j, t_min=1.0) for j in (0, 1))
+                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)),
+                    why_not=lambda R: _N_CMD(R),
+                    measure=_m(("CG commanded τ, after 1 s", "s7_3_cg_0_2_actuator_commanded", _late),
+                               ("TEB", "s7_3_teb_0_2_actuator", _late),
+                               ("CG commanded τ with 100 rad/s actuators", "s7_3_cg_0_2_actuator100_commanded", _late))),
+              Claim("actuator dynamics, P = 0.2 I, delivered τ: CG better than TEB (after 1 s)",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
+                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)),
+                    measure=_m(("CG delivered τ, after 1 s", "s7_3_cg_0_2_actuator_delivered", _late),
+                               ("TEB", "s7_3_teb_0_2_actuator", _late))),
+              Claim("actuator dynamics, delivered τ: CG errors within 1° after the initial adaptation",
+                    lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0,
+                    measure=_m(("CG delivered τ, after 1 s", "s7_3_cg_0_2_actuator_delivered", _late))),
+              Claim("actuator dynamics, delivered τ: CG estimates close to the true values (‖â − a‖ at 3 s under "
+                    "20 % of ‖a‖, and under TEB's)",
+                    lambda R: R["s7_3_cg_0_2_actuator_delivered"].a_err() < min(0.2 * np.linalg.norm(A_TRUE),
+                                                                               R["s7_3_teb_0_2_actuator"].a_err()),
+                    measure=lambda R: (f"‖â − a‖ {_fmt(R['s7_3_cg_0_2_actuator_delivered'].a_err())} "
+                                       f"(‖a‖ = {np.linalg.norm(A_TRUE):.3g}); TEB {_fmt(R['s7_3_teb_0_2_actuator'].a_err())}")),
+              Claim("actuator dynamics, delivered τ: BGF similar to or better than CG",
+                    lambda R: max(R["s7_3_bgf_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
+                    <= 1.2 * max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1)),
+                    measure=_m(("BGF delivered τ, after 1 s", "s7_3_bgf_0_2_actuator_delivered", _late),
+                               ("CG", "s7_3_cg_0_2_actuator_delivered", _late))),
+              Claim("actuator dynamics, delivered τ: CF again similar to BGF (after 1 s within 20 %)",
+                    lambda R: abs(_late(R["s7_3_cf_0_2_actuator_delivered"]) - _late(R["s7_3_bgf_0_2_actuator_delivered"]))
+                    <= 0.2 * _late(R["s7_3_bgf_0_2_actuator_delivered"]),
+                    measure=_m(("CF delivered τ, after 1 s", "s7_3_cf_0_2_actuator_delivered", _late),
+                               ("BGF", "s7_3_bgf_0_2_actuator_delivered", _late))),
+          ],
+          readings=["The simulations run at 1 kHz (see §3.4.4-rates); at 200 Hz the 30 rad/s actuator lag plus "
+                    "sampling destabilises TEB and CG at P = 0.2 I.",
+                    "Note 11 (docs/thesis-notes.md): §7.3.3 is run twice, with the torque the controller commanded and with the "
+                    "torque the actuators delivered feeding the prediction error; both are reported.",
+                    "The BGF/CF composite laws use Y (not Y_m, §7.2.2's proof device) so that only the gain update "
+                    "differs from CG; K_d, Λ as in Fig. 3-6; λ_f = 30 rad/s."]),
+]
+

@@ -1,0 +1,59 @@
+"""Verdicts of ``roboadapt reproduce``: how a number of ours is judged against a number the thesis
+quotes, and the records a study is made of (:class:`Quote`, :class:`Claim`, :class:`Study`).
+
+* *matches*: within 10 % of the quoted value (or the quoted inequality holds);
+* *qualitatively matches*: same sign and within a factor 1.5;
+* *differs*: otherwise; the report says why where we know.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+def verdict(ours: float, thesis: float) -> str:
+    if thesis == 0:
+        return "matches" if abs(ours) < 0.05 else "differs"
+    r = ours / thesis
+    if abs(r - 1) <= 0.10:
+        return "matches"
+    if r > 0 and 1 / 1.5 <= r <= 1.5:
+        return "qualitatively matches"
+    return "differs"
+
+
+def quote_verdict(qt: "Quote", ours: float) -> str:
+    """verdict() for a quoted value; a quoted bound ("greater"/"less") either matches or differs."""
+    if qt.kind == "value":
+        return verdict(ours, qt.thesis)
+    return "matches" if (ours > qt.thesis if qt.kind == "greater" else ours < qt.thesis) else "differs"
+
+
+@dataclass
+class Quote:
+    quantity: str
+    thesis: float
+    ours: Callable[[dict], float]
+    unit: str = "deg"
+    note: str | Callable[[dict], str] = ""   # why, shown when the verdict is not "matches"
+    kind: str = "value"     # "value" (verdict()), "greater" / "less" (the thesis states a bound)
+
+
+@dataclass
+class Claim:
+    text: str
+    check: Callable[[dict], bool]
+    why_not: str | Callable[[dict], str] = ""   # our explanation when it does not hold
+    measure: Callable[[dict], str] | None = None  # our numbers behind the verdict
+
+
+@dataclass
+class Study:
+    key: str
+    title: str
+    runs: list
+    figures: dict                      # run -> thesis figure label
+    quotes: list = field(default_factory=list)
+    claims: list = field(default_factory=list)
+    readings: list = field(default_factory=list)
+    extra: Callable | None = None      # extra computed table (e.g. §4.3)
+
