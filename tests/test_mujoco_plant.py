@@ -1,0 +1,105 @@
+"""MuJoCo as an independent plant (runtime/mujoco_plant.py): the MJCF built from a
+description must have the dynamics our model derives — MuJoCo forms its own mass matrix,
+bias forces and, for the four-bar's closed chain, its own constraint forces."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from roboadapt.runtime.binding import Plant  # noqa: E402
+from roboadapt.runtime.mujoco_plant import MujocoPlant  # noqa: E402
+from roboadapt.runtime.simulate import compiled_library  # noqa: E402
+from roboadapt.symbolic.description import DescriptionError, load  # noqa: E402
+from roboadapt.symbolic.model import build_model  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pair(name, **kw):
+    """Our generated plant and the MuJoCo plant of one bundled robot, at nominal parameters
+    with Coulomb friction removed (MuJoCo's dry friction is a different model, documented in
+    runtime/mujoco_plant.py)."""
+    robot = load(ROOT / "robots" / f"{name}.yaml")
+    model = build_model(robot)
+    lib = compiled_library(model, "pd", "none")
+    pi = np.array([0.0 if p.kind == "fc" else v for p, v in zip(model.params, model.pi_nominal)])
+    ours = Plant(lib, robot.name, robot.n, pi, **{k: v for k, v in kw.items() if k != "timestep"})
+    theirs = MujocoPlant(robot, pi, [p.name for p in model.params], **kw)
+    return robot, model, ours, theirs
+
+
+@pytest.mark.parametrize("name", ["one_link", "two_link_gravity", "planar_3link", "spatial_elbow", "panda"])
+def test_open_chains_have_our_dynamics(name):
+    """Forward dynamics q̈(q, q̇, τ) of MuJoCo's model equal the generated plant's to 1e-12
+    (relative), and MuJoCo's mass matrix equals our H(q)."""
+    robot, model, ours, theirs = _pair(name)
+    rng = np.random.default_rng(7)
+    Hf = model.function("H")
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-1.5, 1.5, robot.n), rng.normal(size=robot.n), rng.normal(size=robot.n)
+        a_ours, a_mj = ours.accel(q, qd, tau), theirs.accel(q, qd, tau)
+        assert np.abs(a_ours - a_mj).max() <= 1e-12 * max(1.0, np.abs(a_ours).max())
+        theirs.set_state(q, qd)
+        H = np.array(Hf(q, model.pi_nominal))
+        assert np.allclose(theirs.mass_matrix(), H, rtol=0, atol=1e-12 * np.abs(H).max())
+    if any(p.kind == "fv" and v > 0 for p, v in zip(model.params, model.pi_nominal)):
+        assert "damping" in theirs.xml       # the description's viscous friction is in the MJCF
+
+
+def test_fourbar_closed_by_a_mujoco_constraint():
+    """The four-bar as MuJoCo sees it: four hinges and a pin (connect) equality. Its reduced
+    mass matrix is our H exactly; its accelerations, computed with MuJoCo's soft constraint
+    forces, agree to the constraint's regularization (impedance d = 0.9999 ⇒ about 1e-3
+    relative); over a 1-s run under the same torques, away from the parallelogram's singular
+    configurations q2 − q1 ∈ {0, π}, both plants stay within 1e-7 rad and the pin stays closed
+    to 1e-8 m."""
+    robot, model, ours, theirs = _pair("fourbar_arm")
+    rng = np.random.default_rng(8)
+    Hf = model.function("H")
+    for _ in range(5):
+        q1 = rng.uniform(-1.5, 1.5)
+        q = np.array([q1, q1 + rng.uniform(0.5, 2.5)])
+        qd, tau = rng.normal(size=2), rng.normal(size=2)
+        theirs.set_state(q, qd)
+        H = np.array(Hf(q, model.pi_nominal))
+        assert np.allclose(theirs.mass_matrix(), H, atol=1e-12)
+        a_ours, a_mj = ours.accel(q, qd, tau), theirs.accel(q, qd, tau)
+        assert np.abs(a_ours - a_mj).max() <= 5e-3 * max(1.0, np.abs(a_ours).max())
+    q0 = np.array([0.2, 1.8])
+    robot, model, ours, theirs = _pair("fourbar_arm", q0=q0, qd0=np.zeros(2))
+    T, nsub = 0.005, 10
+    for k in range(200):
+        tau = np.array([0.2 * np.sin(3 * k * T), -0.05 * np.cos(5 * k * T)])
+        ours.advance(tau, T, nsub)
+        theirs.advance(tau, T, nsub)
+    assert np.abs(ours.q - theirs.q).max() < 1e-7
+    assert np.abs(ours.q - q0).max() > 0.3           # it moved
+    assert theirs.constraint_violation < 1e-8
+
+
+def test_saturation_and_actuator_lag_as_the_generated_plant():
+    kw = dict(tau_max=np.array([0.5, 0.5]), actuator_bandwidth=30.0, q0=np.array([0.1, 0.2]),
+              qd0=np.zeros(2))
+    robot, model, ours, theirs = _pair("two_link_gravity", **kw)
+    for _ in range(100):
+        ours.advance(np.array([2.0, -0.3]), 0.005, 10)
+        theirs.advance(np.array([2.0, -0.3]), 0.005, 10)
+    assert np.allclose(ours.tau_delivered, theirs.tau_delivered, atol=1e-9)
+    assert abs(theirs.tau_delivered[0] - 0.5) < 1e-6         # saturated, and the lag has settled
+    assert np.abs(ours.q - theirs.q).max() < 1e-9
+
+
+def test_unsupported_joint_relations_are_refused(tmp_path):
+    text = (ROOT / "robots" / "two_link_gravity.yaml").read_text()
+    assert "position: q2" in text
+    bad = tmp_path / "r.yaml"
+    bad.write_text(text.replace("position: q2", "position: q2 + q1", 1))
+    robot = load(bad)
+    model = build_model(robot)
+    with pytest.raises(DescriptionError) as err:
+        MujocoPlant(robot, model.pi_nominal, [p.name for p in model.params])
+    assert any("mujoco" in reason for _, reason in err.value.problems)
