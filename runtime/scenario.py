@@ -167,7 +167,15 @@ def _array(value):
 def load(path: str | Path) -> Scenario:
     """Load and validate a scenario file (and its robot description)."""
     path = Path(path)
-    raw = load_yaml(read_text(path), path.name)
+    return from_document(load_yaml(read_text(path), path.name), path)
+
+
+def from_document(raw, path: str | Path, robots: dict | None = None) -> Scenario:
+    """Validate a scenario document already read (e.g. a sweep point: a base scenario with
+    some values changed); ``path`` is where it notionally lives (relative paths in it, such as
+    ``robot``, are resolved against its folder). ``robots``: a cache of loaded robot
+    descriptions by resolved path, for many documents on the same robot."""
+    path = Path(path)
     if not isinstance(raw, dict):
         raise DescriptionError([("<document>", "expected a mapping at the top level")])
     try:
@@ -183,7 +191,11 @@ def load(path: str | Path) -> Scenario:
         problems.append((where, str(err)))
     robot_path = (path.parent / doc.robot).resolve()
     try:
-        robot = load_robot(robot_path)
+        robot = robots.get(robot_path) if robots is not None else None
+        if robot is None:
+            robot = load_robot(robot_path)
+            if robots is not None:
+                robots[robot_path] = robot
     except DescriptionError as err:
         raise DescriptionError([(f"robot ({doc.robot}): {p}", r) for p, r in err.problems]) from None
     n = robot.n
