@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .studies import STUDIES
 from .study_runs import run_all
-from .verdicts import quote_verdict
+from .verdicts import WORDING, quote_verdict
 
 
 def _cell(text: str) -> str:
@@ -80,15 +80,17 @@ def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, 
                           "(most persistently exciting) trajectory", ""]
             rec["claims"].append({"claim": "sinusoid best conditioned", "holds": ok})
         if st.claims:
-            lines += ["| the thesis says (or *(ours)*: a check of our own setup) | our numbers | verdict |",
-                      "|---|---|---|"]
+            lines += ["| the thesis says (or *(ours)*: a check of our own setup) | rule | our numbers | verdict |",
+                      "|---|---|---|---|"]
         for cl in st.claims:
             ok = bool(cl.check(runs))
             why = "" if ok or not cl.why_not else _text(cl.why_not, runs)
             numbers = cl.measure(runs) if cl.measure else ""
-            lines.append(f"| {_cell(cl.text)} | {_cell(numbers)} | {'holds' if ok else 'DOES NOT HOLD'}"
+            rule = f"*{cl.rule}*: {WORDING[cl.rule]}" if cl.rule else "as stated"
+            lines.append(f"| {_cell(cl.text)} | {_cell(rule)} | {_cell(numbers)} | {'holds' if ok else 'DOES NOT HOLD'}"
                          + (f" — {_cell(why)}" if why else "") + " |")
-            rec["claims"].append({"claim": cl.text, "holds": ok, "numbers": numbers or None, "why": why or None})
+            rec["claims"].append({"claim": cl.text, "holds": ok, "numbers": numbers or None, "why": why or None,
+                                  "rule": cl.rule or None})
         if st.readings:
             lines += ["", "Readings:", *[f"- {r}" for r in st.readings]]
         if figures and st.runs:

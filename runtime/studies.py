@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .study_runs import SCEN
-from .verdicts import Claim, Quote, Study
+from .verdicts import Claim, Quote, Study, reduction
 
 A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
 
@@ -69,6 +69,13 @@ def _osc(r):
 
 def _gn(r):
     return float(r.log["gain_norm"].max())
+
+
+def _max_diff(R, a: str, b: str) -> float:
+    """Largest ‖â_a(t) − â_b(t)‖ over the samples two runs share."""
+    x, y = R[a].log["a_hat"], R[b].log["a_hat"]
+    k = min(len(x), len(y))
+    return float(np.linalg.norm(x[:k] - y[:k], axis=1).max())
 
 
 def _peak_time(r, j, t_max=0.5):
@@ -171,48 +178,107 @@ STUDIES: list[Study] = [
           readings=["The thesis simulations are continuous-time; 10 kHz stands for that.  The simulation "
                     "studies (ch. 3, 4, 6, 7) run at 1 kHz, the experiments (ch. 5) at the hardware's 200 Hz."]),
     Study("3.4.5", "Effects of the design parameters",
-          ["s3_4_4_adaptive", "s3_4_5_gamma_0_1", "s3_4_5_gamma_0_4", "s3_4_5_kd6_lambda5", "s3_4_5_lambda20"],
+          ["s3_4_4_adaptive", "s3_4_5_gamma_0_1", "s3_4_5_gamma_0_4", "s3_4_5_kd6_lambda5", "s3_4_5_kd1_5_lambda20",
+           "s3_4_5_lambda20", "s3_4_5_lambda5"],
           {"s3_4_5_gamma_0_1": "Fig. 3-8", "s3_4_5_gamma_0_4": "Fig. 3-9", "s3_4_5_kd6_lambda5": "Fig. 3-10",
-           "s3_4_5_lambda20": "Fig. 3-11"},
+           "s3_4_5_lambda20": "Fig. 3-11", "s3_4_5_kd1_5_lambda20": "§3.4.5B converse (ours)",
+           "s3_4_5_lambda5": "§3.4.5C converse (ours)"},
           claims=[
-              Claim("γ = 0.1: tracking errors smaller than with γ = 0.03 on both joints (joint 1 by > 20 %)",
-                    lambda R: all(R["s3_4_5_gamma_0_1"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1))
-                    and R["s3_4_5_gamma_0_1"].peak(0) < 0.8 * R["s3_4_4_adaptive"].peak(0),
+              Claim("γ = 0.1: 'the tracking errors are now considerably smaller' than with γ = 0.03 (peak |q̃|, each joint)",
+                    lambda R: all(reduction(R["s3_4_5_gamma_0_1"].peak(j), R["s3_4_4_adaptive"].peak(j)) >= 0.2
+                                  for j in (0, 1)),
                     measure=_m(("γ=0.1 |q̃1|max", "s3_4_5_gamma_0_1", _pk(0)), ("γ=0.03", "s3_4_4_adaptive", _pk(0)),
-                               ("γ=0.1 |q̃2|max", "s3_4_5_gamma_0_1", _pk(1)), ("γ=0.03", "s3_4_4_adaptive", _pk(1)))),
-              Claim("γ = 0.1: estimates converge faster (‖â − a‖ at 3 s smaller)",
-                    lambda R: R["s3_4_5_gamma_0_1"].a_err() < R["s3_4_4_adaptive"].a_err(),
-                    measure=_m(("γ=0.1 ‖â − a‖", "s3_4_5_gamma_0_1", _ae()), ("γ=0.03", "s3_4_4_adaptive", _ae()))),
-              Claim("γ = 0.1: more oscillatory estimates than γ = 0.03",
+                               ("γ=0.1 |q̃2|max", "s3_4_5_gamma_0_1", _pk(1)), ("γ=0.03", "s3_4_4_adaptive", _pk(1))),
+                    rule="considerably",
+                    why_not=lambda R: (
+                        "the reductions are " + ", ".join(
+                            f"{100 * reduction(R['s3_4_5_gamma_0_1'].peak(j), R['s3_4_4_adaptive'].peak(j)):.0f} %"
+                            for j in (0, 1)) + " (joint 1, joint 2): considerable on joint 1 only")),
+              Claim("γ = 0.1: 'the estimated parameters rise more quickly, and converge faster' (‖â − a‖ smaller at 1, 2 and 3 s)",
+                    lambda R: all(R["s3_4_5_gamma_0_1"].a_err(t) < R["s3_4_4_adaptive"].a_err(t) for t in (1.0, 2.0, None)),
+                    measure=_m(("γ=0.1 ‖â − a‖ at 1 s", "s3_4_5_gamma_0_1", _ae(1.0)), ("γ=0.03", "s3_4_4_adaptive", _ae(1.0)),
+                               ("γ=0.1 at 3 s", "s3_4_5_gamma_0_1", _ae()), ("γ=0.03", "s3_4_4_adaptive", _ae())),
+                    rule="smaller",
+                    why_not=lambda R: (
+                        f"‖â − a‖ at 1 s is {_fmt(R['s3_4_5_gamma_0_1'].a_err(1.0))} against "
+                        f"{_fmt(R['s3_4_4_adaptive'].a_err(1.0))}, and smaller from 2 s on "
+                        f"({_fmt(R['s3_4_5_gamma_0_1'].a_err(2.0))} vs {_fmt(R['s3_4_4_adaptive'].a_err(2.0))}): "
+                        "faster final convergence, not a uniformly faster approach")),
+              Claim("γ = 0.1: 'more oscillatory' than γ = 0.03",
                     lambda R: R["s3_4_5_gamma_0_1"].oscillation() > R["s3_4_4_adaptive"].oscillation(),
-                    measure=_m(("oscillation γ=0.1", "s3_4_5_gamma_0_1", _osc), ("γ=0.03", "s3_4_4_adaptive", _osc))),
-              Claim("γ = 0.4: convergence worse than γ = 0.1 (larger ‖â − a‖ at 3 s or more oscillation)",
+                    measure=_m(("oscillation γ=0.1", "s3_4_5_gamma_0_1", _osc), ("γ=0.03", "s3_4_4_adaptive", _osc)),
+                    rule="less oscillation"),
+              Claim("γ = 0.4: 'the convergence ... is found to be worse' than with γ = 0.1 (‖â − a‖ at 3 s larger, "
+                    "or more oscillation)",
                     lambda R: R["s3_4_5_gamma_0_4"].a_err() > R["s3_4_5_gamma_0_1"].a_err()
                     or R["s3_4_5_gamma_0_4"].oscillation() > R["s3_4_5_gamma_0_1"].oscillation(),
                     measure=_m(("‖â − a‖ γ=0.4", "s3_4_5_gamma_0_4", _ae()), ("γ=0.1", "s3_4_5_gamma_0_1", _ae()),
                                ("oscillation γ=0.4", "s3_4_5_gamma_0_4", _osc), ("γ=0.1", "s3_4_5_gamma_0_1", _osc))),
-              Claim("K_d = 6, Λ = 5: initial tracking errors smaller than Fig. 3-6",
-                    lambda R: all(R["s3_4_5_kd6_lambda5"].peak(j, 0.5) < R["s3_4_4_adaptive"].peak(j, 0.5) for j in (0, 1)),
+              Claim("K_d = 6, Λ = 5: 'the initial tracking errors are considerably smaller' than Fig. 3-6 "
+                    "(peak |q̃| in the first 0.5 s, each joint)",
+                    lambda R: all(reduction(R["s3_4_5_kd6_lambda5"].peak(j, 0.5), R["s3_4_4_adaptive"].peak(j, 0.5)) >= 0.2
+                                  for j in (0, 1)),
                     measure=_m(("first 0.5 s |q̃1|max", "s3_4_5_kd6_lambda5", _pk(0, t_max=0.5)),
                                ("Fig. 3-6", "s3_4_4_adaptive", _pk(0, t_max=0.5)),
                                ("|q̃2|max", "s3_4_5_kd6_lambda5", _pk(1, t_max=0.5)),
-                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(1, t_max=0.5)))),
-              Claim("K_d = 6, Λ = 5: smaller initial τ1 peak",
+                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(1, t_max=0.5))),
+                    rule="considerably",
+                    why_not=lambda R: (
+                        "smaller, but by " + ", ".join(
+                            f"{100 * reduction(R['s3_4_5_kd6_lambda5'].peak(j, 0.5), R['s3_4_4_adaptive'].peak(j, 0.5)):.0f} %"
+                            for j in (0, 1)) + " (joint 1, joint 2): the direction holds, not the size")),
+              Claim("K_d = 6, Λ = 5: 'the first joint torque has a smaller initial peak'",
                     lambda R: abs(R["s3_4_5_kd6_lambda5"].torque_peak(0)[0]) < abs(R["s3_4_4_adaptive"].torque_peak(0)[0]),
                     measure=_m(("τ1 peak (N·m)", "s3_4_5_kd6_lambda5", lambda r: r.torque_peak(0)[0]),
-                               ("Fig. 3-6", "s3_4_4_adaptive", lambda r: r.torque_peak(0)[0]))),
-              Claim("K_d = 6, Λ = 5: estimates more sluggish (‖â − a‖ at 1 s larger)",
-                    lambda R: R["s3_4_5_kd6_lambda5"].a_err(1.0) > R["s3_4_4_adaptive"].a_err(1.0),
-                    measure=_m(("‖â − a‖ at 1 s", "s3_4_5_kd6_lambda5", _ae(1.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(1.0)))),
-              Claim("Λ = 20: tracking errors better than Fig. 3-6",
+                               ("Fig. 3-6", "s3_4_4_adaptive", lambda r: r.torque_peak(0)[0])),
+                    rule="smaller"),
+              Claim("K_d = 6, Λ = 5: 'the estimated parameters are more sluggish' (‖â − a‖ larger at 0.5, 1 and 2 s)",
+                    lambda R: all(R["s3_4_5_kd6_lambda5"].a_err(t) > R["s3_4_4_adaptive"].a_err(t) for t in (0.5, 1.0, 2.0)),
+                    measure=_m(("‖â − a‖ at 1 s", "s3_4_5_kd6_lambda5", _ae(1.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(1.0)),
+                               ("at 2 s", "s3_4_5_kd6_lambda5", _ae(2.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(2.0))),
+                    rule="smaller"),
+              Claim("K_d = 1.5, Λ = 20 (a reduced K_d): 'converse effects' — larger initial errors (first 0.5 s, each "
+                    "joint) and less sluggish estimates (‖â − a‖ at 1 s smaller) than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_kd1_5_lambda20"].peak(j, 0.5) > R["s3_4_4_adaptive"].peak(j, 0.5) for j in (0, 1))
+                    and R["s3_4_5_kd1_5_lambda20"].a_err(1.0) < R["s3_4_4_adaptive"].a_err(1.0),
+                    measure=_m(("first 0.5 s |q̃1|max", "s3_4_5_kd1_5_lambda20", _pk(0, t_max=0.5)),
+                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(0, t_max=0.5)),
+                               ("|q̃2|max", "s3_4_5_kd1_5_lambda20", _pk(1, t_max=0.5)),
+                               ("Fig. 3-6", "s3_4_4_adaptive", _pk(1, t_max=0.5)),
+                               ("‖â − a‖ at 1 s", "s3_4_5_kd1_5_lambda20", _ae(1.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(1.0))),
+                    rule="converse"),
+              Claim("Λ = 20: 'the tracking error is better' than Fig. 3-6 (peak |q̃|, each joint)",
                     lambda R: all(R["s3_4_5_lambda20"].peak(j) < R["s3_4_4_adaptive"].peak(j) for j in (0, 1)),
                     measure=_m(("Λ=20 |q̃1|max", "s3_4_5_lambda20", _pk(0)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(0)),
-                               ("|q̃2|max", "s3_4_5_lambda20", _pk(1)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(1)))),
-              Claim("Λ = 20: estimates somewhat worse (‖â − a‖ at 3 s larger)",
-                    lambda R: R["s3_4_5_lambda20"].a_err() > R["s3_4_4_adaptive"].a_err(),
-                    measure=_m(("‖â − a‖ Λ=20", "s3_4_5_lambda20", _ae()), ("Fig. 3-6", "s3_4_4_adaptive", _ae()))),
+                               ("|q̃2|max", "s3_4_5_lambda20", _pk(1)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(1))),
+                    rule="smaller"),
+              Claim("Λ = 20: 'the estimated parameters are somewhat worse' (‖â − a‖ larger by ≥ 2 % at 2 s and at 3 s)",
+                    lambda R: all(R["s3_4_5_lambda20"].a_err(t) >= 1.02 * R["s3_4_4_adaptive"].a_err(t) for t in (2.0, None)),
+                    measure=_m(("‖â − a‖ Λ=20 at 2 s", "s3_4_5_lambda20", _ae(2.0)), ("Fig. 3-6", "s3_4_4_adaptive", _ae(2.0)),
+                               ("at 3 s", "s3_4_5_lambda20", _ae()), ("Fig. 3-6", "s3_4_4_adaptive", _ae())),
+                    rule="somewhat",
+                    why_not=lambda R: (
+                        "worse, by " + ", ".join(
+                            f"{100 * (R['s3_4_5_lambda20'].a_err(t) / R['s3_4_4_adaptive'].a_err(t) - 1):.1f} %"
+                            for t in (2.0, None)) + " at 2 s and 3 s: the direction holds, by less than the 2 % we "
+                        "require of 'somewhat'")),
+              Claim("Λ = 5 (a smaller Λ): 'converse effects' — worse tracking (peak |q̃|, each joint) and better "
+                    "estimates (‖â − a‖ at 3 s smaller) than Fig. 3-6",
+                    lambda R: all(R["s3_4_5_lambda5"].peak(j) > R["s3_4_4_adaptive"].peak(j) for j in (0, 1))
+                    and R["s3_4_5_lambda5"].a_err() < R["s3_4_4_adaptive"].a_err(),
+                    measure=_m(("Λ=5 |q̃1|max", "s3_4_5_lambda5", _pk(0)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(0)),
+                               ("|q̃2|max", "s3_4_5_lambda5", _pk(1)), ("Fig. 3-6", "s3_4_4_adaptive", _pk(1)),
+                               ("‖â − a‖", "s3_4_5_lambda5", _ae()), ("Fig. 3-6", "s3_4_4_adaptive", _ae())),
+                    rule="converse",
+                    why_not=lambda R: (
+                        f"tracking is worse as stated, but ‖â − a‖ at 3 s is {_fmt(R['s3_4_5_lambda5'].a_err())} against "
+                        f"{_fmt(R['s3_4_4_adaptive'].a_err())}: Λ hardly changes the final parameter error in our runs, in "
+                        "either direction (Λ = 20 changes it by about 2 %)")),
           ],
-          readings=["'Oscillatory' is measured as the total variation of â over its net change."]),
+          readings=["'Oscillatory' is measured as the total variation of â over its net change.",
+                    "Comparative adjectives are judged by the rules in the rule column (the same rules for every "
+                    "study); the converse runs (K_d = 1.5 with Λ = 20, and Λ = 5) are ours: the thesis states their "
+                    "outcome without figures."]),
     Study("3.4.6", "Polynomial(+rest) trajectories: accurate tracking with inaccurate parameters",
           ["s3_4_6_polyrest_adaptive", "s3_4_6_polyrest_adaptive_x10", "s3_4_6_polyrest_pd",
            "s3_4_6_poly_adaptive", "s3_4_6_poly_adaptive_x10"],
@@ -470,22 +536,46 @@ STUDIES: list[Study] = [
                     and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) <= max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)) + 0.02,
                     measure=_m(("‖â − a‖ CG", "s7_3_cg_0_03", _ae()), ("TEB", "s3_4_4_adaptive", _ae()),
                                ("last 1 s max |q̃| CG", "s7_3_cg_0_03", lambda r: max(r.window(j, 1.0) for j in (0, 1))), ("TEB", "s3_4_4_adaptive", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
+              Claim("CG (P0 = 0.03 I): 'less oscillation is noted in these plots' than TEB (Fig. 3-6)",
+                    lambda R: R["s7_3_cg_0_03"].oscillation() < R["s3_4_4_adaptive"].oscillation(),
+                    measure=_m(("oscillation CG", "s7_3_cg_0_03", _osc), ("TEB", "s3_4_4_adaptive", _osc)),
+                    rule="less oscillation",
+                    why_not=lambda R: (
+                        f"by our measure CG's estimates oscillate more ({_fmt(R['s7_3_cg_0_03'].oscillation())} against "
+                        f"TEB's {_fmt(R['s3_4_4_adaptive'].oscillation())}), although they end closer to a "
+                        f"(‖â − a‖ {_fmt(R['s7_3_cg_0_03'].a_err())} against {_fmt(R['s3_4_4_adaptive'].a_err())}); the "
+                        "tracking errors do oscillate less (the claim above)")),
               Claim("BGF (k0 = 0.03): smooth (less oscillation than TEB) and ‖P‖ ≤ k0",
                     lambda R: R["s7_3_bgf_0_03"].oscillation() < R["s3_4_4_adaptive"].oscillation()
                     and R["s7_3_bgf_0_03"].log["gain_norm"].max() <= 0.03 * (1 + 1e-9),
                     measure=_m(("oscillation BGF", "s7_3_bgf_0_03", _osc), ("TEB", "s3_4_4_adaptive", _osc),
-                               ("max ‖P‖", "s7_3_bgf_0_03", _gn))),
-              Claim("CF (K0 = 0.03 I) ≈ BGF (final estimates within 5 % of ‖a‖)",
-                    lambda R: np.linalg.norm(R["s7_3_cf_0_03"].a_final() - R["s7_3_bgf_0_03"].a_final()) < 0.05 * np.linalg.norm(A_TRUE),
-                    measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s7_3_cf_0_03'].a_final() - R['s7_3_bgf_0_03'].a_final()):.3g}"
-                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+                               ("max ‖P‖", "s7_3_bgf_0_03", _gn)),
+                    rule="less oscillation"),
+              Claim("CF (K0 = 0.03 I): 'essentially undistinguishable' from BGF (‖â_CF − â_BGF‖ at every sample "
+                    "within 2 % of ‖a‖)",
+                    lambda R: _max_diff(R, "s7_3_cf_0_03", "s7_3_bgf_0_03") < 0.02 * np.linalg.norm(A_TRUE),
+                    measure=lambda R: (f"max over time ‖â_CF − â_BGF‖ {_max_diff(R, 's7_3_cf_0_03', 's7_3_bgf_0_03'):.3g}"
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})"),
+                    rule="indistinguishable",
+                    why_not=lambda R: (
+                        f"the largest difference is {_fmt(_max_diff(R, 's7_3_cf_0_03', 's7_3_bgf_0_03'))}, "
+                        f"{100 * _max_diff(R, 's7_3_cf_0_03', 's7_3_bgf_0_03') / np.linalg.norm(A_TRUE):.0f} % of ‖a‖; at 3 s "
+                        f"they differ by {np.linalg.norm(R['s7_3_cf_0_03'].a_final() - R['s7_3_bgf_0_03'].a_final()):.2g}: "
+                        "alike at the end, distinguishable during the transient")),
               Claim("CF gain: ‖P‖ ≤ ‖K0‖ (K0 = 0.03 I and 0.4 I)",
                     lambda R: _gn(R["s7_3_cf_0_03"]) <= 0.03 * (1 + 1e-9) and _gn(R["s7_3_cf_0_4"]) <= 0.4 * (1 + 1e-9),
                     measure=_m(("max ‖P‖ CF 0.03", "s7_3_cf_0_03", _gn), ("CF 0.4", "s7_3_cf_0_4", _gn))),
-              Claim("BGF on polynomial + rest: similar to, somewhat better than TEB (peak errors no larger)",
-                    lambda R: all(R["s7_3_bgf_0_03_polyrest"].peak(j) <= 1.05 * R["s3_4_6_polyrest_adaptive"].peak(j) for j in (0, 1)),
+              Claim("BGF on polynomial + rest: 'very similar but somewhat better' than TEB (Fig. 3-14): peak errors "
+                    "within 10 % and smaller by ≥ 2 %, each joint",
+                    lambda R: all(0.90 <= R["s7_3_bgf_0_03_polyrest"].peak(j) / R["s3_4_6_polyrest_adaptive"].peak(j) <= 0.98
+                                  for j in (0, 1)),
                     measure=_m(("BGF |q̃1|max", "s7_3_bgf_0_03_polyrest", _pk(0)), ("TEB", "s3_4_6_polyrest_adaptive", _pk(0)),
-                               ("BGF |q̃2|max", "s7_3_bgf_0_03_polyrest", _pk(1)), ("TEB", "s3_4_6_polyrest_adaptive", _pk(1)))),
+                               ("BGF |q̃2|max", "s7_3_bgf_0_03_polyrest", _pk(1)), ("TEB", "s3_4_6_polyrest_adaptive", _pk(1))),
+                    rule="somewhat",
+                    why_not=lambda R: (
+                        "BGF is better by " + ", ".join(
+                            f"{100 * reduction(R['s7_3_bgf_0_03_polyrest'].peak(j), R['s3_4_6_polyrest_adaptive'].peak(j)):.0f} %"
+                            for j in (0, 1)) + " (joint 1, joint 2): more than 'very similar' allows")),
               Claim("CG with P0 = 0.4 I converges much better than with 0.03 I (‖â − a‖ at 3 s, and peak errors)",
                     lambda R: R["s7_3_cg_0_4"].a_err() < 0.5 * R["s7_3_cg_0_03"].a_err()
                     and all(R["s7_3_cg_0_4"].peak(j) < R["s7_3_cg_0_03"].peak(j) for j in (0, 1)),
@@ -527,11 +617,18 @@ STUDIES: list[Study] = [
                                                                                R["s7_3_teb_0_2_actuator"].a_err()),
                     measure=lambda R: (f"‖â − a‖ {_fmt(R['s7_3_cg_0_2_actuator_delivered'].a_err())} "
                                        f"(‖a‖ = {np.linalg.norm(A_TRUE):.3g}); TEB {_fmt(R['s7_3_teb_0_2_actuator'].a_err())}")),
-              Claim("actuator dynamics, delivered τ: BGF similar to or better than CG",
-                    lambda R: max(R["s7_3_bgf_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
-                    <= 1.2 * max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1)),
+              Claim("actuator dynamics, delivered τ: BGF 'similar to but somewhat better than' CG (max |q̃| after 1 s "
+                    "within 25 % and smaller by ≥ 2 %)",
+                    lambda R: 0.75 <= _late(R["s7_3_bgf_0_2_actuator_delivered"]) / _late(R["s7_3_cg_0_2_actuator_delivered"])
+                    <= 0.98,
                     measure=_m(("BGF delivered τ, after 1 s", "s7_3_bgf_0_2_actuator_delivered", _late),
-                               ("CG", "s7_3_cg_0_2_actuator_delivered", _late))),
+                               ("CG", "s7_3_cg_0_2_actuator_delivered", _late)),
+                    rule="somewhat",
+                    why_not=lambda R: (
+                        f"similar, but BGF's error after 1 s is {_fmt(_late(R['s7_3_bgf_0_2_actuator_delivered']))}° against "
+                        f"CG's {_fmt(_late(R['s7_3_cg_0_2_actuator_delivered']))}°: "
+                        f"{100 * (_late(R['s7_3_bgf_0_2_actuator_delivered']) / _late(R['s7_3_cg_0_2_actuator_delivered']) - 1):+.0f} %,"
+                        " i.e. not better")),
               Claim("actuator dynamics, delivered τ: CF again similar to BGF (after 1 s within 20 %)",
                     lambda R: abs(_late(R["s7_3_cf_0_2_actuator_delivered"]) - _late(R["s7_3_bgf_0_2_actuator_delivered"]))
                     <= 0.2 * _late(R["s7_3_bgf_0_2_actuator_delivered"]),

@@ -38,12 +38,33 @@ class Quote:
     kind: str = "value"     # "value" (verdict()), "greater" / "less" (the thesis states a bound)
 
 
+#: How the thesis's comparative wording is judged (a claim names its rule; the report prints it).
+#: A "reduction by x %" compares our two numbers: 1 − new/old.
+WORDING = {
+    "smaller": "strictly smaller, by any margin",
+    "considerably": "smaller by at least 20 % (on every joint the claim names)",
+    "much": "smaller by at least 50 %",
+    "somewhat": "in the stated direction by at least 2 %, at every instant compared (2 s and 3 s)",
+    "similar": "within 25 % of each other",
+    "very similar": "within 10 % of each other",
+    "indistinguishable": "within 2 % of each other",
+    "less oscillation": "smaller total variation of â over its net change",
+    "converse": "the opposite direction of the effect the thesis reports for the opposite change",
+}
+
+
+def reduction(new: float, old: float) -> float:
+    """Relative reduction 1 − new/old (positive when new is smaller)."""
+    return 1.0 - new / old if old else float("nan")
+
+
 @dataclass
 class Claim:
     text: str
     check: Callable[[dict], bool]
     why_not: str | Callable[[dict], str] = ""   # our explanation when it does not hold
     measure: Callable[[dict], str] | None = None  # our numbers behind the verdict
+    rule: str = ""       # the WORDING rule (key) applied to the thesis's adjective, if any
 
 
 @dataclass

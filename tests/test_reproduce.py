@@ -13,6 +13,19 @@ from roboadapt.runtime.studies import STUDIES
 from roboadapt.runtime.study_runs import run_all
 
 KNOWN_DIFFERENCES = {
+    "CG (P0 = 0.03 I): 'less oscillation is noted in these plots' than TEB (Fig. 3-6)",
+    "CF (K0 = 0.03 I): 'essentially undistinguishable' from BGF (‖â_CF − â_BGF‖ at every sample within 2 % of ‖a‖)",
+    "BGF on polynomial + rest: 'very similar but somewhat better' than TEB (Fig. 3-14): peak errors "
+    "within 10 % and smaller by ≥ 2 %, each joint",
+    "actuator dynamics, delivered τ: BGF 'similar to but somewhat better than' CG (max |q̃| after 1 s within 25 % "
+    "and smaller by ≥ 2 %)",
+    "γ = 0.1: 'the tracking errors are now considerably smaller' than with γ = 0.03 (peak |q̃|, each joint)",
+    "γ = 0.1: 'the estimated parameters rise more quickly, and converge faster' (‖â − a‖ smaller at 1, 2 and 3 s)",
+    "K_d = 6, Λ = 5: 'the initial tracking errors are considerably smaller' than Fig. 3-6 "
+    "(peak |q̃| in the first 0.5 s, each joint)",
+    "Λ = 20: 'the estimated parameters are somewhat worse' (‖â − a‖ larger by ≥ 2 % at 2 s and at 3 s)",
+    "Λ = 5 (a smaller Λ): 'converse effects' — worse tracking (peak |q̃|, each joint) and better "
+    "estimates (‖â − a‖ at 3 s smaller) than Fig. 3-6",
     "§5.4: adaptive max error no larger than computed torque's on joint 2",
     "§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, 2.0° vs 4.7°)",
     "§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
@@ -66,7 +79,7 @@ def test_reproduce_writes_report_and_figures(tmp_path):
     text = (tmp_path / "report.md").read_text()
     assert "§3.4.5" in text and "Fig. 3-8" in text
     pngs = sorted(tmp_path.glob("*.png"))
-    assert len(pngs) == 4 and all(p.stat().st_size > 20_000 for p in pngs)
+    assert len(pngs) == 6 and all(p.stat().st_size > 20_000 for p in pngs)
     assert summary["studies"]["3.4.5"]["claims"]
 
 
