@@ -31,6 +31,13 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def last_seconds(log: dict, seconds: float) -> dict:
+    """The samples of a run's log in its last ``seconds`` (time series sliced, the rest kept)."""
+    t = log["t"]
+    keep = t >= t[-1] - seconds
+    return {k: (v[keep] if hasattr(v, "shape") and v.shape[:1] == t.shape else v) for k, v in log.items()}
+
+
 def _text(x, R) -> str:
     return x(R) if callable(x) else x
 
@@ -102,7 +109,11 @@ def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, 
                     continue
                 fn = f"{name}.png"
                 r = runs[name]
-                plot(r.log, r.metrics, out / fn, title=f"{label} (§{st.key}): {name}", estimate_unit="kg·m²")
+                log, title = r.log, f"{label} (§{st.key}): {name}"
+                if name in st.windows:
+                    log = last_seconds(r.log, st.windows[name])
+                    title += f", last {st.windows[name]:g} s"
+                plot(log, r.metrics, out / fn, title=title, estimate_unit="kg·m²")
                 lines.append(f"- [{label}]({fn}) — `{name}`")
         lines.append("")
         summary["studies"][st.key] = rec

@@ -285,6 +285,7 @@ STUDIES: list[Study] = [
           {"s3_4_6_polyrest_adaptive": "Fig. 3-14", "s3_4_6_polyrest_adaptive_x10": "Fig. 3-15",
            "s3_4_6_polyrest_pd": "Fig. 3-16", "s3_4_6_poly_adaptive": "Fig. 3-18",
            "s3_4_6_poly_adaptive_x10": "Fig. 3-18 (ten times)"},
+          windows={"s3_4_6_polyrest_adaptive_x10": 4.0, "s3_4_6_poly_adaptive_x10": 4.0},   # "during the last 4-seconds"
           claims=[
               Claim("after the repetitions the tracking errors are small (last 4 s below 0.5°)",
                     lambda R: max(R["s3_4_6_polyrest_adaptive_x10"].peak(j, t_min=R["s3_4_6_polyrest_adaptive_x10"].t()[-1] - 4)

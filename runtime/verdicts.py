@@ -77,4 +77,5 @@ class Study:
     claims: list = field(default_factory=list)
     readings: list = field(default_factory=list)
     extra: Callable | None = None      # extra computed table (e.g. §4.3)
+    windows: dict = field(default_factory=dict)   # run -> seconds: its figure shows only the last ones
 

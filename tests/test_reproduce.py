@@ -112,3 +112,15 @@ def test_the_premises_of_the_section_5_explanations(runs):
     assert pd_free.peak(0) < pd.peak(0)
     # note 11 of docs/thesis-notes.md: the commanded-torque CG run is bounded when the actuators are fast
     assert max(runs["s7_3_cg_0_2_actuator100_commanded"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0
+
+
+def test_last_seconds_window():
+    """Fig. 3-15 shows the last 4 s of the ten repetitions: the report's figure is sliced so."""
+    from roboadapt.runtime.reproduce import last_seconds
+    t = np.arange(0, 40.0001, 0.001)
+    log = {"t": t, "q": np.c_[t, -t], "a_true": np.ones(4)}
+    w = last_seconds(log, 4.0)
+    assert w["t"][0] == pytest.approx(36.0) and w["t"][-1] == pytest.approx(40.0)
+    assert w["q"].shape == (len(w["t"]), 2) and w["a_true"].shape == (4,)
+    st = [s for s in STUDIES if s.key == "3.4.6"][0]
+    assert st.windows["s3_4_6_polyrest_adaptive_x10"] == 4.0
