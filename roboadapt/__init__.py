@@ -16,9 +16,15 @@ __version__ = "0.2.0"
 __all__ = ["load", "simulate", "__version__"]
 
 
-def __getattr__(name: str):
-    if name in ("load", "simulate", "Robot", "BaseParameter"):
-        from roboadapt import api
+def load(path):
+    """Load a robot description and derive its model: :func:`roboadapt.api.load`."""
+    from roboadapt.api import load as _load
 
-        return getattr(api, name)
-    raise AttributeError(f"module 'roboadapt' has no attribute {name!r}")
+    return _load(path)
+
+
+def simulate(scenario, engine: str = "python"):
+    """Run a closed-loop scenario: :func:`roboadapt.api.simulate`."""
+    from roboadapt.api import simulate as _simulate
+
+    return _simulate(scenario, engine)
