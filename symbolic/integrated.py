@@ -68,6 +68,8 @@ name           inputs                               outputs
 ``g``          q, theta, pi                         g_θ (gravity)
 ``Ffr``        q, theta, thd, pi                    F_θ (friction)
 ``F``          q, theta, tau                        F = Zᵀτ, eq. 8-5
+``Z_normal``   q, theta                             ∂q/∂y at fixed θ for contour robots (0 for others;
+                                                    y along the unit normal into free space, §8.4.3)
 ``Y``          q, theta, thd, thdr, thddr           Y (n₁ × m), tau0: M θ̈_r + C_θ θ̇_r + g_θ + F_θ = Y a + tau0
 ``Y1``         q, theta, thd, thdd                  Y₁, tau0: F = Y₁ a + tau0 (eq. 8-6)
 =============  ===================================  ===========================================
@@ -108,6 +110,7 @@ class RobotTerm:
     Z: ca.SX
     Zdot: ca.SX
     coordinate: int     # which θ its constraint drives
+    Z_normal: ca.SX | None = None   # contour only: ∂q/∂y at fixed σ (y: distance along ν into free space)
 
 
 @dataclass
@@ -201,7 +204,9 @@ class IntegratedModel:
         Z = ca.vertcat(*[t.Z for t in self.terms])
         Zd = ca.vertcat(*[t.Zdot for t in self.terms])
         phi = ca.vertcat(*[t.phi for t in self.terms])
+        Zy = ca.vertcat(*[t.Z_normal if t.Z_normal is not None else ca.SX.zeros(t.model.n, 1) for t in self.terms])
         return {
+            "Z_normal": ([q, th], ["q", "theta"], [Zy], ["Z_normal"]),
             "closure": ([q, th], ["q", "theta"], [phi], ["phi"]),
             "Z": ([q, th], ["q", "theta"], [Z], ["Z"]),
             "Zdot": ([q, th, self.thd], ["q", "theta", "thd"], [Zd], ["Zdot"]),
@@ -328,7 +333,14 @@ def build_integrated(mech: Mechanism) -> IntegratedModel:
         Zn = -ca.mtimes(adj, Pt)
         Z = Zn / d
         Zdot = ca.jtimes(Z, model.q, ca.mtimes(Z, thd)) + ca.jtimes(Z, theta, thd)
-        terms.append(RobotTerm(pr.name, model, phi, Zn, d, Z, Zdot, k.coordinate))
+        Z_normal = None
+        if k.kind == "contour":
+            # §8.4.3's normal coordinate y: the grip point at r(σ) + y ν(σ), ν the unit normal into
+            # free space; at y = 0, ∂q/∂y = Φ_q⁻¹ ν (for the force resolution of §8.3.2/§8.4.3)
+            tang = ca.jacobian(targets[pr.constraint], theta[k.coordinate])
+            nu = k.free_side * ca.vertcat(-tang[1], tang[0]) / ca.norm_2(tang)
+            Z_normal = ca.mtimes(adj, nu) / d
+        terms.append(RobotTerm(pr.name, model, phi, Zn, d, Z, Zdot, k.coordinate, Z_normal))
 
     # environment: cranks
     env_params: list[EnvParameter] = []

@@ -296,8 +296,15 @@ def check_main(path: str, as_json: bool) -> int:
     except RuntimeError as err:       # a closure that the validation scan solved but sampling did not
         print(f"error: {err}", file=sys.stderr)
         return 3
+    except Exception as err:          # noqa: BLE001  (exit 3: one line, never a traceback)
+        print(f"internal error: {type(err).__name__}: {err}", file=sys.stderr)
+        return 3
     t_build = time.perf_counter() - t0
-    results = check_mechanism(mech, im)
+    try:
+        results = check_mechanism(mech, im)
+    except Exception as err:          # noqa: BLE001
+        print(f"internal error: {type(err).__name__}: {err}", file=sys.stderr)
+        return 3
     ok = all(r.holds for r in results)
     b = im.base
     if as_json:

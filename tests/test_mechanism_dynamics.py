@@ -158,3 +158,19 @@ def test_skew_check_can_fail(fourbar):
     P = Md4 - 2 * wrong
     r = _Ring(im).zero("skew_wrong", t, [P + P.T])
     assert r.method == "exact" and not r.holds
+
+
+def test_contour_normal_and_tangent_directions():
+    """Line contour (§8.4.3): Z moves the tip along the wall by ds, Z_normal off it into free space."""
+    mech = load(MECH / "two_link_line.yaml")
+    im = build_integrated(mech)
+    # independent forward kinematics of the two-link arm (l1 = l2 = 1)
+    fk = lambda q: np.array([math.cos(q[0]) + math.cos(q[0] + q[1]), math.sin(q[0]) + math.sin(q[0] + q[1])])  # noqa: E731
+    for s in (-0.4, 0.0, 0.3):
+        q = im.solve_q([s])
+        assert np.allclose(fk(q), [1.2, s], atol=1e-10)
+        eps = 1e-6
+        z = np.array(im.function("Z")(q, [s])).ravel()
+        zy = np.array(im.function("Z_normal")(q, [s])).ravel()
+        assert np.allclose((fk(q + eps * z) - fk(q)) / eps, [0, 1], atol=1e-5)
+        assert np.allclose((fk(q + eps * zy) - fk(q)) / eps, [-1, 0], atol=1e-5)   # free space: left of +y
