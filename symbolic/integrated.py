@@ -78,7 +78,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -87,7 +86,7 @@ import sympy as sp
 from . import expressions as ex
 from .description import float_value
 from .kinematics import CASADI_FUNCS, SYMPY_FUNCS, ConstantTable, sympy_constants
-from .mechanism import Mechanism, _wrap_into, constraint_geometry, grip_functions, newton
+from .mechanism import Mechanism, constraint_geometry, grip_functions, newton
 from .model import Model, build_model
 
 
