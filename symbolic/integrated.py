@@ -229,6 +229,38 @@ class IntegratedModel:
         return self._fcache[name]
 
     # ------------------------------------------------------------------ numeric closure
+    def theta_of_q(self, q, theta_guess=None) -> np.ndarray:
+        """θ from measured joints (the inverse of eq. 8-1, from the first robot on each constraint):
+        a crank's angle is atan2 of its grip point about the pivot (unwrapped to the branch nearest
+        ``theta_guess``); a contour's σ is the foot of the grip point on the curve, by Newton on
+        (p − r(σ))·r'(σ) = 0 from ``theta_guess`` (default: the middle of the range)."""
+        q = np.asarray(q, dtype=float)
+        offs = np.cumsum([0] + [t.model.n for t in self.terms])
+        out = np.zeros(self.n1)
+        for j, co in enumerate(self.mech.coordinates):
+            k = self.mech.constraints[co.constraint]
+            g = k.grips[0] if k.kind == "crank" else k.grip
+            i = g.robot
+            p, _ = grip_functions(self.mech, g)(q[offs[i]:offs[i + 1]])
+            guess = (0.5 * (co.range[0] + co.range[1]) if theta_guess is None
+                     else float(np.atleast_1d(theta_guess)[j]))
+            if k.kind == "crank":
+                c = np.array([float_value(x, self.mech.constant_values) for x in k.pivot[:2]])
+                a = math.atan2(p[1] - c[1], p[0] - c[0])
+                out[j] = a + 2 * math.pi * round((guess - a) / (2 * math.pi))
+            else:
+                geo = constraint_geometry(self.mech, k)
+                s = guess
+                for _ in range(50):
+                    r, dr, ddr = (np.array(v).ravel() for v in geo(s))
+                    f, df = (r - p) @ dr, dr @ dr + (r - p) @ ddr
+                    step = -f / df
+                    s += step
+                    if abs(step) < 1e-14:
+                        break
+                out[j] = s
+        return out
+
     def solve_q(self, theta, q_seed=None):
         """q = Q(θ) (eq. 8-1) by Newton on the closure, per robot, seeded by ``q_seed`` (stacked) or
         by the nearest configuration of the validation scan.  Raises RuntimeError if it fails."""

@@ -471,6 +471,10 @@ def validate(doc: Any, source: str = "") -> Mechanism:
     for i, raw in enumerate(d.constraints):
         path = f"constraints[{i}]"
         kind = raw.get("type") if isinstance(raw, dict) else None
+        if isinstance(raw, dict) and "type" not in raw:
+            c.add(f"{path}.type", "missing required field (crank or contour)")
+            constraints.append(None)
+            continue
         if kind not in ("crank", "contour"):
             c.add(f"{path}.type", f"unknown constraint type {kind!r} (supported: crank, contour)")
             constraints.append(None)

@@ -174,3 +174,24 @@ def test_contour_normal_and_tangent_directions():
         zy = np.array(im.function("Z_normal")(q, [s])).ravel()
         assert np.allclose((fk(q + eps * z) - fk(q)) / eps, [0, 1], atol=1e-5)
         assert np.allclose((fk(q + eps * zy) - fk(q)) / eps, [-1, 0], atol=1e-5)   # free space: left of +y
+
+
+@pytest.mark.parametrize("name", ["two_link_circle", "two_arms_crank"])
+def test_theta_of_q_inverts_solve_q(name):
+    im = build_integrated(load(MECH / f"{name}.yaml"))
+    for th in (-2.5, 0.1, 1.9):
+        q = im.solve_q([th])
+        assert im.theta_of_q(q, [th + 0.05])[0] == pytest.approx(th, abs=1e-10)
+        np.testing.assert_allclose(np.array(im.function("closure")(q, [th])).ravel(), 0, atol=1e-10)
+
+
+def test_check_main_json(capsys):
+    import json
+
+    from roboadapt.symbolic.mechanism_checks import check_main
+    assert check_main(str(MECH / "two_link_circle.yaml"), True) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["all_hold"] and doc["dof"] == 1 and doc["coordinates"] == ["phi"]
+    by = {c["name"]: c for c in doc["checks"]}
+    assert by["Mdot_minus_2C_skew_symmetric"]["method"] == "exact"
+    assert by["linear_parametrization_Y"]["method_detail"] == "structural"
