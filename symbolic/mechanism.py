@@ -401,7 +401,8 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             robot = load_robot(base_dir / r.description)
         except DescriptionError as err:
             for p, why in err.problems:
-                c.add(f"{path}.description", f"{r.description}: {p}: {why}" if p else f"{r.description}: {why}")
+                inner = f"{p}: " if p and not p.startswith("<") else ""
+                c.add(f"{path}.description", f"{r.description}: {inner}{why}")
             continue
         if not robot.planar:
             c.add(f"{path}.description", f"{r.description}: spatial robots in mechanisms are not supported yet "
@@ -425,9 +426,10 @@ def validate(doc: Any, source: str = "") -> Mechanism:
         R = np.eye(3)
         R[:2, :2] = _rot2(yaw)
         if np.max(np.abs(R @ g_robot - gravity)) > 1e-9:
-            c.add(f"{path}.description", f"{r.description}: its gravity {list(g_robot)} (in its base frame, "
-                                         f"rotated by the base yaw: {list(np.round(R @ g_robot, 12))}) differs from "
-                                         f"the mechanism's gravity {list(gravity)}")
+            fmt = lambda v: "[" + ", ".join(f"{float(x):g}" for x in v) + "]"  # noqa: E731
+            c.add(f"{path}.description", f"{r.description}: its gravity {fmt(g_robot)} (in its base frame; "
+                                         f"{fmt(R @ g_robot)} in the world after the base yaw) differs from the "
+                                         f"mechanism's gravity {fmt(gravity)}")
         if r.q_seed is not None and len(r.q_seed) != robot.n:
             c.add(f"{path}.q_seed", f"expected {robot.n} joint values, got {len(r.q_seed)}")
             continue
@@ -471,6 +473,8 @@ def validate(doc: Any, source: str = "") -> Mechanism:
     for i, raw in enumerate(d.constraints):
         path = f"constraints[{i}]"
         kind = raw.get("type") if isinstance(raw, dict) else None
+        if isinstance(raw, dict) and isinstance(raw.get("name"), str):
+            cnames.setdefault(raw["name"], i)     # so coordinates referring to a refused constraint stay quiet
         if isinstance(raw, dict) and "type" not in raw:
             c.add(f"{path}.type", "missing required field (crank or contour)")
             constraints.append(None)
@@ -487,7 +491,6 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             constraints.append(None)
             continue
         _check_name(c, f"{path}.name", k.name, names)
-        cnames[k.name] = i
         if kind == "crank":
             if [float(a) for a in k.axis] != [0.0, 0.0, 1.0]:
                 c.add(f"{path}.axis", "a planar crank turns about +z ([0, 0, 1]); other axes are not supported yet")
@@ -554,6 +557,7 @@ def validate(doc: Any, source: str = "") -> Mechanism:
 
     # coordinates
     coords: list[CoordinateData] = []
+    referenced = {co.of for co in d.coordinates}
     for i, co in enumerate(d.coordinates):
         path = f"coordinates[{i}]"
         _check_name(c, f"{path}.name", co.name, names)
@@ -594,7 +598,7 @@ def validate(doc: Any, source: str = "") -> Mechanism:
                 angle = _enters_as_angle(nodes, co.name, constants)
         coords.append(CoordinateData(co.name, cnames[co.of], (lo, hi), angle))
     for i, k in enumerate(constraints):
-        if k is not None and k.coordinate < 0 and not any(p.startswith(f"constraints[{i}]") for p, _ in c.problems):
+        if k is not None and k.coordinate < 0 and k.name not in referenced:
             c.add(f"constraints[{i}]", f"no generalized coordinate is declared for {k.name!r} "
                                        "(add one to 'coordinates' with of: " + k.name + ")")
 

@@ -137,10 +137,13 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
                            + ", ".join(f"{co.name} (of {mech.constraints[co.constraint].name}, range "
                                        f"[{co.range[0]:.4g}, {co.range[1]:.4g}])" for co in mech.coordinates)))
     scanned = [k for k in mech.samples if isinstance(k, tuple)]
+    branches = "; ".join(f"{rob}: q = ({', '.join(f'{x:.3f}' for x in mech.samples[(rob, co)][0])}) at {co} = "
+                         f"{mech.samples[co][0]:.4g}" for rob, co in scanned)
     out.append(CheckResult("closure_scan", True, "sampled",
                            f"{len(scanned)} robot closure(s) solved by Newton continuation at "
                            f"{len(next(iter(mech.samples.values())))} θ per coordinate: reachable within the joint "
-                           "limits, Φ_q non-singular (Z defined), no branch jump", time.perf_counter() - t0))
+                           f"limits, Φ_q non-singular (Z defined), no branch jump; assembly branch {branches}",
+                           time.perf_counter() - t0))
     ring = _Ring(im)
     scaled = {}
     for t in im.terms:

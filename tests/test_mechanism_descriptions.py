@@ -76,6 +76,12 @@ CASES = {
         edit(crank_doc(), lambda d: (d["constraints"][0].update(pivot=[0.25, 0.0], radius=0.25),
                                      d["robots"][0].update(q_seed=[1.0, 2.5]))),
         "constraints[0].grips[0]", ["singular"]),
+    "crank reachable only in part": (edit(crank_doc(), lambda d: d["constraints"][0].update(pivot=[1.5, 1.0])),
+                                     "constraints[0].grips[0]", ["cannot reach", "theta = "]),
+    "missing constraint type": (edit(crank_doc(), lambda d: d["constraints"][0].pop("type")),
+                                "constraints[0].type", ["missing required field"]),
+    "zero line direction": (edit(contour_doc(), lambda d: d["constraints"][0].update(
+        curve=None, line={"point": [1.2, 0], "direction": [0, 0]})), "constraints[0].line.direction", ["zero"]),
     "radius uses a parameter": (edit(crank_doc(), lambda d: d["constraints"][0].update(radius="I_c")),
                                 "constraints[0].radius", ["must be known"]),
     "negative inertia": (edit(crank_doc(), lambda d: d["constraints"][0].update(inertia=-0.1)),
