@@ -33,14 +33,16 @@ import time
 import casadi as ca
 import numpy as np
 
-from .checks import EXACT_BUDGET_PER_CHECK, CheckResult
+from . import checks as _checks
+from .checks import CheckResult
 from .description import DescriptionError
 from .integrated import IntegratedModel, build_integrated, manifold_samples
 from .mechanism import Mechanism, is_mechanism_document, load  # noqa: F401  (re-exported for the CLI)
 from .trigpoly import NotExact, TrigRing, normal_forms
 
-#: exact budget for one mechanism's ring normal forms (seconds), all checks together
+#: exact budget for one mechanism's ring normal forms (seconds), all checks together, and per check
 EXACT_BUDGET_MECHANISM = 45.0
+EXACT_BUDGET_PER_CHECK = getattr(_checks, "EXACT_BUDGET_PER_CHECK", 20.0)
 
 
 class _Ring:
@@ -126,6 +128,56 @@ def _scaled_forms(im: IntegratedModel, t):
     return N, Mdot4, C4
 
 
+def skew_lemma(n: int, n1: int, coriolis=None) -> tuple[bool, str]:
+    """The factorization's skew property for *every* robot, in free symbols (a ring proof).
+
+    Z, Ż (n×n₁) free; H, Ḣ symmetric free; S skew free and C := ½(Ḣ − S), which is every C with
+    Ḣ − 2C skew (eq. 2-8).  With Ṁ = ŻᵀHZ + ZᵀḢZ + ZᵀHŻ (the product rule) and
+    C_θ = ZᵀHŻ + ZᵀCZ:  (Ṁ − 2C_θ) + (Ṁ − 2C_θ)ᵀ ≡ 0.  ``coriolis(Z, Ż, H, C)`` replaces the
+    factorization (for tests: a wrong one must fail)."""
+    def sym(name, rows, cols):
+        return ca.SX.sym(name, rows, cols)
+
+    def symmetric(name):
+        A = ca.SX.zeros(n, n)
+        for i in range(n):
+            for j in range(i, n):
+                A[i, j] = A[j, i] = ca.SX.sym(f"{name}{i}{j}")
+        return A
+    Z, Zd = sym("Z", n, n1), sym("Zd", n, n1)
+    H, Hd = symmetric("H"), symmetric("Hd")
+    S = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(i + 1, n):
+            x = ca.SX.sym(f"S{i}{j}")
+            S[i, j], S[j, i] = x, -x
+    C = 0.5 * (Hd - S)
+    Mdot = ca.mtimes([Zd.T, H, Z]) + ca.mtimes([Z.T, Hd, Z]) + ca.mtimes([Z.T, H, Zd])
+    Ct = (coriolis or (lambda Z, Zd, H, C: ca.mtimes([Z.T, H, Zd]) + ca.mtimes([Z.T, C, Z])))(Z, Zd, H, C)
+    P = Mdot - 2 * Ct
+    free = ca.symvar(ca.vertcat(ca.vec(Z), ca.vec(Zd), ca.vec(H), ca.vec(Hd), ca.vec(S)))
+    fn = ca.Function("lemma", [ca.vertcat(*free)], [ca.vec(P + P.T)], ["x"], ["r"])
+    (polys,) = normal_forms(fn, TrigRing(fn, {}, {}))
+    bad = sum(p != 0 for p in polys)
+    return bad == 0, f"{len(polys) - bad} of {len(polys)} element(s) reduce to the zero polynomial in {len(free)} free symbols"
+
+
+def robot_skew(model) -> tuple[bool, str]:
+    """The robot's own Ḣ − 2C skew (eq. 2-8), exactly in the ring (the lemma's premise)."""
+    from .christoffel import inertia_rate
+
+    N = inertia_rate(model.H, model.q, model.qd) - 2 * model.C
+    fn = ca.Function("skew", [model.q, model.qd, model.pi, model.kappa], [ca.vec(N + N.T)],
+                     ["q", "qd", "pi", "kappa"], ["r"])
+    try:
+        tr = TrigRing(fn, {"q": True}, {"kappa": model.kin.constants.exact},
+                      circle_inputs={"kappa": model.kin.constants.circles})
+        (polys,) = normal_forms(fn, tr, time.monotonic() + EXACT_BUDGET_PER_CHECK)
+    except NotExact as err:
+        return False, f"not decided exactly ({err})"
+    return all(p == 0 for p in polys), "Ḣ − 2C + (Ḣ − 2C)ᵀ reduces to the zero polynomial"
+
+
 def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[CheckResult]:
     """Every check of the module table, in order."""
     out: list[CheckResult] = []
@@ -161,6 +213,7 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
                           f"{what}: " + "; ".join(r.detail for r in rs), time.perf_counter() - t1,
                           data={"per_robot": [r.as_dict() for r in rs]})
         out.append(res)
+        return res
 
     per_term("M_symmetric", lambda t: [scaled[t.name][0] - scaled[t.name][0].T],
              "Z̃ᵀHZ̃ − (Z̃ᵀHZ̃)ᵀ ≡ 0 per robot (M_e is diagonal)")
@@ -169,9 +222,22 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
         _, Md4, C4 = scaled[t.name]
         P = Md4 - 2 * C4
         return [P + P.T]
-    per_term("Mdot_minus_2C_skew_symmetric", skew,
-             "d⁴[(Ṁᵢ − 2C_θ,ᵢ) + (Ṁᵢ − 2C_θ,ᵢ)ᵀ] ≡ 0 per robot term (M_e constant, C_e = 0)"
-             + (" — one coordinate: C_θ = ½Ṁ, eq. 8-16" if im.n1 == 1 else ""))
+    res = per_term("Mdot_minus_2C_skew_symmetric", skew,
+                   "d⁴[(Ṁᵢ − 2C_θ,ᵢ) + (Ṁᵢ − 2C_θ,ᵢ)ᵀ] ≡ 0 per robot term (M_e constant, C_e = 0)"
+                   + (" — one coordinate: C_θ = ½Ṁ, eq. 8-16" if im.n1 == 1 else ""))
+    if res.holds and res.method != "exact":
+        # the concrete normal form was out of reach: prove the factorization's property for every
+        # robot (free symbols) and the premise Ḣᵢ − 2Cᵢ skew on each robot, as for large robots
+        t1 = time.perf_counter()
+        lemma_ok, lemma = skew_lemma(2, im.n1)
+        prem = [(t.name, *robot_skew(t.model)) for t in im.terms]
+        if lemma_ok and all(ok for _, ok, _ in prem):
+            res.method = "exact (by construction)"
+            res.detail = ("for the definition C_θ = Σ(ZᵀHŻ + ZᵀCZ), Ṁ by the product rule: (Ṁ − 2C_θ) + (…)ᵀ ≡ 0 for "
+                          f"every Z, Ż, symmetric H, Ḣ and C with Ḣ − 2C skew ({lemma}); premise Ḣᵢ − 2Cᵢ skew: "
+                          + "; ".join(f"{nm}: {why}" for nm, _, why in prem)
+                          + f"; the concrete form was checked numerically: {res.detail}")
+            res.seconds += time.perf_counter() - t1
 
     def coriolis(t):
         m = t.model

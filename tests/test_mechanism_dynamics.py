@@ -195,3 +195,23 @@ def test_check_main_json(capsys):
     by = {c["name"]: c for c in doc["checks"]}
     assert by["Mdot_minus_2C_skew_symmetric"]["method"] == "exact"
     assert by["linear_parametrization_Y"]["method_detail"] == "structural"
+
+
+def test_skew_lemma_and_its_failure():
+    """The free-symbol lemma holds for the factorization, and fails without the ZᵀHŻ term."""
+    from roboadapt.symbolic.mechanism_checks import skew_lemma
+    for n1 in (1, 2):
+        assert skew_lemma(2, n1)[0]
+    assert not skew_lemma(2, 1, coriolis=lambda Z, Zd, H, C: ca.mtimes([Z.T, C, Z]))[0]
+
+
+def test_skew_falls_back_to_the_lemma_when_the_ring_budget_is_spent(monkeypatch):
+    """With no time for the concrete normal forms, skew is still proved (by construction) and
+    the other identities are labelled sampled."""
+    import roboadapt.symbolic.mechanism_checks as mc
+    monkeypatch.setattr(mc, "EXACT_BUDGET_MECHANISM", 0.0)
+    mech = load(MECH / "two_link_line.yaml")
+    res = {r.name: r for r in check_mechanism(mech)}
+    assert all(r.holds for r in res.values())
+    assert res["Mdot_minus_2C_skew_symmetric"].method == "exact (by construction)"
+    assert res["C_thetad_equals_b"].method == "sampled"
