@@ -40,9 +40,10 @@ the Coriolis vector Ṁθ̇ − ∂T/∂θ of T = ½θ̇ᵀMθ̇ (the projection
 Σ Zᵢᵀ τᵢ^SL(qᵢ, Zᵢθ̇, Zᵢθ̇_r, Zᵢθ̈_r + Żᵢθ̇_r) + env is linear in the stacked standard parameters
 π = (π₁, π₂, …, π_e) (robots' standard parameters, then the environment's: I_c, m·x_c, m·y_c,
 f_v, f_c of each crank) — structurally: its CasADi graph has a zero Hessian in π and vanishes
-at π = 0.  The base parameters a = K π_U of the unknown columns are found *on the constraint
-manifold* (q = Q(θ) by Newton at random θ): column dependencies of the projected regressor
-hold on the manifold, not for free (q, θ), so they are found numerically (SVD rank, sampled).
+at π = 0.  The base parameters a = K π_U of the unknown columns are those *of the constraint
+manifold* (q = Q(θ)): some column dependencies of the projected regressor hold only along the
+closure, so the exact elimination for free (q, θ) is adopted only when its rank equals the
+numeric rank on the manifold (:func:`base_parameters_on_manifold`).
 
 **What the exact checks assume** (``mechanism_checks``).  Each identity is multiplied by a
 power of dᵢ (d⁴ for Ṁ − 2C_θ and the Coriolis vector, d for the closure derivative) and the
@@ -77,7 +78,9 @@ name           inputs                               outputs
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -88,6 +91,7 @@ from .description import float_value
 from .kinematics import CASADI_FUNCS, SYMPY_FUNCS, ConstantTable, sympy_constants
 from .mechanism import Mechanism, constraint_geometry, grip_functions, newton
 from .model import Model, build_model
+from .trigpoly import NotExact, TrigRing, normal_forms
 
 
 @dataclass
@@ -130,6 +134,7 @@ class IntegratedModel:
     g: ca.SX
     Ffr: ca.SX
     base: dict = field(default_factory=dict)
+    env_lhs: ca.SX | None = None     # M_e θ̈_r + g_e + F_e
     _fcache: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ vectors
@@ -415,6 +420,7 @@ def build_integrated(mech: Mechanism) -> IntegratedModel:
         Ffr = Ffr + ca.mtimes(t.Z.T, ca.substitute(m.F, m.qd, qd_i))
     im = IntegratedModel(mech, terms, th_list, theta, thd, thdd, thdr, thddr, table, pi_env, env_params,
                          M, C, gv, Ffr)
+    im.env_lhs = ca.mtimes(M_e, thddr) + g_e + F_e
     im.base = base_parameters_on_manifold(im)
     return im
 
@@ -436,9 +442,17 @@ def base_parameters_on_manifold(im: IntegratedModel, samples: int = 40, seed: in
     """Base parameters a = K π_U of the unknown columns of the θ-space regressor, on the manifold.
 
     The regressor Y_U(q, θ, θ̇, θ̇_r, θ̈_r) is stacked at ``samples`` random manifold points and
-    random velocities; columns are taken in order (robots' parameters as each robot orders them,
-    then the environment's) and kept when they raise the numeric rank (SVD, relative 1e-9); the
-    others are expressed by least squares, K with a residual check.  Sampled (see module doc)."""
+    random velocities; columns are taken in order (the environment's parameters, then each
+    robot's in its own order) and kept when they raise the numeric rank (SVD, relative 1e-9); the
+    others are expressed by least squares, K with a residual check ("sampled").
+
+    Exact where possible: the column relations that hold for *free* (q, θ) are found by exact
+    elimination over ℚ (:func:`exact_reduction`, per group: the environment, and each robot with
+    its columns scaled by dᵢ⁴); they hold on the manifold too.  If their rank equals the rank on
+    the manifold, there is no further relation there, so that exact reduction *is* the base
+    parameter set (method "exact"; the rank comparison itself is numeric, at the samples).
+    Otherwise (e.g. two robots whose columns combine along the one crank angle) the numeric
+    reduction is used."""
     U = im.unknown
     names = im.param_names
     if not U:
@@ -472,6 +486,130 @@ def base_parameters_on_manifold(im: IntegratedModel, samples: int = 40, seed: in
         terms = [f"{float(K[r, j]):.10g}*{names[U[j]]}" if abs(K[r, j] - 1) > 1e-12 else names[U[j]]
                  for j in range(len(U)) if K[r, j] != 0]
         exprs.append(" + ".join(terms).replace("+ -", "- "))
+    numeric_rank = int(np.linalg.matrix_rank(An, tol=1e-9 * np.linalg.svd(An, compute_uv=False)[0]))
+    method, why = "sampled", ""
+    try:
+        ex_piv, ex_K = exact_reduction(im)
+        if len(ex_piv) == numeric_rank:
+            Kf = np.array([[float(x) for x in row] for row in ex_K]).reshape(len(ex_piv), len(U))
+            r_ex = float(np.abs(A[:, ex_piv] @ Kf - A).max() / max(np.abs(A).max(), 1e-300)) if ex_piv else 0.0
+            if r_ex < 1e-9:
+                method, pivots, K, resid, K_exact = "exact", ex_piv, Kf, r_ex, ex_K
+        else:
+            why = (f"the exact elimination off the manifold leaves {len(ex_piv)} independent columns, "
+                   f"{numeric_rank} on the manifold: relations hold only along the closure")
+    except NotExact as err:
+        why = f"exact elimination not possible ({err})"
+    exprs = []
+    for r in range(len(pivots)):
+        if method == "exact":
+            terms = [(names[U[j]] if K_exact[r][j] == 1 else f"{K_exact[r][j]}*{names[U[j]]}")
+                     for j in range(len(U)) if K_exact[r][j] != 0]
+        else:
+            terms = [f"{float(K[r, j]):.10g}*{names[U[j]]}" if abs(K[r, j] - 1) > 1e-12 else names[U[j]]
+                     for j in range(len(U)) if K[r, j] != 0]
+        exprs.append(" + ".join(terms).replace("+ -", "- "))
     return {"pivots": pivots, "K": K, "names": [f"a{r + 1}" for r in range(len(pivots))], "expressions": exprs,
-            "nominal": K @ nom, "rank": len(pivots), "residual": resid,
-            "numeric_rank": int(np.linalg.matrix_rank(An, tol=1e-9 * np.linalg.svd(An, compute_uv=False)[0]))}
+            "nominal": K @ nom, "rank": len(pivots), "residual": resid, "numeric_rank": numeric_rank,
+            "method": method, "why_sampled": why}
+
+
+def _rref_columns(fn: ca.Function, tr, ncols: int, rows: int):
+    """Exact coefficient matrix of the columns' normal forms (keys: (row, monomial)) and its rref."""
+    from sympy import QQ
+    from sympy.polys.matrices import DomainMatrix
+
+    (polys,) = normal_forms(fn, tr, time.monotonic() + BASE_EXACT_BUDGET)
+    keys, entries = {}, {}
+    for idx, p in enumerate(polys):        # dense column-major: element idx = row + rows*col
+        r, c = idx % rows, idx // rows
+        for monom, coeff in p.terms():
+            k = keys.setdefault((r, monom), len(keys))
+            entries[(k, c)] = coeff
+    if not keys:
+        return [], []
+    mat = [[QQ(0)] * ncols for _ in range(len(keys))]
+    for (k, c), v in entries.items():
+        mat[k][c] = v
+    R, piv = DomainMatrix(mat, (len(keys), ncols), QQ).rref()
+    R = R.to_Matrix()
+    K = [[Fraction(int(sp.fraction(R[i, j])[0]), int(sp.fraction(R[i, j])[1])) for j in range(ncols)]
+         for i in range(len(piv))]
+    return list(piv), K
+
+
+#: seconds for the exact elimination's normal forms, per group
+BASE_EXACT_BUDGET = 20.0
+
+
+def exact_reduction(im: IntegratedModel):
+    """(pivots, K) of the unknown columns by exact elimination per group, valid for free (q, θ).
+
+    Groups: the environment's columns (polynomial in cos/sin θ, θ̇_r, θ̈_r, sgn θ̇), and each
+    robot's columns multiplied by dᵢ⁴, which makes them polynomials (as in the skew check):
+    d⁴Zᵀ(H(Zθ̈_r + Żθ̇_r) + C(q, Zθ̇)Zθ̇_r + g + F_v Zθ̇) = d²Z̃ᵀHZ̃θ̈_r + Z̃ᵀH(d D̃Z̃ − Z̃ D̃d)θ̇_r +
+    d Z̃ᵀC(q, Z̃θ̇)Z̃θ̇_r + d³Z̃ᵀg + d²Z̃ᵀF_v(Z̃θ̇).  An unknown Coulomb coefficient of a robot joint
+    (sgn of Z̃θ̇/d) leaves the fragment: NotExact."""
+    U = im.unknown
+    ang = [co.angle for co in im.mech.coordinates]
+    tha = ca.vertcat(*[s for s, a in zip(im.th_list, ang) if a]) if any(ang) else ca.SX(0, 1)
+    thp = ca.vertcat(*[s for s, a in zip(im.th_list, ang) if not a]) if not all(ang) else ca.SX(0, 1)
+    base_in = [tha, thp, im.thd, im.thdr, im.thddr, im.table.vector]
+    base_names = ["tha", "thp", "thd", "thdr", "thddr", "kappam"]
+    n_rob = sum(t.model.pi.numel() for t in im.terms)
+    pivots: list[int] = []
+    K_rows: list[list[Fraction]] = []
+    # positions in U of each group, in U's order (environment first)
+    pos_env = [k for k, i in enumerate(U) if i >= n_rob]
+    groups = [("env", None, pos_env)]
+    off = 0
+    for t in im.terms:
+        groups.append((t.name, t, [k for k, i in enumerate(U) if off <= i < off + t.model.pi.numel()]))
+        off += t.model.pi.numel()
+    for name, t, pos in groups:
+        if not pos:
+            continue
+        if t is None:
+            cols = [U[k] - n_rob for k in pos]
+            # the environment's part only: M_e θ̈_r + g_e + F_e (C_e = 0)
+            lhs = ca.jacobian(_env_part(im), im.pi_env)[:, cols]
+            ins, nms = base_in, base_names
+            circles = {"kappam": im.table.circles}
+            consts = {"kappam": im.table.exact}
+            angles = {"tha": True}
+        else:
+            m = t.model
+            local = [U[k] - (sum(tt.model.pi.numel() for tt in im.terms[:im.terms.index(t)])) for k in pos]
+            if any(m.params[j].kind == "fc" for j in local):
+                raise NotExact(f"an unknown Coulomb coefficient of robot {name!r} (sgn of Z̃θ̇/d)")
+            q, th, Zn, d = m.q, im.theta, t.Zn, t.d
+
+            def Dt(f, w):
+                return ca.jtimes(f, q, ca.mtimes(Zn, w)) + d * ca.jtimes(f, th, w)
+            Dd = Dt(d, im.thd)
+            qd_n = ca.mtimes(Zn, im.thd)
+            scaled = (d ** 2 * ca.mtimes([Zn.T, m.H, Zn, im.thddr])
+                      + ca.mtimes([Zn.T, m.H, d * Dt(Zn, im.thd) - Zn * Dd, im.thdr])
+                      + d * ca.mtimes([Zn.T, ca.substitute(m.C, m.qd, qd_n), Zn, im.thdr])
+                      + d ** 3 * ca.mtimes(Zn.T, m.g)
+                      + d ** 2 * ca.mtimes(Zn.T, ca.substitute(m.F, m.qd, qd_n)))
+            lhs = ca.jacobian(scaled, m.pi)[:, local]
+            ins, nms = [m.q] + base_in + [m.kappa], ["q"] + base_names + ["kappa"]
+            circles = {"kappam": im.table.circles, "kappa": m.kin.constants.circles}
+            consts = {"kappam": im.table.exact, "kappa": m.kin.constants.exact}
+            angles = {"q": True, "tha": True}
+        fn = ca.Function(f"cols_{name}", ins, [ca.vec(ca.densify(lhs))], nms, ["Y"])
+        tr = TrigRing(fn, angles, consts, sign_inputs=("thd",), circle_inputs=circles)
+        piv, K = _rref_columns(fn, tr, len(pos), im.n1)
+        for r, j in enumerate(piv):
+            row = [Fraction(0)] * len(U)
+            for jj, v in enumerate(K[r]):
+                row[pos[jj]] = v
+            pivots.append(pos[j])
+            K_rows.append(row)
+    return pivots, K_rows
+
+
+def _env_part(im: IntegratedModel) -> ca.SX:
+    """M_e θ̈_r + g_e + F_e: the environment's own terms of the θ-space torque form."""
+    return im.env_lhs

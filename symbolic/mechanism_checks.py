@@ -13,7 +13,9 @@ check                                  what                                     
 ``evaluated_forms_equal_proved``       the evaluated M, C_θ (Z = Z̃/d, Ż by AD) = the scaled     sampled
                                        forms / dᵏ, at random (q, θ)
 ``linear_parametrization_Y``, ``_Y1``  Mθ̈_r + C_θθ̇_r + g_θ + F_θ and F are linear in π          exact (structural)
-``base_parameters``                    rank and map a = K π_U on the constraint manifold       sampled
+``base_parameters``                    rank and map a = K π_U on the constraint manifold       exact if the
+                                       (exact elimination off the manifold, when its rank      exact rank
+                                       equals the numeric rank on the manifold)                 matches
 ``linear_parametrization_Y_base``      Y a + tau0 = the torque form, at manifold points         sampled
 ``M_positive_definite``                min eigenvalue of M over the θ scan, nominal π           sampled
 =====================================  ======================================================  =========
@@ -298,11 +300,14 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
     t1 = time.perf_counter()
     b = im.base
     nU = len(im.unknown)
+    how = ("exact elimination over ℚ of the columns (scaled by dᵢ⁴) for free (q, θ), whose rank equals the "
+           "numeric rank on the constraint manifold" if b.get("method") == "exact"
+           else f"numeric on the constraint manifold ({b.get('why_sampled') or 'no exact reduction'})")
     out.append(CheckResult("base_parameters", b["rank"] == b.get("numeric_rank", b["rank"]) and b["residual"] < 1e-9,
-                           "sampled",
-                           f"{b['rank']} base parameter(s) from {nU} unknown standard parameter(s), rank on the "
-                           f"constraint manifold (SVD at 80 random manifold states) = {b['rank']}; "
-                           f"|Y_U − Y_B K| / |Y_U| = {b['residual']:.1e}",
+                           b.get("method", "sampled"),
+                           f"{b['rank']} base parameter(s) from {nU} unknown standard parameter(s): {how}; rank on "
+                           f"the manifold (SVD at 80 random manifold states) = {b.get('numeric_rank')}; "
+                           f"|Y_U − Y_B K| / |Y_U| = {b['residual']:.1e} there",
                            time.perf_counter() - t1,
                            data={"base_parameters": [{"name": n, "expression": e, "nominal": float(v)} for n, e, v in
                                                      zip(b["names"], b["expressions"], b["nominal"])],
@@ -394,7 +399,7 @@ def check_main(path: str, as_json: bool) -> int:
     for r in results:
         print(f"  {'holds' if r.holds else 'FAILS'}  {r.name:<{width}}  [{r.method}]  {r.detail}")
     print()
-    print(f"  base parameters a ({b['rank']}, sampled on the constraint manifold; a = K pi_U):")
+    print(f"  base parameters a ({b['rank']}, {b.get('method', 'sampled')}; a = K pi_U):")
     for n, e, v in zip(b["names"], b["expressions"], b["nominal"]):
         print(f"    {n} = {e}    (nominal {v:.6g})")
     print()

@@ -146,6 +146,7 @@ def test_checks_exact_on_bundled_crank(fourbar):
         assert res[name].method == "exact"
     assert res["linear_parametrization_Y"].method == "exact (structural)"
     assert res["base_parameters"].data["base_parameters"][0]["expression"] == "I_crank"
+    assert res["base_parameters"].method == "exact"
 
 
 def test_skew_check_can_fail(fourbar):
@@ -215,3 +216,24 @@ def test_skew_falls_back_to_the_lemma_when_the_ring_budget_is_spent(monkeypatch)
     assert all(r.holds for r in res.values())
     assert res["Mdot_minus_2C_skew_symmetric"].method == "exact (by construction)"
     assert res["C_thetad_equals_b"].method == "sampled"
+
+
+def test_base_parameters_exact_only_when_no_relation_is_manifold_specific(tmp_path):
+    """Two arms with all links unknown: along the one crank angle their columns combine (a
+    relation that holds only on the closure), so the exact off-manifold elimination has one
+    column more than the manifold rank and the reduction is (honestly) numeric; the line contour's
+    reduction is exact and is the two-link arm's own one (l1 = 1): mx1 + m2, Izz1 + m2, mx2, Izz2."""
+    import yaml
+    doc = yaml.safe_load((MECH / "two_arms_crank.yaml").read_text())
+    for r in doc["robots"]:
+        r.pop("parameters")
+        r["description"] = str(MECH.parent / "two_link_gravity.yaml")
+    p = tmp_path / "m.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    im = build_integrated(load(p))
+    assert im.base["method"] == "sampled" and "only along the closure" in im.base["why_sampled"]
+    assert im.base["rank"] == im.base["numeric_rank"] == 8
+    line = build_integrated(load(MECH / "two_link_line.yaml"))
+    assert line.base["method"] == "exact"
+    assert line.base["expressions"] == ["arm_mx_link1 + arm_m_link2", "arm_Izz_link1 + arm_m_link2",
+                                        "arm_mx_link2", "arm_Izz_link2"]
