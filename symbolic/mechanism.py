@@ -408,9 +408,10 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             c.add(f"{path}.description", f"{r.description}: spatial robots in mechanisms are not supported yet "
                                          "(the robot must be planar: true)")
             continue
-        xyz = [known(f"{path}.base.xyz[{k}]", v) for k, v in enumerate(r.base.xyz)] if len(r.base.xyz) == 3 else None
-        if len(r.base.xyz) != 3:
-            c.add(f"{path}.base.xyz", f"expected 3 components, got {len(r.base.xyz)}")
+        raw_xyz = list(r.base.xyz) + [0] * (len(r.base.xyz) == 2)
+        xyz = [known(f"{path}.base.xyz[{k}]", v) for k, v in enumerate(raw_xyz)] if len(raw_xyz) == 3 else None
+        if len(raw_xyz) != 3:
+            c.add(f"{path}.base.xyz", f"expected 2 or 3 components, got {len(r.base.xyz)}")
         rpy = [known(f"{path}.base.rpy[{k}]", v) for k, v in enumerate(r.base.rpy)] if len(r.base.rpy) == 3 else None
         if len(r.base.rpy) != 3:
             c.add(f"{path}.base.rpy", f"expected 3 components, got {len(r.base.rpy)}")

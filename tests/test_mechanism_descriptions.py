@@ -82,6 +82,12 @@ CASES = {
                                 "constraints[0].type", ["missing required field"]),
     "zero line direction": (edit(contour_doc(), lambda d: d["constraints"][0].update(
         curve=None, line={"point": [1.2, 0], "direction": [0, 0]})), "constraints[0].line.direction", ["zero"]),
+    "second arm cannot reach": (edit(crank_doc(), lambda d: (
+        d["robots"].append({"name": "far", "description": TWO_LINK, "base": {"xyz": [4.0, 0]}}),
+        d["constraints"][0]["grips"].append({"robot": "far", "body": "link2", "point": [1.0, 0]}))),
+        "constraints[0].grips[1]", ["robot 'far' cannot reach"]),
+    "base xyz with four components": (edit(crank_doc(), lambda d: d["robots"][0].update(base={"xyz": [0, 0, 0, 1]})),
+                                      "robots[0].base.xyz", ["expected 2 or 3 components"]),
     "radius uses a parameter": (edit(crank_doc(), lambda d: d["constraints"][0].update(radius="I_c")),
                                 "constraints[0].radius", ["must be known"]),
     "negative inertia": (edit(crank_doc(), lambda d: d["constraints"][0].update(inertia=-0.1)),
