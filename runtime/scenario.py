@@ -50,7 +50,7 @@ class Gains(_S):
 
 
 class Trajectory(_S):
-    type: Literal["sinusoid", "point-to-point", "expression"] = "sinusoid"
+    type: Literal["sinusoid", "point-to-point", "expression", "fourier"] = "sinusoid"
     offset: Optional[list[Union[float, str]]] = None
     amplitude: Optional[list[Union[float, str]]] = None
     omega: Optional[list[Union[float, str]]] = None
@@ -61,6 +61,9 @@ class Trajectory(_S):
     repeat: int = 1
     closed: bool = True                    # A→B→…→A (true) or A→B then hold (false)
     q: Optional[list[str]] = None          # expressions in t
+    period: Optional[float] = None         # fourier: s; offset (numbers), sin and cos (n x K, rad)
+    sin: Optional[list[list[float]]] = None
+    cos: Optional[list[list[float]]] = None
 
 
 class Payload(_S):
@@ -164,6 +167,29 @@ def _array(value):
         return None
 
 
+def fourier_problems(tr: Trajectory, n: int, where: str = "trajectory") -> list[tuple[str, str]]:
+    """Checks of a ``type: fourier`` block: period > 0, n offsets, sin and cos both n rows of K ≥ 1 numbers."""
+    out = []
+    if tr.period is None or not (math.isfinite(tr.period) and tr.period > 0):
+        out.append((f"{where}.period", "required by type fourier and must be positive"))
+    if tr.offset is None or len(tr.offset) != n or not all(isinstance(v, (int, float)) and math.isfinite(v)
+                                                           for v in tr.offset):
+        out.append((f"{where}.offset", f"expected {n} numbers (rad or m)"))
+    shapes = []
+    for k in ("sin", "cos"):
+        v = getattr(tr, k)
+        a = _array(v) if v is not None else None
+        if a is None or a.ndim != 2 or a.shape[0] != n or a.shape[1] < 1:
+            out.append((f"{where}.{k}", f"expected {n} rows of K >= 1 coefficients"))
+        elif not np.all(np.isfinite(a)):
+            out.append((f"{where}.{k}", "not finite"))
+        else:
+            shapes.append(a.shape)
+    if len(shapes) == 2 and shapes[0] != shapes[1]:
+        out.append((f"{where}.cos", f"expected the same shape as sin {shapes[0]}, got {shapes[1]}"))
+    return out
+
+
 def load(path: str | Path) -> Scenario:
     """Load and validate a scenario file (and its robot description)."""
     path = Path(path)
@@ -236,6 +262,8 @@ def load(path: str | Path) -> Scenario:
                     ex.parse(txt, ["t"])
                 except ex.ExpressionError as err:
                     problems.append((f"trajectory.q[{i}]", f"invalid expression: {err}"))
+    if doc.trajectory.type == "fourier":
+        problems.extend(fourier_problems(doc.trajectory, n))
     if doc.trajectory.type == "point-to-point":
         wp = doc.trajectory.waypoints_deg or doc.trajectory.waypoints
         if not wp or len(wp) < 2 or any(len(w) != n for w in wp):

@@ -32,7 +32,7 @@ from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
 from .scenario import Scenario, matrix
 from .sensors import Encoder, Tachometer
-from .trajectories import Expression, PointToPoint, Sinusoid, deg
+from .trajectories import Expression, Fourier, PointToPoint, Sinusoid, deg
 
 
 def trajectory_of(scn: Scenario):
@@ -50,6 +50,8 @@ def trajectory_of(scn: Scenario):
     if tr.type == "point-to-point":
         wp = deg(tr.waypoints_deg) if tr.waypoints_deg else np.asarray(tr.waypoints, dtype=float)
         return PointToPoint(wp, tr.move_time, tr.rest_time, tr.repeat, tr.closed)
+    if tr.type == "fourier":
+        return Fourier(tr.period, tr.offset, tr.sin, tr.cos)
     return Expression(tr.q)
 
 

@@ -12,6 +12,9 @@
 * ``expression`` — user-given q_d(t) per joint as expressions in ``t`` (whitelist
   grammar, :mod:`roboadapt.symbolic.expressions`); velocities and accelerations are the
   exact symbolic derivatives.
+* ``fourier`` — a periodic finite Fourier series per joint,
+  q_i(t) = c_i + Σ_k [S_ik sin(kω t) + C_ik cos(kω t)], k = 1..K, ω = 2π/period
+  (what ``roboadapt excite`` designs, :mod:`roboadapt.runtime.excite`).
 """
 from __future__ import annotations
 
@@ -87,6 +90,26 @@ class Expression:
     def __call__(self, t):
         vals = np.array([f(t) for f in self.f], dtype=float)
         return vals[:, 0], vals[:, 1], vals[:, 2]
+
+
+class Fourier:
+    """q_i(t) = c_i + Σ_{k=1..K} [S_ik sin(kωt) + C_ik cos(kωt)], ω = 2π/period; exact derivatives."""
+
+    def __init__(self, period, offset, sin, cos):
+        self.period = float(period)
+        self.w = 2 * math.pi / self.period
+        self.c = np.asarray(offset, dtype=float)
+        self.S, self.C = np.asarray(sin, dtype=float), np.asarray(cos, dtype=float)
+        self.k = np.arange(1, self.S.shape[1] + 1, dtype=float)
+        self.duration = None
+
+    def __call__(self, t):
+        kw = self.k * self.w
+        s, c = np.sin(kw * t), np.cos(kw * t)
+        q = self.c + self.S @ s + self.C @ c
+        qd = self.S @ (kw * c) - self.C @ (kw * s)
+        qdd = -(self.S @ (kw ** 2 * s) + self.C @ (kw ** 2 * c))
+        return q, qd, qdd
 
 
 def deg(x):
