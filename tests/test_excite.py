@@ -170,3 +170,47 @@ def test_larger_robots(tmp_path, capsys, robot, extra):
     assert rc == 0 and rep["verification"]["within_limits"]
     assert math.isfinite(rep["condition_number"])
     print(f"{robot}: {time.perf_counter() - t0:.0f} s, κ = {rep['condition_number']:.4g}")
+
+
+# ---------------------------------------------------------------- issue item 4: convergence at the same Γ
+DESIGNED = ROOT / "robots" / "scenarios" / "fourbar_excited_adaptive.yaml"
+
+
+def test_committed_design_is_what_the_command_produces(tmp_path, capsys):
+    out = tmp_path / "t.yaml"
+    rc = excite.excite_main([str(FOURBAR), "--out", str(out), "--max-velocity", "6,5", "--max-acceleration",
+                             "18,25", "--period", "6", "--harmonics", "4"])
+    capsys.readouterr()
+    assert rc == 0
+    new, old = yaml.safe_load(out.read_text())["trajectory"], yaml.safe_load(DESIGNED.read_text())["trajectory"]
+    for k in ("offset", "sin", "cos"):
+        assert np.allclose(new[k], old[k], rtol=1e-6, atol=1e-6), k
+
+
+def settling_time(t, e, threshold):
+    """First time after which e stays below threshold (inf if it never settles)."""
+    above = np.nonzero(e >= threshold)[0]
+    if not above.size:
+        return 0.0
+    return math.inf if above[-1] == len(e) - 1 else float(t[above[-1] + 1])
+
+
+def test_designed_trajectory_converges_faster_than_the_sinusoid(tmp_path):
+    """Same controller, gains (Γ = 0.03) and â(0) = 0 as §3.4.4, 8 s each: the relative parameter
+    error ‖â − a‖/‖a‖ settles below 1 % sooner on the designed trajectory."""
+    from roboadapt.runtime import scenario
+    from roboadapt.runtime.simulate import run
+    sin = yaml.safe_load((THESIS / "s3_4_4_adaptive.yaml").read_text())
+    sin.update(robot=str(FOURBAR), duration=8.0)
+    f = tmp_path / "sin8.yaml"
+    f.write_text(yaml.safe_dump(sin))
+    des = scenario.load(DESIGNED)
+    ref = scenario.load(f)
+    assert des.doc.gains == ref.doc.gains and des.doc.rates == ref.doc.rates and des.doc.duration == 8.0
+    t_settle = {}
+    for name, scn in (("designed", des), ("sinusoid", ref)):
+        r = run(scn)
+        e = np.linalg.norm(r.log["a_hat"] - r.log["a_true"], axis=1) / np.linalg.norm(r.log["a_true"])
+        t_settle[name] = settling_time(r.log["t"], e, 0.01)
+        assert np.all(np.abs(r.log["tau"]) <= TAU_MAX)     # neither run saturates
+    assert t_settle["designed"] < 0.8 * t_settle["sinusoid"], t_settle
