@@ -80,6 +80,11 @@ def test_fourbar_design_within_limits_and_better_than_the_sinusoid(fourbar_desig
     assert cond(P) < cond(P_sin)
     assert rep["condition_number"] == pytest.approx(cond(P), rel=1e-3)
     assert rep["verification"]["within_limits"]
+    # the written file is a trajectory block that ``excitation`` reads back (one period)
+    from roboadapt.runtime.excitation import excitation_main
+    assert excitation_main([str(FOURBAR), str(out), "--json"]) == 0
+    back = json.loads(capsys.readouterr().out)
+    assert back["duration"] == T and back["Y"]["condition_number"] == pytest.approx(cond(P), rel=1e-3)
     k_sin, k_poly = (c["condition_number"] for c in rep["comparisons"])
     assert k_sin == pytest.approx(cond(P_sin), rel=1e-6) and rep["condition_number"] < k_sin < k_poly
 
