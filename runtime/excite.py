@@ -36,8 +36,8 @@ q̇_d(0) = q̈_d(0) = 0 (hence at rest at the end of every period), a linear equ
 
 **Solver.** CasADi ``nlpsol`` with IPOPT; gradients and Jacobians are exact (algorithmic
 differentiation of the same CasADi model the controllers are generated from). The Hessian is
-exact on robots with ≤ 3 coordinates and IPOPT's limited-memory approximation above
-(``--hessian``), which is much faster per iteration on the Panda. Multi-start: ``--starts``
+exact up to 6 base parameters and IPOPT's limited-memory approximation above (``--hessian``):
+on the spatial elbow (15 parameters) the latter reached a better optimum in a third of the time. Multi-start: ``--starts``
 random initial coefficients drawn from ``numpy.random.default_rng(seed)``, each scaled into the
 limits; the best verified design wins; the same seed gives the same trajectory.
 """
@@ -179,7 +179,7 @@ def design(model, period: float, harmonics: int, *, grid_points: int | None = No
         ubg += [np.zeros(n), np.zeros(n)]
     g = ca.vertcat(*g)
     lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
-    hess = hessian or ("exact" if n <= 3 else "limited-memory")
+    hess = hessian or ("exact" if m <= 6 else "limited-memory")
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-5, "ipopt.hessian_approximation": hess,
             "ipopt.sb": "yes"}
