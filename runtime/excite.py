@@ -16,17 +16,18 @@ p-means, exact functions of P̄ computed with matrix products and one inverse:
 
     λ₋ = (tr P̄⁻ᵖ)^(−1/p) ≤ λ_min ≤ m^(1/p) λ₋,    λ₊ = (tr P̄ᵖ)^(1/p), λ_max ≤ λ₊ ≤ m^(1/p) λ_max.
 
-``--objective cond`` (the default) minimises log(λ₊/λ₋), an upper bound of log κ tight to
-(2/p)·log m (p = 8: within a factor 1.41 for m = 4, 1.78 for m = 10). The condition number is the
-§4.3 measure of excitation, is independent of the trajectory's duration, and a small κ means
-every direction of parameter space is excited about equally, so no parameter combination is left
-to drift (§4.3); it is the criterion of the acceptance test and of the thesis's comparison.
-``--objective min-eig`` maximises log λ₋ instead, which with a scalar adaptation gain Γ = γI
-sets the slowest linearised convergence rate of ã; it drives the motion to the limits and can
-leave κ larger. ``--objective logdet`` (D-optimal) maximises log det P̄ for comparison.
+``--objective min-eig`` (the default) maximises log λ₋: with a scalar adaptation gain Γ = γI,
+λ_min(P̄) sets the slowest linearised convergence rate of ã, and a larger excitation level makes
+the loop more robust to noise (§4.3). ``--objective cond`` minimises log(λ₊/λ₋), an upper bound
+of log κ tight to (2/p)·log m (p = 8: a factor 1.41 for m = 4, 1.78 for m = 10), the §4.3 measure;
+but κ does not grow with the size of the motion, so on its own it settles on small slow motions
+(on the four-bar arm κ = 1.06 with λ_min 130× below the sinusoid's), which is why it is not the
+default. ``--objective logdet`` (D-optimal) maximises log det P̄ for comparison.
 
 **Constraints,** on the same grid (each tightened by ``--margin``, then re-checked on a grid 8×
-finer with the numeric trajectory class, refusing a design that violates a limit there):
+finer with the numeric trajectory class; where a limit is exceeded between grid points, that kind of limit is
+tightened on the grid by the excess and the start re-solved from its result, up to
+``REFINE_ATTEMPTS`` times; a design still outside a limit is refused):
 position limits of the description (shrunk by ``--position-margin`` on the grid; the check grid
 uses the description's limits themselves), ``--max-velocity``,
 ``--max-acceleration`` (scalars or one per joint; none by default), and the actuators' torque
@@ -58,6 +59,7 @@ from .trajectories import Fourier
 
 P_NORM = 8
 CHECK_REFINE = 8
+REFINE_ATTEMPTS = 4
 
 
 class DesignFailed(Exception):
@@ -155,30 +157,43 @@ def design(model, period: float, harmonics: int, *, grid_points: int | None = No
     Pbar = ca.reshape(ca.sum2(G) / N, m, m)
     Pbar = 0.5 * (Pbar + Pbar.T)
     f = spectral_objective(Pbar, objective)
-    g, lbg, ubg = [], [], []
+    g, lbg, ubg, kinds = [], [], [], []
     shrink = 1.0 - margin
 
-    def add(expr, lo, hi):
+    def add(expr, lo, hi, kind):
         g.append(ca.vec(expr))
         lbg.append(np.repeat(lo[:, None], N, axis=1).ravel(order="F"))
         ubg.append(np.repeat(hi[:, None], N, axis=1).ravel(order="F"))
+        kinds.append(kind)
 
     finite_q = np.isfinite(lim["q_lower"]) | np.isfinite(lim["q_upper"])
     if finite_q.any():   # tightened by the position margin (the check grid uses the description's limits)
-        add(q, lim["q_lower"] + position_margin, lim["q_upper"] - position_margin)
+        add(q, lim["q_lower"] + position_margin, lim["q_upper"] - position_margin, "position")
     if lim["v_max"] is not None:
-        add(qd, -shrink * lim["v_max"], shrink * lim["v_max"])
+        add(qd, -shrink * lim["v_max"], shrink * lim["v_max"], "velocity")
     if lim["a_max"] is not None:
-        add(qdd, -shrink * lim["a_max"], shrink * lim["a_max"])
+        add(qdd, -shrink * lim["a_max"], shrink * lim["a_max"], "acceleration")
     if np.isfinite(lim["tau_max"]).any():
-        add(tau, -shrink * lim["tau_max"], shrink * lim["tau_max"])
+        add(tau, -shrink * lim["tau_max"], shrink * lim["tau_max"], "torque")
     if rest:
         k = np.arange(1, K + 1, dtype=float)
         g += [ca.mtimes(S, ca.DM(k)), ca.mtimes(C, ca.DM(k ** 2))]
         lbg += [np.zeros(n), np.zeros(n)]
         ubg += [np.zeros(n), np.zeros(n)]
+        kinds += ["rest", "rest"]
     g = ca.vertcat(*g)
-    lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
+
+    def bounds(fac):
+        """The grid bounds with each kind's box shrunk by fac[kind] about its centre."""
+        lo, hi = [], []
+        for kind, a, b in zip(kinds, lbg, ubg):
+            f = fac.get(kind, 1.0)
+            with np.errstate(invalid="ignore"):
+                mid = np.where(np.isfinite(a) & np.isfinite(b), 0.5 * (a + b), 0.0)
+            lo.append(mid + (a - mid) * f)
+            hi.append(mid + (b - mid) * f)
+        return np.concatenate(lo), np.concatenate(hi)
+
     hess = hessian or ("exact" if m <= 6 else "limited-memory")
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-5, "ipopt.hessian_approximation": hess,
@@ -199,13 +214,22 @@ def design(model, period: float, harmonics: int, *, grid_points: int | None = No
             solver_i = ca.nlpsol("excite", "ipopt", {"x": x, "f": f, "g": g},
                                  {**opts, "ipopt.max_cpu_time": float(remaining)})
         t0 = time.perf_counter()
-        sol = solver_i(x0=x0, lbg=lbg, ubg=ubg)
-        st = solver_i.stats()
-        xs = np.array(sol["x"]).ravel()
-        traj = _fourier(xs, n, K, period)
-        check = verify(model, traj, period, lim, N * CHECK_REFINE)
+        fac, x_init, iters = {}, x0, 0
+        for attempt in range(REFINE_ATTEMPTS):
+            sol = solver_i(x0=x_init, lbg=bounds(fac)[0], ubg=bounds(fac)[1])
+            st = solver_i.stats()
+            iters += st.get("iter_count") or 0
+            xs = np.array(sol["x"]).ravel()
+            traj = _fourier(xs, n, K, period)
+            check = verify(model, traj, period, lim, N * CHECK_REFINE)
+            if check["within_limits"] or time.perf_counter() - t_start > time_limit:
+                break
+            for kind, r in check["ratios"].items():    # a limit exceeded between grid points:
+                if r > 1.0:                             # tighten that kind on the grid and re-solve
+                    fac[kind] = fac.get(kind, 1.0) * 0.995 / r
+            x_init = xs
         f0 = float(evalf(x0)[0])
-        run = {"start": i, "status": st.get("return_status"), "iterations": st.get("iter_count"),
+        run = {"start": i, "status": st.get("return_status"), "iterations": iters, "refinements": attempt,
                "seconds": round(time.perf_counter() - t0, 3), "objective_initial": f0,
                "objective": float(sol["f"]), "within_limits": check["within_limits"],
                "worst_limit_ratio": check["worst_ratio"]}
@@ -329,6 +353,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _refined(r):
+    return f" ({r['refinements']} re-solves with tightened grid limits)" if r["refinements"] else ""
+
+
 def _floats(text, name):
     if text is None:
         return None
@@ -377,7 +405,9 @@ def _run(args) -> int:
     if not args.time_limit > 0:
         bad.append(("--time-limit", "must be positive"))
     out = Path(args.out)
-    if out.exists() and not args.force:
+    if not out.parent.is_dir():
+        bad.append(("--out", f"no such directory {out.parent}"))
+    elif out.exists() and not args.force:
         bad.append(("--out", f"{out} exists (use --force)"))
     vmax = amax = None
     try:
@@ -426,7 +456,9 @@ def _run(args) -> int:
     print(f"{robot.name}: wrote {out} ({args.harmonics} harmonics, period {args.period:g} s, objective "
           f"{args.objective}, {len(res['starts'])} starts, {res['seconds']:.1f} s)")
     for r in res["starts"]:
-        print(f"  start {r['start']}: {r['status']}, {r['iterations']} iterations, {r['seconds']:.1f} s, "
+        print(f"  start {r['start']}: {r['status']}, {r['iterations']} iterations"
+              f"{_refined(r)}, "
+              f"{r['seconds']:.1f} s, "
               f"objective {r['objective']:.4g}, {'within limits' if r['within_limits'] else 'VIOLATES a limit'} "
               f"(worst ratio {r['worst_limit_ratio']:.3f})")
     print(f"  condition number {summary['condition_number']:.4g} (raw), {summary['condition_number_scaled']:.4g} "

@@ -219,3 +219,15 @@ def test_designed_trajectory_converges_faster_than_the_sinusoid(tmp_path):
         t_settle[name] = settling_time(r.log["t"], e, 0.01)
         assert np.all(np.abs(r.log["tau"]) <= TAU_MAX)     # neither run saturates
     assert t_settle["designed"] < 0.8 * t_settle["sinusoid"], t_settle
+
+
+def test_limits_hold_between_grid_points_without_velocity_limits():
+    """With only the torque and position limits the design runs to high speed, where the torque
+    peaks between the optimiser's grid points; the result must still be within 9 N m everywhere."""
+    model = build_model(load(FOURBAR))
+    res = excite.design(model, 6.0, 4, starts=1)
+    doc = {"trajectory": {"period": 6.0, "offset": res["trajectory"].c.tolist(),
+                          "sin": res["trajectory"].S.tolist(), "cos": res["trajectory"].C.tolist()}}
+    peak_tau = max(np.abs(torque_hand(*derivatives(doc, t, 1e-4))).max() for t in np.linspace(0, 6.0, 12001))
+    peak_q = max(np.abs(q_of(doc, t)).max() for t in np.linspace(0, 6.0, 12001))
+    assert peak_tau <= TAU_MAX and peak_q <= math.pi
