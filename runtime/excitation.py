@@ -223,6 +223,45 @@ def plot(res: dict, path: str | Path, title: str = "") -> None:
     plt.close(fig)
 
 
+# ------------------------------------------------------------------ chapter-4 studies
+THESIS_PATHS = (("s3_4_4_adaptive", "sinusoid (eq. 3-23), 3 s"),
+                ("s3_4_6_polyrest_adaptive", "polynomial + rest (§3.4.6A), 4 s"),
+                ("s3_4_6_poly_adaptive", "polynomial (§3.4.6C), 4 s"))
+
+
+def thesis_studies(scenario_dir: str | Path | None = None) -> dict:
+    """The §4.3 condition numbers of the §3.4 trajectories on the four-bar arm, and the §4.4A
+    harmonic example (Y_d(1,3) for q_d = (2 sin t, sin t), velocity squared as in eq. 3-21):
+    its harmonic amplitudes at kω, k = 0..7, and the excitation of that one-frequency path over 2π.
+    For ``reproduce``; every number is the same computation as ``roboadapt excitation``."""
+    from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import trajectory_of
+    from roboadapt.runtime.trajectories import Expression
+    from roboadapt.symbolic.model import build_model
+    folder = Path(scenario_dir) if scenario_dir else Path(__file__).resolve().parents[1] / "robots" / "scenarios" / "thesis"
+    model, rows = None, []
+    for stem, label in THESIS_PATHS:
+        scn = scenario_mod.load(folder / f"{stem}.yaml")
+        model = model or build_model(scn.robot)
+        r = analyze(model, trajectory_of(scn), scn.doc.duration, windows=[])
+        rows.append({"scenario": stem, "trajectory": label, "duration": scn.doc.duration,
+                     **{k: r["Y"][k] for k in ("condition_number", "condition_number_scaled", "eigenvalues",
+                                                "weakest_direction_text")},
+                     "condition_number_W": r["W"]["condition_number"]})
+    traj = Expression(["2*sin(t)", "sin(t)"])
+    N = 256
+    ts = np.arange(N) * 2 * math.pi / N
+    Ys = desired_regressor(model, *sample_trajectory(traj, ts))
+    amp = np.abs(np.fft.rfft(Ys[:, 0, 2])) * 2 / N
+    amp[0] /= 2
+    h = analyze(model, traj, 2 * math.pi, windows=[])
+    return {"paths": rows,
+            "harmonic_example": {"Yd13_amplitudes": amp[:8].tolist(),
+                                 "condition_number": h["Y"]["condition_number"],
+                                 "condition_number_scaled": h["Y"]["condition_number_scaled"],
+                                 "weakest_direction_text": h["Y"]["weakest_direction_text"]}}
+
+
 # ------------------------------------------------------------------ input
 def load_trajectory(path: str | Path, robot, duration: float | None = None):
     """(trajectory, duration, source, scenario-or-None) from a scenario file or a trajectory block.

@@ -239,3 +239,13 @@ def test_cli_bad_input_exits_2(capsys, tmp_path, text, where):
 def test_cli_scenario_of_another_robot(capsys):
     rc, _, err = run_cli(capsys, ROOT / "robots" / "spatial_elbow.yaml", THESIS / "s3_4_4_adaptive.yaml")
     assert rc == 2 and "fourbar_arm" in err
+
+
+def test_thesis_studies_table():
+    """The table offered to ``reproduce``: the same κ as the independent computations above."""
+    st = exc.thesis_studies()
+    k = {r["scenario"]: r["condition_number"] for r in st["paths"]}
+    assert k["s3_4_4_adaptive"] == pytest.approx(cond(gauss_P(Y_hand, sinusoid_hand, 3.0, 60)), rel=1e-6)
+    assert k["s3_4_6_poly_adaptive"] == pytest.approx(cond(gauss_P(Y_hand, polynomial_hand, 4.0, 80)), rel=1e-6)
+    amp = st["harmonic_example"]["Yd13_amplitudes"]
+    assert amp[1] > amp[3] > amp[5] > amp[7] > 0 and max(amp[0::2]) < 1e-12
