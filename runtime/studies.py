@@ -16,26 +16,10 @@ A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
 
 
 def pe_condition_numbers() -> dict:
-    """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory."""
-    from roboadapt.runtime import scenario
-    from roboadapt.runtime.simulate import trajectory_of
-    from roboadapt.symbolic.model import build_model
-    out = {}
-    for name, label in (("s3_4_4_adaptive", "sinusoid (eq. 3-23), 3 s"),
-                        ("s3_4_6_polyrest_adaptive", "polynomial + rest, 4 s"),
-                        ("s3_4_6_poly_adaptive", "polynomial, 4 s")):
-        scn = scenario.load(SCEN / f"{name}.yaml")
-        model = build_model(scn.robot)
-        traj, Y = trajectory_of(scn), model.function("Y")
-        ts = np.linspace(0.0, scn.doc.duration, int(scn.doc.duration * 1000) + 1)
-        M = np.zeros((model.m, model.m))
-        for t in ts:
-            q, qd, qdd = traj(t)
-            Yd = np.array(Y(q, qd, qd, qdd)[0])
-            M += Yd.T @ Yd * (ts[1] - ts[0])
-        w = np.linalg.eigvalsh(M)
-        out[label] = float(w[-1] / w[0])
-    return out
+    """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory
+    (the computation of ``roboadapt excitation``, :func:`roboadapt.runtime.excitation.thesis_studies`)."""
+    from .excitation import thesis_studies
+    return {row["trajectory"]: float(row["condition_number"]) for row in thesis_studies(SCEN)["paths"]}
 
 
 def _q(run, fn):
