@@ -124,14 +124,29 @@ class _Checker:
         return CheckResult(name, worst < 1e-9, "sampled", f"{why}; max |residual| {worst:.2e} at {self.samples} random states")
 
 
-def check_model(model: Model, pd_boxes: int = 200_000) -> list[CheckResult]:
-    """Run every check; see the module docstring for the methods."""
+class _Reporting(list):
+    """A result list that calls ``progress(result)`` as each result is appended."""
+
+    def __init__(self, progress):
+        super().__init__()
+        self._progress = progress
+
+    def append(self, r):
+        super().append(r)
+        if self._progress is not None:
+            self._progress(r)
+
+
+def check_model(model: Model, pd_boxes: int = 200_000, progress=None) -> list[CheckResult]:
+    """Run every check; see the module docstring for the methods.
+
+    ``progress(result)``, if given, is called as each check finishes (the CLI's progress lines)."""
     if not model.lagrangian:
-        return check_large_model(model)
+        return check_large_model(model, progress=progress)
     m, ck = model, _Checker(model)
     q, qd, qdd, qdr, qddr, lam, pi = m.q, m.qd, m.qdd, m.qdr, m.qddr, m.lam, m.pi
     H, C, g, F = m.H, m.C, m.g, m.F
-    out: list[CheckResult] = []
+    out: list[CheckResult] = _Reporting(progress)
 
     def timed(fn):
         t = time.perf_counter()
@@ -305,7 +320,7 @@ def _zero_polynomials(name: str, inputs, names, exprs) -> tuple[bool, str]:
     return bad == 0, f"{len(polys) - bad} of {len(polys)} element(s) reduce to the zero polynomial"
 
 
-def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckResult]:
+def check_large_model(m: Model, samples: int = 20, seed: int = 5, progress=None) -> list[CheckResult]:
     """Checks for robots too large for the ring normal forms of their full dynamics.
 
     * H symmetric — exact, structurally: H = ∂²T/∂q̇² is built by CasADi's symmetric Hessian
@@ -329,7 +344,7 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5) -> list[CheckR
     from .model import _pi_by_body
 
     rng = np.random.default_rng(seed)
-    out: list[CheckResult] = []
+    out: list[CheckResult] = _Reporting(progress)
     n, q, qd, qdr, qddr, qdd, pi = m.n, m.q, m.qd, m.qdr, m.qddr, m.qdd, m.pi
     t0 = time.perf_counter()
     by_body, _, _ = _pi_by_body(m.robot, m.params, pi)

@@ -63,6 +63,9 @@ class DescriptionError(ValueError):
         self.problems = problems
         super().__init__("\n".join(f"{p}: {r}" if p else r for p, r in problems))
 
+    def __reduce__(self):  # pickles with its problems (it crosses reproduce's process pool)
+        return (type(self), (self.problems,))
+
 
 def _path(loc) -> str:
     out = ""

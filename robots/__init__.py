@@ -1,0 +1,1 @@
+"""The bundled robot descriptions and scenarios (package data; ``roboadapt examples`` lists them)."""
