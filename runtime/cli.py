@@ -42,7 +42,10 @@ class ResourceError(RuntimeError):
 
 
 class _Progress:
-    """One line per stage on stderr (also when stderr is not a TTY); silent with ``--quiet``."""
+    """One line per stage on stderr (also when stderr is not a TTY); silent with ``--quiet``.
+
+    The first line comes after the input is accepted: a rejected input gives only its
+    ``error: path: reason`` lines."""
 
     def __init__(self, quiet: bool):
         self.quiet = quiet
@@ -168,10 +171,9 @@ def _check(args) -> int:
 
     say = _Progress(args.quiet)
     path = resolve_input(args.robot, "robot")
-    say(f"check {path}: loading the description")
     t0 = time.perf_counter()
     robot = load(path)
-    say(f"deriving the dynamics of {robot.name} ({robot.n} coordinates)")
+    say(f"check {path}: deriving the dynamics of {robot.name} ({robot.n} coordinates)")
     model = build_model(robot)
     t_build = time.perf_counter() - t0
     say(f"derived in {t_build:.2f} s; running the checks")
@@ -248,11 +250,10 @@ def _generate(args) -> int:
 
     say = _Progress(args.quiet)
     path = resolve_input(args.robot, "robot")
-    say(f"generate {path}: loading the description")
     robot = load(path)
     out = Path(args.out) if args.out else Path("generated") / robot.name
     out_abs = check_out_dir(out)  # refuse before the (long) derivation
-    say(f"deriving the dynamics of {robot.name}")
+    say(f"generate {path}: deriving the dynamics of {robot.name}")
     model = build_model(robot)
     files = write_sources(model, [(args.law, args.adaptation)], out, progress=lambda s: say(f"generating: {s}"))
     print(f"wrote {len(files)} files to {out}")
@@ -290,7 +291,6 @@ def _simulate(args) -> int:
     say = _Progress(args.quiet)
     outputs = {flag: _check_output_path(getattr(args, flag.lstrip("-")), flag) for flag in ("--json", "--log", "--plot")}
     path = resolve_input(args.scenario, "scenario")
-    say(f"simulate {path}: loading the scenario")
     scn = scenario_mod.load(path)
     lib = None
     if args.generated:

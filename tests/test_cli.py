@@ -229,7 +229,8 @@ def test_check_prints_one_progress_line_per_stage_on_a_non_tty_stderr(tmp_path):
     for n in names:
         assert sum(f"check {n}:" in ln for ln in lines) == 1, (n, lines)
     quiet = _run("--quiet", "check", str(ONE))
-    assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == proc.stdout
+    untimed = lambda text: re.sub(r"\d+\.\d+ s", "", text)  # noqa: E731 — the derivation time varies
+    assert quiet.returncode == 0 and quiet.stderr == "" and untimed(quiet.stdout) == untimed(proc.stdout)
     assert _run("check", "--quiet", str(ONE)).stderr == ""
 
 
