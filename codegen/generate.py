@@ -35,14 +35,12 @@ import hashlib
 import os
 import secrets
 import shutil
-import signal
 import tempfile
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
 
+from roboadapt._signals import Terminated, cleanup_on_signals  # noqa: F401 (Terminated: re-exported)
 from roboadapt.symbolic.model import Model
 
 from .controller_c import controller_sources
@@ -379,37 +377,6 @@ def clean_stale(parent: Path) -> list[Path]:
     return removed
 
 
-class Terminated(BaseException):
-    """SIGTERM arrived while writing (raised by the handler so that cleanup runs)."""
-
-    def __init__(self, signum: int = signal.SIGTERM):
-        super().__init__(signum)
-        self.signum = signum
-
-
-@contextmanager
-def _cleanup_on_signals():
-    """While active, SIGTERM (and SIGHUP) raise :class:`Terminated` instead of ending the
-    process at once, so ``finally`` blocks run; SIGINT already raises KeyboardInterrupt."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    def handler(signum, frame):
-        raise Terminated(signum)
-    saved = {}
-    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if sig is not None:
-            try:
-                saved[sig] = signal.signal(sig, handler)
-            except (ValueError, OSError):
-                pass
-    try:
-        yield
-    finally:
-        for sig, old in saved.items():
-            signal.signal(sig, old)
-
-
 # ----------------------------------------------------------------------------- writing
 
 
@@ -441,7 +408,7 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
     except OSError:
         was_cwd = False
     tmp = aside = None
-    with _cleanup_on_signals():
+    with cleanup_on_signals():
         try:
             tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-", dir=parent))
             (tmp / PARTIAL_MARKER).write_text(f"{_PARTIAL_TEXT}{os.getpid()}\n")

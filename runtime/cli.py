@@ -253,11 +253,15 @@ def _generate(args) -> int:
     robot = load(path)
     out = Path(args.out) if args.out else Path("generated") / robot.name
     out_abs = check_out_dir(out)  # refuse before the (long) derivation
+    try:
+        in_out = Path(os.getcwd()) == out_abs
+    except OSError:
+        in_out = False
     say(f"generate {path}: deriving the dynamics of {robot.name}")
     model = build_model(robot)
     files = write_sources(model, [(args.law, args.adaptation)], out, progress=lambda s: say(f"generating: {s}"))
     print(f"wrote {len(files)} files to {out}")
-    if Path(os.environ.get("PWD", "")) == out_abs:
+    if in_out:
         print("note: the current directory was replaced (renamed aside, then removed); "
               "run `cd .` to see the new files", file=sys.stderr)
     return 0
@@ -478,14 +482,15 @@ def _parser() -> argparse.ArgumentParser:
 
 def _error_lines(err: BaseException) -> tuple[int, list[str]]:
     """(exit code, message lines) for an exception that ends a command."""
+    from roboadapt._signals import Terminated
+
     gen = sys.modules.get("roboadapt.codegen.generate")  # only loaded modules can have raised
     laws = sys.modules.get("roboadapt.codegen.laws")
     bad_input = tuple(c for c in (UsageError, getattr(gen, "OutputError", None), getattr(gen, "ProvenanceError", None),
                                   getattr(laws, "LawError", None)) if c is not None)
-    terminated = getattr(gen, "Terminated", None)
     if isinstance(err, KeyboardInterrupt):
         return 130, ["interrupted (partial output removed)"]
-    if terminated is not None and isinstance(err, terminated):
+    if isinstance(err, Terminated):
         return 128 + int(err.signum), ["terminated (partial output removed)"]
     if isinstance(err, bad_input):
         return 2, [str(err)]
@@ -515,9 +520,17 @@ def main(argv=None) -> int:
     args.debug = bool(getattr(args, "debug", False))
     if args.command == "generate" and not args.bundled and not args.robot:
         parser.error("generate needs ROBOT.yaml (or --bundled)")
+    from contextlib import nullcontext
+
+    from roboadapt._signals import cleanup_on_signals
+
+    # SIGTERM removes partial output (temporary files and folders) as SIGINT does; not for
+    # reproduce, whose process pool stops its workers with SIGTERM
+    guard = nullcontext() if args.command == "reproduce" else cleanup_on_signals()
     try:
-        code = args.func(args)
-        sys.stdout.flush()  # a full disk under stdout is reported here, not at exit
+        with guard:
+            code = args.func(args)
+            sys.stdout.flush()  # a full disk under stdout is reported here, not at exit
         return code
     except BaseException as err:  # noqa: BLE001 — every failure becomes a documented exit code
         if isinstance(err, SystemExit):
