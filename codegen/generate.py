@@ -349,7 +349,8 @@ def clean_stale(parent: Path) -> list[Path]:
 
     Only folders that are recognisably ours: the name prefix, the owning process no longer
     running, and inside either the partial-output marker (a new folder being written) or a
-    manifest that verifies (an old folder renamed aside).  Anything else is left alone.
+    manifest that verifies (a complete new folder not yet renamed, or an old folder renamed
+    aside).  Anything else is left alone.
     """
     removed = []
     try:
@@ -362,8 +363,10 @@ def clean_stale(parent: Path) -> list[Path]:
             pid = _owner_pid(entry, TMP_PREFIX)
             marker = p / PARTIAL_MARKER
             try:
-                ours = (not p.is_symlink() and p.is_dir() and marker.is_file() and not marker.is_symlink()
-                        and marker.read_text(errors="replace").startswith(_PARTIAL_TEXT))
+                ours = not p.is_symlink() and p.is_dir() and (
+                    (marker.is_file() and not marker.is_symlink()
+                     and marker.read_text(errors="replace").startswith(_PARTIAL_TEXT))
+                    or _refusal(p) is None)  # complete (verifying manifest) but not yet renamed
             except OSError:
                 ours = False
         elif entry.startswith(OLD_PREFIX):
@@ -425,8 +428,8 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
             for name, text in files.items():
                 (tmp / name).write_text(text)
             say("manifest")
-            (tmp / PARTIAL_MARKER).unlink()
             (tmp / MANIFEST).write_text(_manifest_text(robot, laws, tmp, getattr(model.robot, "source", "")))
+            (tmp / PARTIAL_MARKER).unlink()  # from here on the verifying manifest marks it as ours
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o777 & ~umask)
@@ -434,6 +437,11 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
             if out_dir.exists() and os.listdir(out_dir):
                 aside = Path(tempfile.mkdtemp(prefix=f"{OLD_PREFIX}{os.getpid()}-", dir=parent))
                 os.rename(out_dir, aside)       # replaces the empty placeholder made by mkdtemp
+                why = _refusal(aside)           # what was renamed is what was checked (no race)
+                if why:
+                    os.rename(aside, out_dir)
+                    why, aside = why.replace(str(aside), str(out_dir)), None
+                    raise OutputError(why)
                 try:
                     os.rename(tmp, out_dir)
                 except BaseException:
