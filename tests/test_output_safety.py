@@ -355,3 +355,30 @@ def test_generator_hash_follows_the_sources(tmp_path, monkeypatch):
     assert g.generator_hash() == h0
     (fake / "model.py").write_text((fake / "model.py").read_text() + "\n")
     assert g.generator_hash() != h0
+
+
+def test_file_added_between_the_check_and_the_swap_is_kept(work, monkeypatch, capsys):
+    """The folder is verified again after it is renamed aside: a file created after the last
+    check (another process writing there) is not deleted; the old folder is put back."""
+    import roboadapt.codegen.generate as g
+    assert generate(work / "g") == 0
+    real, calls = g.check_out_dir, []
+
+    def late_writer(out_dir):
+        res = real(out_dir)
+        calls.append(out_dir)
+        if len(calls) == 3:   # the CLI's check, write_sources' first, and its last before the swap
+            (work / "g" / "late.txt").write_text("written meanwhile\n")
+        return res
+    monkeypatch.setattr(g, "check_out_dir", late_writer)
+    before_names = sorted(os.listdir(work / "g"))
+    assert main(["--quiet", "generate", str(ROBOT), "--out", str(work / "g")]) == 2
+    assert (work / "g" / "late.txt").read_text() == "written meanwhile\n"
+    assert sorted(os.listdir(work / "g")) == sorted(before_names + ["late.txt"])
+    assert sorted(os.listdir(work)) == ["g"] and "late.txt" in capsys.readouterr().err
+
+
+def test_out_dot_says_how_to_see_the_new_files(work):
+    assert generate(work / "g") == 0
+    proc = _cli("generate", str(ROBOT), "--out", ".", cwd=work / "g")
+    assert proc.returncode == 0 and "cd ." in proc.stderr
