@@ -1,1 +1,2 @@
-"""The robot descriptions, scenarios and thesis studies bundled with roboadapt (package data)."""
+"""The robot descriptions, scenarios, sweeps and thesis studies bundled with roboadapt (package data,
+``bundled:NAME`` on the command line)."""
