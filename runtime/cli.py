@@ -171,6 +171,10 @@ def _check(args) -> int:
 
     say = _Progress(args.quiet)
     path = resolve_input(args.robot, "robot")
+    from roboadapt.symbolic.mechanism_checks import check_main, is_mechanism_document
+
+    if is_mechanism_document(path):   # robots tied to a crank or a contour (thesis ch. 8)
+        return check_main(str(path), args.json)
     t0 = time.perf_counter()
     robot = load(path)
     say(f"check {path}: deriving the dynamics of {robot.name} ({robot.n} coordinates)")
@@ -474,6 +478,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--only", help="one study, e.g. 3.4.4, 3.4.5, 5.3-5.5, 6.6, 7.3 (prefix match)")
     r.add_argument("--workers", type=int, help="parallel processes (default: the number of cores)")
     r.set_defaults(func=_reproduce)
+    for name, text in _DELEGATED_HELP.items():   # parsed by their own modules (see main)
+        sub.add_parser(name, help=text, add_help=False)
     e = sub.add_parser("examples", parents=[common], help="list the bundled robots and scenarios, or copy them")
     e.add_argument("--copy", metavar="DIR", help="copy them into DIR (new or empty)")
     e.set_defaults(func=_examples)
@@ -512,8 +518,39 @@ def _error_lines(err: BaseException) -> tuple[int, list[str]]:
     return 3, [f"internal error: {type(err).__name__}{where}: {text} (run with --debug for the traceback)"]
 
 
+#: subcommands with their own argument parser: name -> (module, function)
+_DELEGATED = {
+    "excitation": ("roboadapt.runtime.excitation", "excitation_main"),
+    "excite": ("roboadapt.runtime.excite", "excite_main"),
+    "sweep": ("roboadapt.runtime.sweep", "sweep_main"),
+}
+_DELEGATED_HELP = {
+    "excitation": "persistent excitation of a desired trajectory (thesis ch. 4)",
+    "excite": "design an exciting periodic (Fourier) trajectory with IPOPT (§4.4)",
+    "sweep": "run a gain/robustness sweep of a scenario on Dask",
+}
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in _DELEGATED:
+        import importlib
+
+        modname, fname = _DELEGATED[argv[0]]
+        rest = argv[1:]
+        debug = "--debug" in rest
+        try:
+            return getattr(importlib.import_module(modname), fname)([a for a in rest if a != "--debug"])
+        except BaseException as err:  # noqa: BLE001 — the same exit codes as the other commands
+            if isinstance(err, SystemExit):
+                raise
+            code, lines = _error_lines(err)
+            if debug:
+                import traceback
+                traceback.print_exc(file=sys.stderr)
+            for line in lines:
+                print(f"error: {line}", file=sys.stderr)
+            return code
     parser = _parser()
     args = parser.parse_args(argv)
     args.quiet = bool(getattr(args, "quiet", False))
