@@ -20,6 +20,16 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(_DP)
 
 
+def _vec(value, size: int, what: str) -> np.ndarray:
+    """A contiguous float64 vector of exactly ``size`` finite-or-not values; the C functions read
+    ``size`` doubles, so a shorter (or longer, or 2-D) argument is an error here, never an
+    out-of-bounds read there."""
+    a = np.ascontiguousarray(value, dtype=float)
+    if a.ndim != 1 or a.size != size:
+        raise ValueError(f"{what}: expected {size} values, got shape {a.shape}")
+    return a
+
+
 def config_struct(n: int, m: int):
     fields = []
     for ctype, name, length, _ in CONFIG_FIELDS:
@@ -74,7 +84,7 @@ class Controller:
         for name in ("gain_norm", "forgetting"):
             f(name).restype = ctypes.c_double
             f(name).argtypes = [ctypes.c_void_p]
-        a = np.zeros(mm) if a0 is None else np.ascontiguousarray(a0, dtype=float)
+        a = np.zeros(mm) if a0 is None else _vec(a0, mm, "initial estimates a0")
         f("init").argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP]
         rc = f("init")(self.state, ctypes.byref(self.cfg), _ptr(a))
         if rc != 0:
@@ -84,13 +94,13 @@ class Controller:
     def set_measured_torque(self, tau):
         f = getattr(self.lib, f"{self.p}_set_measured_torque")
         f.argtypes = [ctypes.c_void_p, _DP]
-        f(self.state, _ptr(np.ascontiguousarray(tau, dtype=float)))
+        f(self.state, _ptr(_vec(tau, self.n, "measured torque")))
 
     def _vec(self, name, k):
         return np.ctypeslib.as_array(getattr(self.lib, f"{self.p}_{name}")(self.state), shape=(k,)).copy()
 
     def step(self, t, q, qd, q_d, qd_d, qdd_d) -> np.ndarray:
-        args = [np.ascontiguousarray(x, dtype=float) for x in (q, qd, q_d, qd_d, qdd_d)]
+        args = [_vec(x, self.n, w) for x, w in zip((q, qd, q_d, qd_d, qdd_d), ("q", "qd", "q_d", "qd_d", "qdd_d"))]
         self._step(self.state, t, *map(_ptr, args), _ptr(self.tau))
         return self.tau.copy()
 
@@ -136,15 +146,15 @@ class Plant:
             raise RuntimeError("plant config layout mismatch")
         self.cfg = Cfg()
         self.cfg.pi[:] = list(pi)
-        self.cfg.viscous[:] = list(np.zeros(n) if viscous is None else viscous)
-        self.cfg.coulomb[:] = list(np.zeros(n) if coulomb is None else coulomb)
-        self.cfg.tau_max[:] = list(np.zeros(n) if tau_max is None else tau_max)
+        self.cfg.viscous[:] = list(np.zeros(n) if viscous is None else _vec(viscous, n, "plant viscous"))
+        self.cfg.coulomb[:] = list(np.zeros(n) if coulomb is None else _vec(coulomb, n, "plant coulomb"))
+        self.cfg.tau_max[:] = list(np.zeros(n) if tau_max is None else _vec(tau_max, n, "plant tau_max"))
         self.cfg.actuator_bandwidth = actuator_bandwidth
         self.state = ctypes.create_string_buffer(getattr(lib, f"{robot}_plant_state_size")())
         init = getattr(lib, f"{robot}_plant_init")
         init.argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP, _DP]
-        q0 = np.zeros(n) if q0 is None else np.ascontiguousarray(q0, dtype=float)
-        qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
+        q0 = np.zeros(n) if q0 is None else _vec(q0, n, "plant initial q")
+        qd0 = np.zeros(n) if qd0 is None else _vec(qd0, n, "plant initial qd")
         init(self.state, ctypes.byref(self.cfg), _ptr(q0), _ptr(qd0))
         self._adv = getattr(lib, f"{robot}_plant_advance")
         self._adv.argtypes = [ctypes.c_void_p, _DP, ctypes.c_double, ctypes.c_int]
@@ -172,13 +182,13 @@ class Plant:
         return self._arr(2)
 
     def advance(self, tau_cmd, T: float, nsub: int):
-        tau = np.ascontiguousarray(tau_cmd, dtype=float)
+        tau = _vec(tau_cmd, self.n, "plant torque")
         if self._adv(self.state, _ptr(tau), T, nsub) != 0:
             raise RuntimeError("plant: inertia matrix lost positive definiteness")
 
     def accel(self, q, qd, tau):
         out = np.zeros(self.n)
-        args = [np.ascontiguousarray(x, dtype=float) for x in (q, qd, tau)]
+        args = [_vec(x, self.n, w) for x, w in zip((q, qd, tau), ("q", "qd", "tau"))]
         if self._acc(self.state, *map(_ptr, args), _ptr(out)) != 0:
             raise RuntimeError("plant: inertia matrix not positive definite")
         return out

@@ -107,9 +107,8 @@ def _simulate(args) -> int:
     print(f"{scn.name}: {m['law']} / {m['adaptation']} on {m['robot']}, {m['duration']} s at {m['controller_hz']:g} Hz")
     if m.get("diverged_at") is not None:
         print(f"  DIVERGED at t = {m['diverged_at']:.3f} s ({m['diverged_reason']}); metrics cover the run up to then")
-    for j, name in enumerate(m["joints"]):
-        print(f"  {name}: peak error {m['peak_error_deg'][j]:+.3f} deg, rms {m['rms_error_deg'][j]:.3f} deg, "
-              f"final {m['final_error_deg'][j]:+.4f} deg, peak torque {m['peak_torque'][j]:.3f} N m")
+    from roboadapt.runtime.simulate import summary_lines
+    print("\n".join(summary_lines(m)))
     if m["final_a_hat"]:
         print("  final a_hat: " + ", ".join(f"{v:.4f}" for v in m["final_a_hat"]))
         print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))

@@ -45,8 +45,8 @@ class Gains(_S):
     k_tau: float = 1.0
     deadzone: Optional[Gain] = None
     stiction: Optional[Gain] = None
-    lower: Optional[list[float]] = None    # parameter bounds (§5.4)
-    upper: Optional[list[float]] = None
+    lower: Optional[list[Optional[float]]] = None    # parameter bounds (§5.4); null = unbounded
+    upper: Optional[list[Optional[float]]] = None
 
 
 class Trajectory(_S):
@@ -94,6 +94,25 @@ class Rates(_S):
     plant_substeps: int = 10
 
 
+class InitialState(_S):
+    q: Optional[list[float]] = None        # rad or m per coordinate; default q_d(0)
+    qd: Optional[list[float]] = None       # default q̇_d(0)
+
+
+class Limits(_S):
+    """Caps on the work one run may do (``limits:`` in a scenario, or ``allow_long=True``)."""
+    max_samples: int = 2_000_000           # duration × controller_hz
+    max_substeps: int = 1_000              # rates.plant_substeps
+    max_delay_samples: int = 1_000         # plant.delay_samples
+    max_log_rows: int = 100_000            # longer runs are logged every k-th sample (log_every)
+
+
+MAX_FROM_SCENARIO_DEPTH = 8               # a chain of from_scenario runs longer than this is refused
+MAX_ENCODER_BITS = 52                     # a finer quantum than a double's resolution of π is no quantization
+MAX_TACHOMETER_POLES = 16
+TRAJECTORY_GRID = 2001                    # points of [0, duration] at which trajectory expressions are evaluated
+
+
 class Document(_S):
     name: Optional[str] = None
     robot: str
@@ -103,12 +122,14 @@ class Document(_S):
     # zero | nominal | [a1, ...] | {from_scenario: other.yaml} (its final estimates; §5.5 second run)
     initial_estimates: Union[Literal["zero", "nominal"], list[float], dict[str, str]] = "zero"
     trajectory: Trajectory = Trajectory()
-    initial_state: Optional[dict[str, list[float]]] = None
+    initial_state: Optional[InitialState] = None
     plant: Plant = Plant()
     sensors: Sensors = Sensors()
     rates: Rates = Rates()
     duration: float = 3.0
     seed: int = 0
+    limits: Limits = Limits()
+    log_every: Optional[int] = None        # log every k-th sample (default: 1, or what max_log_rows needs)
 
 
 @dataclass
@@ -120,6 +141,8 @@ class Scenario:
     doc: Document
     law: str
     adaptation: str
+    previous: Optional["Scenario"] = None  # the run whose final estimates start this one (from_scenario)
+    log_every: int = 1
 
 
 def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False):
@@ -164,18 +187,154 @@ def _array(value):
         return None
 
 
-def load(path: str | Path) -> Scenario:
-    """Load and validate a scenario file (and its robot description)."""
+def _non_finite(value, path: str, problems) -> None:
+    """Every number anywhere in the document must be finite (NaN/Inf rejected, with its path)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            problems.append((path, f"not a finite number ({value})"))
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            _non_finite(v, f"{path}.{k}" if path else str(k), problems)
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _non_finite(v, f"{path}[{i}]", problems)
+
+
+def _vector(value, n: int, path: str, problems, what: str = "values", scalar_ok: bool = True,
+            nonneg: bool = False):
+    """A scalar (the same for every coordinate, if ``scalar_ok``) or exactly n values."""
+    a = _array(value)
+    if a is None or a.ndim > 1 or (a.ndim == 0 and not scalar_ok) or (a.ndim == 1 and a.size != n):
+        problems.append((path, f"expected {'a scalar or ' if scalar_ok else ''}{n} {what}"
+                               + (f", got {a.size}" if a is not None and a.ndim == 1 else "")))
+        return None
+    if nonneg and np.any(a < 0):
+        problems.append((path, "must be non-negative"))
+        return None
+    return np.broadcast_to(a, (n,)).copy()
+
+
+def _number(text_or_value, path: str, problems):
+    """A trajectory number: a float or an expression in pi (e.g. ``pi/4``)."""
+    from roboadapt.symbolic.description import float_value
+    if isinstance(text_or_value, (int, float)):
+        return float(text_or_value)
+    try:
+        v = float_value(ex.parse(text_or_value, []), {})
+    except (ex.ExpressionError, ValueError, ZeroDivisionError, OverflowError) as err:
+        problems.append((path, f"invalid number: {err}"))
+        return None
+    if not math.isfinite(v):
+        problems.append((path, f"not a finite number ({v})"))
+        return None
+    return v
+
+
+def _check_trajectory(doc: Document, n: int, problems) -> None:
+    """Every field of the chosen type, with n values where it is a vector; nothing of another type;
+    q, q̇, q̈ finite over [0, duration] (expression trajectories are evaluated on a grid)."""
+    tr = doc.trajectory
+    used = {"sinusoid": {"type", "offset", "amplitude", "omega"},
+            "point-to-point": {"type", "waypoints_deg", "waypoints", "move_time", "rest_time", "repeat", "closed"},
+            "expression": {"type", "q"}}[tr.type]
+    for k in sorted(tr.model_fields_set - used):
+        problems.append((f"trajectory.{k}", f"not used by a trajectory of type {tr.type}"))
+    if tr.type == "sinusoid":
+        for k in ("offset", "amplitude", "omega"):
+            v = getattr(tr, k)
+            if v is None:
+                continue
+            if len(v) != n:
+                problems.append((f"trajectory.{k}", f"expected {n} values (one per coordinate), got {len(v)}"))
+                continue
+            for i, x in enumerate(v):
+                _number(x, f"trajectory.{k}[{i}]", problems)
+    elif tr.type == "point-to-point":
+        if tr.waypoints_deg is not None and tr.waypoints is not None:
+            problems.append(("trajectory.waypoints", "give waypoints_deg or waypoints, not both"))
+        key = "waypoints_deg" if tr.waypoints_deg is not None else "waypoints"
+        wp = getattr(tr, key)
+        if not wp or len(wp) < 2:
+            problems.append((f"trajectory.{key}", f"expected at least two waypoints of {n} values"))
+        else:
+            for i, w in enumerate(wp):
+                if len(w) != n:
+                    problems.append((f"trajectory.{key}[{i}]", f"expected {n} values, got {len(w)}"))
+        if not tr.move_time > 0:
+            problems.append(("trajectory.move_time", "must be positive"))
+        if tr.rest_time < 0:
+            problems.append(("trajectory.rest_time", "must be non-negative"))
+        if tr.repeat < 1:
+            problems.append(("trajectory.repeat", "must be at least 1"))
+    else:
+        if not tr.q or len(tr.q) != n:
+            problems.append(("trajectory.q", f"expected {n} expressions in t"))
+            return
+        bad = False
+        for i, txt in enumerate(tr.q):
+            try:
+                ex.parse(txt, ["t"])
+            except ex.ExpressionError as err:
+                problems.append((f"trajectory.q[{i}]", f"invalid expression: {err}"))
+                bad = True
+        if bad or not (doc.duration > 0 and math.isfinite(doc.duration)):
+            return
+        _check_expressions_over_run(tr.q, doc.duration, problems)
+
+
+def _check_expressions_over_run(texts, duration: float, problems) -> None:
+    """q_d, q̇_d, q̈_d of each expression finite at t = 0, t = duration and on a uniform grid
+    between (``TRAJECTORY_GRID`` points): ``1/t`` or ``log(t)`` are refused here, not after
+    compiling.  A grid cannot see a singularity between its points (``1/(t - 0.1234567)``);
+    the run stops with "plant state diverged" if one is met."""
+    import warnings
+    from .trajectories import Expression
+    grid = np.linspace(0.0, duration, TRAJECTORY_GRID)
+    for i, txt in enumerate(texts):
+        try:
+            f = Expression([txt]).f[0]
+        except Exception as err:       # noqa: BLE001  (sympy may refuse to differentiate)
+            problems.append((f"trajectory.q[{i}]", f"cannot be differentiated: {err}"))
+            continue
+        for t in grid:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                try:
+                    vals = [complex(v) for v in f(float(t))]
+                    ok = all(math.isfinite(v.real) and v.imag == 0 for v in vals)
+                except (ValueError, ZeroDivisionError, OverflowError, TypeError):
+                    ok = False
+            if not ok:
+                problems.append((f"trajectory.q[{i}]", f"q_d, its velocity or acceleration is not finite (or not "
+                                                        f"real) at t = {t:.6g} s, within the run [0, {duration:g}] s"))
+                break
+
+
+def load(path: str | Path, allow_long: bool = False, _chain: tuple = ()) -> Scenario:
+    """Load and validate a scenario file (and its robot description, and the scenarios it starts
+    from) before anything is generated or compiled.
+
+    ``allow_long`` lifts the caps of ``limits`` (samples, substeps, delay samples); it is what the
+    CLI's ``--allow-long`` passes.  Problems are raised together as one ``DescriptionError``.
+    """
     path = Path(path)
     raw = load_yaml(read_text(path), path.name)
     if not isinstance(raw, dict):
         raise DescriptionError([("<document>", "expected a mapping at the top level")])
+    problems: list[tuple[str, str]] = []
+    _non_finite(raw, "", problems)
+    if problems:
+        raise DescriptionError(problems)
     try:
         doc = Document.model_validate(raw)
     except ValidationError as err:
         raise DescriptionError([(_path(e["loc"]), "unknown key" if e["type"] == "extra_forbidden" else e["msg"])
                                 for e in err.errors()]) from None
-    problems: list[tuple[str, str]] = []
+    _non_finite(doc.model_dump(), "", problems)          # e.g. the string "nan" where a number goes
+    if problems:
+        raise DescriptionError(problems)
     try:
         check_combination(doc.law, doc.adaptation)
     except LawError as err:
@@ -187,12 +346,13 @@ def load(path: str | Path) -> Scenario:
     except DescriptionError as err:
         raise DescriptionError([(f"robot ({doc.robot}): {p}", r) for p, r in err.problems]) from None
     n = robot.n
-    if not (doc.rates.controller_hz > 0 and math.isfinite(doc.rates.controller_hz)):
+    if not doc.rates.controller_hz > 0:
         problems.append(("rates.controller_hz", "must be positive"))
     if doc.rates.plant_substeps < 1:
         problems.append(("rates.plant_substeps", "must be at least 1"))
     if not doc.duration > 0:
         problems.append(("duration", "must be positive"))
+    log_every = _check_limits(doc, allow_long, problems)
     g = doc.gains
     law, ad = doc.law, ADAPTATIONS.get(doc.adaptation)
     need = {"pd": ["Kp", "Kd"], "computed-torque": [], "slotine-li": ["Kd", "Lambda"],
@@ -223,56 +383,57 @@ def load(path: str | Path) -> Scenario:
             problems.append(("gains.Gamma1", "required by pi adaptation"))
         if ad.gain == "cf" and g.k_end != 1.0 and not (g.k_end > 0 and g.k_tau > 0):
             problems.append(("gains.k_tau", "k_end and k_tau must be positive"))
+    for k in ("lambda_f", "lambda0", "k0", "lambda_h"):
+        v = getattr(g, k)
+        if v is not None and v < 0:
+            problems.append((f"gains.{k}", "must be non-negative"))
     for k in ("deadzone", "stiction"):
         v = getattr(g, k)
-        if v is not None and np.any(np.asarray(v, dtype=float) < 0):
-            problems.append((f"gains.{k}", "must be non-negative"))
-    if doc.trajectory.type == "expression":
-        if not doc.trajectory.q or len(doc.trajectory.q) != n:
-            problems.append(("trajectory.q", f"expected {n} expressions in t"))
-        else:
-            for i, txt in enumerate(doc.trajectory.q):
-                try:
-                    ex.parse(txt, ["t"])
-                except ex.ExpressionError as err:
-                    problems.append((f"trajectory.q[{i}]", f"invalid expression: {err}"))
-    if doc.trajectory.type == "point-to-point":
-        wp = doc.trajectory.waypoints_deg or doc.trajectory.waypoints
-        if not wp or len(wp) < 2 or any(len(w) != n for w in wp):
-            problems.append(("trajectory.waypoints_deg", f"expected at least two waypoints of {n} values"))
-        if not doc.trajectory.move_time > 0 or doc.trajectory.rest_time < 0 or doc.trajectory.repeat < 1:
-            problems.append(("trajectory", "move_time must be positive, rest_time non-negative, repeat >= 1"))
+        if v is not None:
+            _vector(v, n, f"gains.{k}", problems, "values (one per coordinate)", nonneg=True)
+    # gains.lower/upper: their length m is known once the model is built (simulate.controller_config)
+    _check_trajectory(doc, n, problems)
     if ad is not None and ad.gain == "bgf" and g.lambda0 is not None and doc.rates.controller_hz > 0 \
             and not g.lambda0 / doc.rates.controller_hz < 1:
         problems.append(("gains.lambda0", "BGF's discrete update needs lambda0 · dt < 1"))
+    if doc.initial_state is not None:
+        for k in ("q", "qd"):
+            v = getattr(doc.initial_state, k)
+            if v is not None and len(v) != n:
+                problems.append((f"initial_state.{k}", f"expected {n} values (one per coordinate: "
+                                                       f"{', '.join(robot.coordinate_names)}), got {len(v)}"))
     for k in ("coulomb", "viscous"):
         v = getattr(doc.plant, k)
         if v is not None:
             a = _array(v)
             if a is None or a.ndim > 1 or (a.ndim == 1 and a.size != n):
                 problems.append((f"plant.{k}", f"expected a scalar or {n} values"))
-            elif not np.all(np.isfinite(a)) or np.any(a < 0):
+            elif np.any(a < 0):
                 problems.append((f"plant.{k}", "friction coefficients must be finite and non-negative"))
     sat = doc.plant.saturation
     if isinstance(sat, list):
         if len(sat) != n:
             problems.append(("plant.saturation", f"expected {n} torque limits (or true/false)"))
-        elif not all(math.isfinite(x) and x > 0 for x in sat):
+        elif not all(x > 0 for x in sat):
             problems.append(("plant.saturation", "torque limits must be positive and finite"))
     bits = doc.sensors.encoder_bits_per_pi
-    if bits is not None and not (math.isfinite(bits) and bits > 0):
-        problems.append(("sensors.encoder_bits_per_pi", "must be positive"))
-    for k, v in doc.plant.parameters.items():
-        if not math.isfinite(v):
-            problems.append((f"plant.parameters.{k}", "not a finite number"))
+    if bits is not None and not 0 < bits <= MAX_ENCODER_BITS:
+        problems.append(("sensors.encoder_bits_per_pi", "must be positive" if not bits > 0 else
+                         f"at most {MAX_ENCODER_BITS} (a finer quantum is below a double's resolution)"))
+    _check_plant_parameters(doc, robot, problems)
     pl = doc.plant.payload
     if pl is not None:
-        if not (math.isfinite(pl.mass) and pl.mass > 0):
+        if not pl.mass > 0:
             problems.append(("plant.payload.mass", "must be positive"))
-        if len(pl.xyz) != 3 or len(pl.com) not in ((2, 3) if robot.planar else (3,)):
-            problems.append(("plant.payload", "xyz needs 3 values and com 3 (2 for a planar robot)"))
-        I = np.asarray(pl.inertia, dtype=float)
-        if I.ndim == 0:
+        if len(pl.xyz) != 3:
+            problems.append(("plant.payload.xyz", f"expected 3 values, got {len(pl.xyz)}"))
+        if len(pl.com) not in ((2, 3) if robot.planar else (3,)):
+            problems.append(("plant.payload.com", f"expected 3 values{' (or 2 for a planar robot)' if robot.planar else ''}"
+                                                  f", got {len(pl.com)}"))
+        I = _array(pl.inertia)
+        if I is None:
+            problems.append(("plant.payload.inertia", "rows of different lengths"))
+        elif I.ndim == 0:
             if not robot.planar:
                 problems.append(("plant.payload.inertia", "a spatial robot needs the 3x3 inertia tensor"))
             elif not I > 0:
@@ -283,24 +444,102 @@ def load(path: str | Path) -> Scenario:
             col = _Collector()
             _check_inertia(col, "plant.payload.inertia", I, robot.planar)
             problems.extend(col.problems)
+        if pl.body not in [b.name for b in robot.bodies]:
+            problems.append(("plant.payload.body", f"unknown body {pl.body!r}"))
     if doc.plant.actuator_bandwidth < 0:
         problems.append(("plant.actuator_bandwidth", "must be non-negative"))
     if doc.plant.delay_samples < 0:
         problems.append(("plant.delay_samples", "must be non-negative"))
     if doc.sensors.velocity_noise < 0:
         problems.append(("sensors.velocity_noise", "must be non-negative"))
-    if doc.sensors.tachometer_poles < 0 or not doc.sensors.tachometer_cutoff_hz > 0:
-        problems.append(("sensors", "tachometer_poles >= 0 and tachometer_cutoff_hz > 0 required"))
-    if doc.plant.payload is not None and doc.plant.payload.body not in [b.name for b in robot.bodies]:
-        problems.append(("plant.payload.body", f"unknown body {doc.plant.payload.body!r}"))
+    if not 0 <= doc.sensors.tachometer_poles <= MAX_TACHOMETER_POLES:
+        problems.append(("sensors.tachometer_poles", f"must be between 0 and {MAX_TACHOMETER_POLES}"))
+    if not doc.sensors.tachometer_cutoff_hz > 0:
+        problems.append(("sensors.tachometer_cutoff_hz", "must be positive"))
+    previous = None
     ie = doc.initial_estimates
     if isinstance(ie, dict):
-        if set(ie) != {"from_scenario"}:
-            problems.append(("initial_estimates", "a mapping must be {from_scenario: FILE}"))
-        elif not (path.parent / ie["from_scenario"]).exists():
-            problems.append(("initial_estimates.from_scenario", f"no such file {ie['from_scenario']!r}"))
-        elif (path.parent / ie["from_scenario"]).resolve() == path.resolve():
-            problems.append(("initial_estimates.from_scenario", "a scenario cannot start from itself"))
+        previous = _load_previous(path, ie, robot_path, allow_long, _chain, problems)
+    elif isinstance(ie, list) and not ie:
+        problems.append(("initial_estimates", "an empty list"))
     if problems:
         raise DescriptionError(problems)
-    return Scenario(doc.name or path.stem, path, robot_path, robot, doc, doc.law, doc.adaptation)
+    return Scenario(doc.name or path.stem, path, robot_path, robot, doc, doc.law, doc.adaptation, previous, log_every)
+
+
+def _check_limits(doc: Document, allow_long: bool, problems) -> int:
+    """Bounded work: samples, substeps and delay samples under ``limits`` (unless ``allow_long``);
+    returns the log decimation (every k-th sample) that keeps the log under ``max_log_rows``."""
+    lim = doc.limits
+    for k in ("max_samples", "max_substeps", "max_delay_samples", "max_log_rows"):
+        if getattr(lim, k) < 1:
+            problems.append((f"limits.{k}", "must be at least 1"))
+    if doc.log_every is not None and doc.log_every < 1:
+        problems.append(("log_every", "must be at least 1"))
+    if not (doc.duration > 0 and doc.rates.controller_hz > 0):
+        return 1
+    samples = doc.duration * doc.rates.controller_hz
+    hint = "raise limits.{} in the scenario, or pass --allow-long (simulate) to lift the caps"
+    if not allow_long:
+        if samples > lim.max_samples:
+            problems.append(("duration", f"{doc.duration:g} s at {doc.rates.controller_hz:g} Hz is {samples:.3g} "
+                                         f"controller samples, more than limits.max_samples = {lim.max_samples}; "
+                                         + hint.format("max_samples")))
+        if doc.rates.plant_substeps > lim.max_substeps:
+            problems.append(("rates.plant_substeps", f"{doc.rates.plant_substeps} is more than limits.max_substeps = "
+                                                     f"{lim.max_substeps}; " + hint.format("max_substeps")))
+        if doc.plant.delay_samples > lim.max_delay_samples:
+            problems.append(("plant.delay_samples", f"{doc.plant.delay_samples:g} is more than "
+                                                    f"limits.max_delay_samples = {lim.max_delay_samples}; "
+                                                    + hint.format("max_delay_samples")))
+    if samples > 1e15 or doc.rates.plant_substeps > 1e9 or doc.plant.delay_samples > 1e9:
+        problems.append(("duration" if samples > 1e15 else "rates", "beyond any machine even with --allow-long"))
+    steps = int(round(min(samples, 1e15)))
+    if doc.log_every is not None:
+        return doc.log_every
+    return max(1, -(-steps // max(lim.max_log_rows, 1)))
+
+
+def _load_previous(path: Path, ie: dict, robot_path: Path, allow_long: bool, chain: tuple, problems):
+    """The scenario named by ``initial_estimates: {from_scenario: FILE}``, loaded and validated now,
+    following its own from_scenario; a cycle of any length, or a chain deeper than
+    ``MAX_FROM_SCENARIO_DEPTH``, is refused."""
+    where = "initial_estimates.from_scenario"
+    if set(ie) != {"from_scenario"}:
+        problems.append(("initial_estimates", "a mapping must be {from_scenario: FILE}"))
+        return None
+    prev = (path.parent / ie["from_scenario"])
+    here = path.resolve()
+    seen = chain + (here,)
+    if not prev.is_file():
+        problems.append((where, f"no such file {ie['from_scenario']!r}"))
+        return None
+    prev = prev.resolve()
+    if prev == here:
+        problems.append((where, "a scenario cannot start from itself"))
+        return None
+    if prev in seen:
+        loop = [p.name for p in seen[seen.index(prev):]] + [prev.name]
+        problems.append((where, "cycle of from_scenario: " + " -> ".join(loop)))
+        return None
+    if len(seen) >= MAX_FROM_SCENARIO_DEPTH:
+        problems.append((where, f"a chain of more than {MAX_FROM_SCENARIO_DEPTH} from_scenario runs"))
+        return None
+    try:
+        first = load(prev, allow_long, seen)
+    except DescriptionError as err:
+        problems.extend((f"{where} ({ie['from_scenario']}): {p}", r) for p, r in err.problems)
+        return None
+    if first.robot_path != robot_path:
+        problems.append((where, f"{ie['from_scenario']} simulates {first.robot_path.name}, this scenario "
+                                f"{robot_path.name}: its estimates are not this robot's"))
+        return None
+    return first
+
+
+def _check_plant_parameters(doc: Document, robot: Robot, problems) -> None:
+    """Names in plant.parameters must be declared parameters or standard parameters (checked against
+    the model in simulate.plant_parameters, which also rejects a name that would have no effect)."""
+    for k in doc.plant.parameters:
+        if not isinstance(k, str) or not k:
+            problems.append(("plant.parameters", f"invalid name {k!r}"))

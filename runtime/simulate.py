@@ -36,6 +36,9 @@ from .trajectories import Expression, PointToPoint, Sinusoid, deg
 
 
 def trajectory_of(scn: Scenario):
+    """The desired trajectory.  The sinusoid's defaults are eq. 3-23's two joints; for another
+    number of coordinates they are cut to n, or extended with the last joint's value (the only
+    broadcasting: given vectors must have n values, scenario.load checks it)."""
     tr, n = scn.doc.trajectory, scn.robot.n
     if tr.type == "sinusoid":
         from roboadapt.symbolic.description import float_value
@@ -44,7 +47,8 @@ def trajectory_of(scn: Scenario):
         def vals(v, default):
             if v is None:
                 return np.array(default[:n] if len(default) >= n else default + [default[-1]] * (n - len(default)))
-            return np.array([float_value(ex.parse(x, []), {}) for x in v])
+            return np.array([float(x) if isinstance(x, (int, float)) else float_value(ex.parse(x, []), {})
+                             for x in v])
         return Sinusoid(vals(tr.offset, [np.pi / 4, np.pi / 6]), vals(tr.amplitude, [2.0, 1.0]),
                         vals(tr.omega, [3.0, 5.0]))
     if tr.type == "point-to-point":
@@ -54,19 +58,40 @@ def trajectory_of(scn: Scenario):
 
 
 def plant_parameters(model: Model, scn: Scenario) -> np.ndarray:
-    """True standard parameters: nominal, overridden, plus an extra payload."""
+    """True standard parameters: nominal, overridden, plus an extra payload.
+
+    Each name of ``plant.parameters`` either takes effect or is rejected:
+
+    * a declared parameter (``parameters:`` of the description) is substituted into every
+      standard parameter whose expression uses it (e.g. ``m_pl`` as a payload's mass — also when
+      that standard parameter is itself named ``m_pl``); a declared parameter that no standard
+      parameter uses (e.g. only in the kinematics, which the generated plant fixes) is rejected;
+    * a standard-parameter name (``m_link2``, ``Izz_load``, ``fv_q1``) sets that value;
+    * a name that is both a declared parameter and another body's standard parameter is
+      ambiguous and rejected; any other name is rejected.
+    """
     import sympy as sp
     pi = model.pi_nominal.copy()
     names = [p.name for p in model.params]
-    declared = {k: v for k, v in scn.doc.plant.parameters.items() if k in scn.robot.parameters}
+    given = scn.doc.plant.parameters
+    declared = {k: v for k, v in given.items() if k in scn.robot.parameters}
     problems = []
+    for k in declared:
+        sym = sp.Symbol(k)
+        users = [p for p in model.params if sym in p.expr.free_symbols]
+        if not users:
+            problems.append((f"plant.parameters.{k}", "a declared parameter that no dynamic parameter of the plant "
+                                                      "uses: changing it would have no effect"))
+        elif k in names and not (model.params[names.index(k)].expr == sym):
+            problems.append((f"plant.parameters.{k}", f"ambiguous: both a declared parameter and the standard "
+                                                      f"parameter {k} of {model.params[names.index(k)].owner}"))
     if declared:
         subs = {sp.Symbol(k): p.nominal for k, p in scn.robot.parameters.items()}
         subs.update({sp.Symbol(k): v for k, v in declared.items()})
         for i, p in enumerate(model.params):
-            if not (p.expr == sp.Symbol(p.name)):
+            if p.expr.free_symbols & set(subs):
                 pi[i] = float(p.expr.subs(subs))
-    for k, v in scn.doc.plant.parameters.items():
+    for k, v in given.items():
         if k in declared:
             continue
         if k not in names:
@@ -155,25 +180,45 @@ def controller_config(scn: Scenario, model: Model) -> tuple[dict, np.ndarray]:
     for k in ("deadzone", "stiction"):
         v = getattr(g, k)
         if v is not None:
-            cfg[k] = np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
+            a = np.asarray(v, dtype=float)
+            if a.ndim > 1 or (a.ndim == 1 and a.size != n):
+                problems.append((f"gains.{k}", f"expected a scalar or {n} values (one per coordinate)"))
+            else:
+                cfg[k] = np.broadcast_to(a, (n,)).copy()
     if g.lower is not None or g.upper is not None:
-        lo = np.asarray(g.lower if g.lower is not None else [-np.inf] * m, dtype=float)
-        hi = np.asarray(g.upper if g.upper is not None else [np.inf] * m, dtype=float)
-        if lo.size != m or hi.size != m:
-            problems.append(("gains.lower", f"parameter bounds need {m} values (one per base parameter)"))
-        elif np.any(lo > hi):
-            problems.append(("gains.lower", "a lower bound exceeds its upper bound"))
-        else:
-            cfg["use_bounds"], cfg["a_min"], cfg["a_max"] = 1, np.maximum(lo, -1e300), np.minimum(hi, 1e300)
+        if m == 0:
+            problems.append(("gains.lower" if g.lower is not None else "gains.upper",
+                             "this robot has no adapted parameters"))
+        bounds = {}
+        for k, default in (("lower", -1e300), ("upper", 1e300)):
+            v = getattr(g, k)
+            if v is None:
+                bounds[k] = np.full(m, default)
+            elif len(v) != m:
+                problems.append((f"gains.{k}", f"parameter bounds need {m} values (one per base parameter: "
+                                               f"{', '.join(model.base.names)}), got {len(v)}"))
+            else:
+                bounds[k] = np.array([default if x is None else x for x in v], dtype=float)
+        if len(bounds) == 2 and m:
+            lo, hi = bounds["lower"], bounds["upper"]
+            bad = [model.base.names[i] for i in np.flatnonzero(lo > hi)]
+            if bad:
+                problems.append(("gains.lower", f"a lower bound exceeds its upper bound ({', '.join(bad)})"))
+            else:
+                cfg["use_bounds"], cfg["a_min"], cfg["a_max"] = 1, np.maximum(lo, -1e300), np.minimum(hi, 1e300)
     ie = scn.doc.initial_estimates
     if ie == "zero":
         a0 = np.zeros(m)
     elif ie == "nominal":
         a0 = model.base.nominal.copy()
     elif isinstance(ie, dict):
-        from .scenario import load as load_scenario
-        first = load_scenario(scn.path.parent / ie["from_scenario"])
+        first = scn.previous            # validated (and cycle-checked) by scenario.load
+        if first is None:
+            from .scenario import load as load_scenario
+            first = load_scenario(scn.path)
         a0 = np.asarray(run(first).metrics["final_a_hat"], dtype=float)
+        if a0.size != m:
+            problems.append(("initial_estimates.from_scenario", f"its run has {a0.size} estimates, this one {m}"))
     else:
         a0 = np.asarray(ie, dtype=float)
         if a0.size != m:
@@ -208,7 +253,30 @@ class Result:
     metrics: dict
 
 
+def joint_units(robot) -> tuple[list[str], list[str], list[str]]:
+    """Per coordinate: (SI unit of q, display unit of position errors, unit of effort):
+    revolute ("rad", "deg", "N m"), prismatic ("m", "m", "N")."""
+    pris = [c.type == "prismatic" for c in robot.coordinates]
+    return ([("m" if p else "rad") for p in pris], [("m" if p else "deg") for p in pris],
+            [("N" if p else "N m") for p in pris])
+
+
+def _display(err_si: np.ndarray, pris: np.ndarray) -> np.ndarray:
+    """Position errors in display units: degrees for revolute coordinates, metres for prismatic."""
+    return np.where(pris, err_si, np.degrees(err_si))
+
+
+LOG_UNITS = {"t": "s", "q": "rad | m (joint_units)", "qd": "rad/s | m/s", "q_d": "rad | m", "qd_d": "rad/s | m/s",
+             "tau": "N m | N (effort_units)", "tau_applied": "N m | N", "tau_delivered": "N m | N",
+             "a_hat": "SI units of each base parameter (parameter_expressions)", "s": "rad/s | m/s",
+             "e": "N m | N", "gain_norm": "SI", "forgetting": "1/s", "a_true": "as a_hat"}
+
+
 def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=None) -> Result:
+    """Validate the model-dependent values, compile, and run the closed loop.
+
+    The log keeps every ``scn.log_every``-th sample (always the last one); the error and torque
+    metrics are accumulated over *every* sample, so they do not depend on the decimation."""
     model = model or build_model(scn.robot)
     cfg, a0 = controller_config(scn, model)
     pi_true = plant_parameters(model, scn)
@@ -216,9 +284,11 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     lib = lib or compiled_library(model, scn.law, scn.adaptation)
     traj = trajectory_of(scn)
     q0, qd0, _ = traj(0.0)
-    if doc.initial_state:
-        q0 = np.asarray(doc.initial_state.get("q", q0), dtype=float)
-        qd0 = np.asarray(doc.initial_state.get("qd", qd0), dtype=float)
+    if doc.initial_state is not None:
+        if doc.initial_state.q is not None:
+            q0 = np.asarray(doc.initial_state.q, dtype=float)
+        if doc.initial_state.qd is not None:
+            qd0 = np.asarray(doc.initial_state.qd, dtype=float)
     sat = doc.plant.saturation
     tau_max = (np.array([c.torque_limit or 0.0 for c in scn.robot.coordinates]) if sat is True
                else np.asarray(sat, dtype=float) if sat else np.zeros(n))
@@ -238,12 +308,18 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     # tau: commanded at t; tau_applied: the command reaching the actuators (after the delay);
     # tau_delivered: the plant's delivered torque at t (saturated, through the actuator dynamics;
     # for ideal actuators the previous sample's saturated torque), the one a torque sensor reads
-    keys = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "tau_delivered", "a_hat", "s", "e", "gain_norm",
-            "forgetting")
-    log = {k: [] for k in keys}
+    every = max(1, int(scn.log_every))
+    rows = -(-steps // every) + 1
+    m = model.m
+    shapes = {"t": (), "q": (n,), "qd": (n,), "q_d": (n,), "qd_d": (n,), "tau": (n,), "tau_applied": (n,),
+              "tau_delivered": (n,), "a_hat": (m,), "s": (n,), "e": (n,), "gain_norm": (), "forgetting": ()}
+    log = {k: np.empty((rows,) + sh) for k, sh in shapes.items()}
+    filled = 0
+    acc = _Accumulator(n, np.array([c.type == "prismatic" for c in scn.robot.coordinates]))
     whole = int(np.floor(doc.plant.delay_samples))
     late = int(round((doc.plant.delay_samples - whole) * nsub))  # substeps before the new torque arrives
-    queue = [np.zeros(n)] * (whole + (1 if late else 0))
+    from collections import deque
+    queue = deque([np.zeros(n)] * (whole + (1 if late else 0)))
     tach.update(qd0, h)
     delivered = doc.plant.prediction_torque == "delivered"
     diverged = None
@@ -260,13 +336,17 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
             ctrl.set_measured_torque(plant.tau_delivered)
         tau = ctrl.step(t, q_m, qd_m, *qd_des)
         queue.append(tau)
-        tau_app = queue.pop(0)
+        tau_app = queue.popleft()
         tau_next = queue[0] if late else tau_app
-        for name, v in (("t", t), ("q", plant.q), ("qd", plant.qd), ("q_d", qd_des[0]), ("qd_d", qd_des[1]),
-                        ("tau", tau), ("tau_applied", tau_app), ("tau_delivered", plant.tau_delivered),
-                        ("a_hat", ctrl.estimates), ("s", ctrl.s), ("e", ctrl.prediction_error), ("gain_norm", ctrl.gain_norm),
-                        ("forgetting", ctrl.forgetting)):
-            log[name].append(v)
+        q_now = plant.q
+        acc.add(t, q_now - qd_des[0], tau)
+        row = None
+        if k % every == 0 or k == steps - 1:
+            row = (t, q_now, plant.qd, qd_des[0], qd_des[1], tau, tau_app, plant.tau_delivered,
+                   ctrl.estimates, ctrl.s, ctrl.prediction_error, ctrl.gain_norm, ctrl.forgetting)
+            for name, v in zip(shapes, row):
+                log[name][filled] = v
+            filled += 1
         try:
             for j in range(nsub):
                 plant.advance(tau_app if j < late or not late else tau_next, h, 1)
@@ -275,39 +355,117 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
                 raise RuntimeError("plant state diverged")
         except RuntimeError as err:
             diverged = (t + dt, str(err))
+            if row is None:          # the log always ends with the last sample run
+                row = (t, q_now, plant.qd, qd_des[0], qd_des[1], tau, tau_app, plant.tau_delivered,
+                       ctrl.estimates, ctrl.s, ctrl.prediction_error, ctrl.gain_norm, ctrl.forgetting)
+                for name, v in zip(shapes, row):
+                    log[name][filled] = v
+                filled += 1
             break
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    out = {k: np.asarray(v) for k, v in log.items()}
+    out = {k: v[:filled].copy() for k, v in log.items()}
+    del log
     out["a_true"] = a_true
-    met = metrics(out, model, scn, a_true)
+    met = metrics(out, model, scn, a_true, acc)
     met["diverged_at"] = None if diverged is None else diverged[0]
     if diverged is not None:
         met["diverged_reason"] = diverged[1]
+    out.update(log_metadata(model, every))
     return Result(out, met)
 
 
-def metrics(log: dict, model: Model, scn: Scenario, a_true) -> dict:
-    err = np.degrees(log["q"] - log["q_d"])
+def log_metadata(model: Model, every: int) -> dict:
+    """Names and units carried by the ``--log`` npz (string arrays, loadable without pickle)."""
+    from roboadapt.symbolic.base_parameters import format_expression
+    si, _, eff = joint_units(model.robot)
+    return {"joint_names": np.array(model.robot.coordinate_names), "joint_units": np.array(si),
+            "effort_units": np.array(eff),
+            "parameter_names": np.array(model.base.names, dtype=str).reshape(-1),
+            "parameter_expressions": np.array([format_expression(e) for e in model.base.expressions],
+                                              dtype=str).reshape(-1),
+            "units": np.array(sorted(LOG_UNITS.items()), dtype=str), "log_every": np.array(every)}
+
+
+class _Accumulator:
+    """Peak, signed peak, RMS of the position errors and peak torque over every sample."""
+
+    def __init__(self, n, pris):
+        self.pris = pris
+        self.count = 0
+        self.sq = np.zeros(n)
+        self.peak_abs = np.zeros(n)
+        self.peak_signed = np.zeros(n)
+        self.peak_tau = np.zeros(n)
+
+    def add(self, t, err, tau):
+        e = _display(np.asarray(err, dtype=float), self.pris)
+        self.count += 1
+        self.sq += e * e
+        a = np.abs(e)
+        bigger = a > self.peak_abs
+        self.peak_signed[bigger] = e[bigger]
+        self.peak_abs = np.maximum(self.peak_abs, a)
+        self.peak_tau = np.maximum(self.peak_tau, np.abs(tau))
+
+
+def metrics(log: dict, model: Model, scn: Scenario, a_true, acc: _Accumulator | None = None) -> dict:
+    """Per-coordinate metrics in display units: position errors in degrees (revolute) or metres
+    (prismatic); ``joint_units``/``effort_units`` say which.  The keys ``*_deg`` hold the revolute
+    coordinates (null for prismatic ones); a robot with prismatic coordinates also gets ``*_m``
+    keys (null for revolute ones), so a key's name is always its unit."""
+    from roboadapt.symbolic.base_parameters import format_expression
+    pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
+    err = _display(log["q"] - log["q_d"], pris)
     tail = log["t"] >= log["t"][-1] - 0.1 * (log["t"][-1] - log["t"][0])
-    idx = np.argmax(np.abs(err), axis=0)
     a_err = np.linalg.norm(log["a_hat"] - a_true, axis=1) if model.m else np.zeros(len(log["t"]))
     stride = max(1, len(log["t"]) // 200)
-    return {
+    if acc is None:
+        acc = _Accumulator(model.n, pris)
+        for t, e, tau in zip(log["t"], log["q"] - log["q_d"], log["tau"]):
+            acc.add(t, e, tau)
+    values = {"peak_error": acc.peak_signed, "peak_abs_error": acc.peak_abs,
+              "rms_error": np.sqrt(acc.sq / max(acc.count, 1)), "final_error": err[-1],
+              "final_window_max_abs_error": np.abs(err[tail]).max(axis=0)}
+    _, disp, eff = joint_units(scn.robot)
+    out = {
         "scenario": scn.name, "robot": model.robot.name, "law": scn.law, "adaptation": scn.adaptation,
         "controller_hz": scn.doc.rates.controller_hz, "duration": float(scn.doc.duration),
-        "joints": model.robot.coordinate_names,
-        "peak_error_deg": [float(err[i, j]) for j, i in enumerate(idx)],
-        "peak_abs_error_deg": np.abs(err).max(axis=0).tolist(),
-        "rms_error_deg": np.sqrt(np.mean(err ** 2, axis=0)).tolist(),
-        "final_error_deg": err[-1].tolist(),
-        "final_window_max_abs_error_deg": np.abs(err[tail]).max(axis=0).tolist(),
-        "peak_torque": np.abs(log["tau"]).max(axis=0).tolist(),
+        "joints": model.robot.coordinate_names, "joint_units": disp, "effort_units": eff,
+    }
+    for key, v in values.items():
+        out[f"{key}_deg"] = [None if p else float(x) for x, p in zip(v, pris)]
+        if pris.any():
+            out[f"{key}_m"] = [float(x) if p else None for x, p in zip(v, pris)]
+    out.update({
+        "peak_torque": acc.peak_tau.tolist(),
         "base_parameters": model.base.names,
+        "base_parameter_expressions": [format_expression(e) for e in model.base.expressions],
         "a_true": np.asarray(a_true).tolist(),
         "final_a_hat": log["a_hat"][-1].tolist() if model.m else [],
         "param_error_norm": {"t": log["t"][::stride].tolist(), "value": a_err[::stride].tolist()},
         "final_param_error_norm": float(a_err[-1]),
-    }
+        "log_every": int(scn.log_every),
+    })
+    return out
+
+
+def summary_lines(m: dict) -> list[str]:
+    """The per-coordinate console lines of ``simulate``, in each coordinate's units
+    (deg and N m for revolute coordinates, m and N for prismatic ones)."""
+    lines = []
+    for j, name in enumerate(m["joints"]):
+        u = m.get("joint_units", ["deg"] * len(m["joints"]))[j]
+        eu = m.get("effort_units", ["N m"] * len(m["joints"]))[j]
+        k = "deg" if u == "deg" else "m"
+        pk, rms, fin = (m[f"{key}_{k}"][j] for key in ("peak_error", "rms_error", "final_error"))
+        what = "force" if eu == "N" else "torque"
+        if u == "deg":
+            lines.append(f"  {name}: peak error {pk:+.3f} deg, rms {rms:.3f} deg, final {fin:+.4f} deg, "
+                         f"peak {what} {m['peak_torque'][j]:.3f} {eu}")
+        else:
+            lines.append(f"  {name}: peak error {pk:+.4g} m, rms {rms:.4g} m, final {fin:+.4g} m, "
+                         f"peak {what} {m['peak_torque'][j]:.3f} {eu}")
+    return lines
