@@ -57,7 +57,7 @@ def compiler() -> str:
 
 def cache_dir(create: bool = True) -> Path:
     """The per-user build cache (created 0700 if missing, refused if unsafe)."""
-    root = _cache_root_path()
+    root = cache_location()
     if create and not os.path.lexists(root):
         root.parent.mkdir(parents=True, exist_ok=True)
         try:
@@ -247,7 +247,7 @@ def load(lib: Path) -> ctypes.CDLL:
     library outside the cache (e.g. one the user built with the generated Makefile and named
     with ``--generated``) is loaded as named."""
     lib = Path(os.path.abspath(lib))
-    root = _cache_root_path()
+    root = cache_location()
     if root not in lib.parents:
         return ctypes.CDLL(str(lib))
     check_private(root)
@@ -271,7 +271,9 @@ def _load_verified(lib: Path) -> ctypes.CDLL:
         os.close(fd)
 
 
-def _cache_root_path() -> Path:
+def cache_location() -> Path:
+    """Where the cache is (``$ROBOADAPT_CACHE``, ``$XDG_CACHE_HOME/roboadapt``, ``~/.cache/roboadapt``),
+    without creating or checking it."""
     env = os.environ.get("ROBOADAPT_CACHE")
     if env:
         return Path(os.path.abspath(Path(env).expanduser()))

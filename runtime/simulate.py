@@ -237,13 +237,18 @@ def compiled_library(model: Model, law: str, adaptation: str, sanitize: bool = F
     The compiled library is cached by the hash of its sources (runtime.build), so concurrent
     processes never share a source folder and the same sources are compiled once.
     """
-    key = (model.robot.source, model.robot.name, law, adaptation, sanitize)
-    if key not in _SOURCES:
-        with tempfile.TemporaryDirectory(prefix="roboadapt-src-") as tmp:
-            out = Path(tmp) / model.robot.name
-            write_sources(model, [(law, adaptation)], out)
-            flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g") if sanitize else ()
-            _SOURCES[key] = build_shared(out, model.robot.name, flags)
+    from .build import BuildError, cache_location
+    key = (model.robot.source, model.robot.name, law, adaptation, sanitize, str(cache_location()))
+    if key in _SOURCES:
+        try:
+            return load_lib(_SOURCES[key])       # verified against its record; rebuilt below if it changed
+        except (BuildError, OSError):
+            del _SOURCES[key]
+    with tempfile.TemporaryDirectory(prefix="roboadapt-src-") as tmp:
+        out = Path(tmp) / model.robot.name
+        write_sources(model, [(law, adaptation)], out)
+        flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g") if sanitize else ()
+        _SOURCES[key] = build_shared(out, model.robot.name, flags)
     return load_lib(_SOURCES[key])
 
 

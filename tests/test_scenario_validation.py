@@ -215,12 +215,13 @@ def test_cli_rejects_nan_and_1_over_t_before_compiling(tmp_path):
 
 @pytest.fixture(scope="module")
 def fourbar_lib(tmp_path_factory):
-    os.environ.setdefault("ROBOADAPT_CACHE", str(tmp_path_factory.mktemp("cache")))
     from roboadapt.runtime.simulate import compiled_library
     from roboadapt.symbolic.description import load
     from roboadapt.symbolic.model import build_model
-    model = build_model(load(FOURBAR))
-    return model, compiled_library(model, "slotine-li", "gradient")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROBOADAPT_CACHE", str(tmp_path_factory.mktemp("cache")))
+        model = build_model(load(FOURBAR))
+        yield model, compiled_library(model, "slotine-li", "gradient")
 
 
 def test_plant_init_asserts_lengths(fourbar_lib):

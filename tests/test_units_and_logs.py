@@ -63,7 +63,9 @@ def _with(doc, **kw):
 
 @pytest.fixture(scope="module", autouse=True)
 def _cache(tmp_path_factory):
-    os.environ.setdefault("ROBOADAPT_CACHE", str(tmp_path_factory.mktemp("cache")))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROBOADAPT_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
 
 
 # ----------------------------------------------------------------------------- plant.parameters
