@@ -91,7 +91,7 @@ def _simulate(args) -> int:
     from roboadapt.runtime import scenario as scenario_mod
     from roboadapt.runtime.simulate import run
 
-    scn = scenario_mod.load(args.scenario)
+    scn = scenario_mod.load(args.scenario, allow_long=args.allow_long)
     lib = None
     if args.generated:
         lib = _library_from(Path(args.generated), scn)
@@ -173,6 +173,8 @@ def main(argv=None) -> int:
     s.add_argument("--plot", help="write a figure (PNG) here")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder")
+    s.add_argument("--allow-long", action="store_true",
+                   help="lift the scenario's limits (max_samples, max_substeps, max_delay_samples)")
     s.set_defaults(func=_simulate)
     r = sub.add_parser("reproduce", help="run the thesis studies and write figures and a report")
     r.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")

@@ -256,3 +256,13 @@ def test_controller_step_and_init_assert_lengths(fourbar_lib):
         c.step(0.0, z, z, z, z, [0.0])
     with pytest.raises(ValueError, match="q: expected 2 values"):
         c.step(0.0, [0.0], z, z, z, z)
+
+
+def test_cli_allow_long_lifts_the_caps(tmp_path):
+    p = write(tmp_path, with_(("limits",), {"max_samples": 10}, with_(("duration",), 0.1)))
+    cmd = [sys.executable, "-m", "roboadapt.runtime.cli", "simulate", str(p), "--quiet"]
+    env = {**os.environ, "ROBOADAPT_CACHE": str(tmp_path / "cache")}
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
+    assert r.returncode == 2 and "error: duration: " in r.stderr and "limits.max_samples = 10" in r.stderr
+    r = subprocess.run(cmd + ["--allow-long"], capture_output=True, text=True, cwd=ROOT, env=env)
+    assert r.returncode == 0, r.stderr
