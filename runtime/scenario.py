@@ -352,6 +352,8 @@ def load(path: str | Path, allow_long: bool = False, _chain: tuple = ()) -> Scen
         problems.append(("rates.plant_substeps", "must be at least 1"))
     if not doc.duration > 0:
         problems.append(("duration", "must be positive"))
+    if doc.seed < 0:
+        problems.append(("seed", "must be non-negative"))
     log_every = _check_limits(doc, allow_long, problems)
     g = doc.gains
     law, ad = doc.law, ADAPTATIONS.get(doc.adaptation)
@@ -479,6 +481,9 @@ def _check_limits(doc: Document, allow_long: bool, problems) -> int:
     if not (doc.duration > 0 and doc.rates.controller_hz > 0):
         return 1
     samples = doc.duration * doc.rates.controller_hz
+    if samples < 1:
+        problems.append(("duration", f"{doc.duration:g} s is shorter than one controller sample "
+                                     f"(1/{doc.rates.controller_hz:g} s)"))
     hint = "raise limits.{} in the scenario, or pass --allow-long (simulate) to lift the caps"
     if not allow_long:
         if samples > lim.max_samples:

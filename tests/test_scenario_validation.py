@@ -108,6 +108,8 @@ REJECTED = [
     (with_(("limits",), {"max_samples": 10}), "duration", "--allow-long"),
     (with_(("limits",), {"max_sample": 10}), "limits.max_sample", "unknown key"),
     (with_(("log_every",), 0), "log_every", "at least 1"),
+    (with_(("duration",), 0.001), "duration", "shorter than one controller sample"),
+    (with_(("seed",), -1), "seed", "non-negative"),
 ]
 
 
