@@ -113,7 +113,31 @@ def test_group_or_world_writable_cache_is_refused(tmp_path, monkeypatch, mode):
     assert list(cache.iterdir()) == []
 
 
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to chown")
+def test_cache_really_owned_by_someone_else_is_refused(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    cache.mkdir(mode=0o700)
+    os.chown(cache, 54321, -1)
+    monkeypatch.setenv("ROBOADAPT_CACHE", str(cache))
+    with pytest.raises(build.CacheError, match="owned by another user"):
+        build.build_shared(_sources(tmp_path), "tiny")
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to chown")
+def test_entry_owned_by_someone_else_is_rebuilt(tmp_path, monkeypatch):
+    """A library (with a matching record) owned by another user is not trusted."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("ROBOADAPT_CACHE", str(cache))
+    src = _sources(tmp_path)
+    lib = build.build_shared(src, "tiny")
+    os.chown(lib, 54321, -1)
+    with pytest.raises(build.BuildError, match="recorded SHA-256"):
+        build.load(lib)
+    assert build.build_shared(src, "tiny") == lib and lib.stat().st_uid == os.geteuid()
+
+
 def test_cache_owned_by_someone_else_is_refused(tmp_path, monkeypatch):
+    """(for unprivileged runs: os.stat reports another owner)"""
     cache = tmp_path / "cache"
     cache.mkdir(mode=0o700)
     real_stat = os.stat
