@@ -299,7 +299,7 @@ def _simulate(args) -> int:
     say = _Progress(args.quiet)
     outputs = {flag: _check_output_path(getattr(args, flag.lstrip("-")), flag) for flag in ("--json", "--log", "--plot")}
     path = resolve_input(args.scenario, "scenario")
-    scn = scenario_mod.load(path)
+    scn = scenario_mod.load(path, allow_long=args.allow_long)
     lib = None
     if args.generated:
         say(f"checking {args.generated} against {scn.robot_path.name}")
@@ -328,9 +328,8 @@ def _simulate(args) -> int:
     print(f"{scn.name}: {m['law']} / {m['adaptation']} on {m['robot']}, {m['duration']} s at {m['controller_hz']:g} Hz")
     if m.get("diverged_at") is not None:
         print(f"  DIVERGED at t = {m['diverged_at']:.3f} s ({m['diverged_reason']}); metrics cover the run up to then")
-    for j, name in enumerate(m["joints"]):
-        print(f"  {name}: peak error {m['peak_error_deg'][j]:+.3f} deg, rms {m['rms_error_deg'][j]:.3f} deg, "
-              f"final {m['final_error_deg'][j]:+.4f} deg, peak torque {m['peak_torque'][j]:.3f} N m")
+    from roboadapt.runtime.simulate import summary_lines
+    print("\n".join(summary_lines(m)))
     if m["final_a_hat"]:
         print("  final a_hat: " + ", ".join(f"{v:.4f}" for v in m["final_a_hat"]))
         print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))
@@ -472,6 +471,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="write a figure (PNG) here")
     s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder; "
                                        "refused if generated from another description or generator")
+    s.add_argument("--allow-long", action="store_true",
+                   help="lift the scenario's limits (max_samples, max_substeps, max_delay_samples)")
     s.set_defaults(func=_simulate)
     r = sub.add_parser("reproduce", parents=[common], help="run the thesis studies and write figures and a report")
     r.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
