@@ -202,13 +202,15 @@ def test_bad_study_file_in_reproduce_reports_path_and_reason(tmp_path, monkeypat
     """Reproduction: the DescriptionError raised in a worker did not unpickle, and the pool
     reported BrokenProcessPool instead of the file's problem."""
     import roboadapt.runtime.reproduce as rep
+    import roboadapt.runtime.study_runs as study_runs
+    from roboadapt.runtime.verdicts import Study
 
     scen = tmp_path / "thesis"
     scen.mkdir()
     for name in ("bad_a", "bad_b"):
         (scen / f"{name}.yaml").write_text("robot: ../nowhere.yaml\nlaw: slotine-li\n")
-    monkeypatch.setattr(rep, "SCEN", scen)      # the pool forks: workers see the patched module
-    monkeypatch.setattr(rep, "STUDIES", [rep.Study("9.9", "bad study", ["bad_a", "bad_b"], {})])
+    monkeypatch.setattr(study_runs, "SCEN", scen)   # the pool forks: workers see the patched module
+    monkeypatch.setattr(rep, "STUDIES", [Study("9.9", "bad study", ["bad_a", "bad_b"], {})])
     code = main(["--quiet", "reproduce", "--only", "9.9", "--workers", "2", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert code == 2, err
