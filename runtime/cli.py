@@ -508,6 +508,10 @@ def _error_lines(err: BaseException) -> tuple[int, list[str]]:
         return 2, [str(err)]
     if isinstance(err, ResourceError):
         return 3, [f"exhausted resource: {err}"]
+    build = sys.modules.get("roboadapt.runtime.build")
+    if build is not None and isinstance(err, build.BuildError):   # the compiler, or an untrusted cache
+        return 3, [f"{'build cache' if isinstance(err, build.CacheError) else 'build'}: "
+                   f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"]
     if isinstance(err, MemoryError):
         return 3, ["exhausted resource: out of memory"]
     if isinstance(err, RecursionError):

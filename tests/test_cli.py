@@ -285,3 +285,15 @@ def test_examples_copy(tmp_path, capsys):
     empty.mkdir()
     assert main(["--quiet", "examples", "--copy", str(empty)]) == 0 and (empty / "fourbar_arm.yaml").is_file()
     assert not [n for n in os.listdir(tmp_path) if n.startswith(".")]
+
+
+def test_untrusted_build_cache_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    """A group-writable cache folder is refused by the build (runtime/build.py): exit 3, one line."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    cache.chmod(0o777)
+    monkeypatch.setenv("ROBOADAPT_CACHE", str(cache))
+    code = main(["--quiet", "simulate", "bundled:scenarios/fourbar_slotine_li"])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert err.startswith("error: build cache:") and "Traceback" not in err and len(err.strip().splitlines()) == 1
