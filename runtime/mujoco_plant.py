@@ -109,8 +109,9 @@ def _affine(node, env, qsyms, path):
 
 def mjcf(robot: Robot, pi, names, tau_max=None, actuator_bandwidth: float = 0.0,
          viscous=None, coulomb=None, timestep: float = 1e-3):
-    """The MJCF text of ``robot`` with standard parameters ``pi`` (names ``names``), and the
-    list of joints (with their coordinate maps) in MuJoCo's qpos order.
+    """The MJCF text of ``robot`` with standard parameters ``pi`` (names ``names``; ``pi=None``:
+    the structure only, with placeholder inertias, to validate a description for this plant),
+    the list of joints (with their coordinate maps) and the actuated joint of each coordinate.
 
     ``viscous``/``coulomb``: extra (unmodelled) friction per coordinate, added to the
     description's own f_v, f_c in π. ``tau_max``: saturation per coordinate (≤ 0: none).
@@ -119,7 +120,13 @@ def mjcf(robot: Robot, pi, names, tau_max=None, actuator_bandwidth: float = 0.0,
     env = sympy_constants(robot)
     qsyms = [sp.Symbol(c) for c in robot.coordinate_names]
     env_q = {**env, **dict(zip(robot.coordinate_names, qsyms))}
-    val = {nm: float(v) for nm, v in zip(names, pi)}
+    if pi is None:   # structure only (validation): unit masses, small inertias
+        class _Unit(dict):
+            def __missing__(self, key):
+                return 1.0 if key.startswith("m_") else (0.01 if key[:3] in ("Ixx", "Iyy", "Izz") else 0.0)
+        val = _Unit()
+    else:
+        val = {nm: float(v) for nm, v in zip(names, pi)}
 
     def num(node):
         return float(ex.evaluate(node, env, SYMPY_FUNCS, sp.Rational))
@@ -222,9 +229,9 @@ def mjcf(robot: Robot, pi, names, tau_max=None, actuator_bandwidth: float = 0.0,
                       solimp=_fmt(LOOP_SOLIMP))
     if not len(eq):
         root.remove(eq)
-    fv = np.array([val.get(f"fv_{c}", 0.0) for c in robot.coordinate_names]) + (
+    fv = np.array([val.get(f"fv_{c}", 0.0) if pi is not None else 0.0 for c in robot.coordinate_names]) + (
         0.0 if viscous is None else np.asarray(viscous, float))
-    fc = np.array([val.get(f"fc_{c}", 0.0) for c in robot.coordinate_names]) + (
+    fc = np.array([val.get(f"fc_{c}", 0.0) if pi is not None else 0.0 for c in robot.coordinate_names]) + (
         0.0 if coulomb is None else np.asarray(coulomb, float))
     for i, j in actuated.items():
         node = root.find(f".//joint[@name='{j.name}']")
@@ -244,6 +251,24 @@ def mjcf(robot: Robot, pi, names, tau_max=None, actuator_bandwidth: float = 0.0,
             ET.SubElement(act, "motor", **attrs)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode"), joints, actuated
+
+
+def engine_problems(robot: Robot, step: float | None = None) -> list[tuple[str, str]]:
+    """Why ``plant: {engine: mujoco}`` cannot simulate ``robot`` with integration step ``step``
+    (empty: it can)."""
+    if robot.loops and step is not None and 2 * step > LOOP_SOLREF[0]:
+        return [("rates.plant_substeps", f"mujoco: the step {step:g} s is too long for the loop constraints' "
+                                         f"time constant {LOOP_SOLREF[0]:g} s; use at least "
+                                         f"{math.ceil(2 * step / LOOP_SOLREF[0] * 1.000001)}× the substeps")]
+    try:
+        import mujoco  # noqa: F401  (installed?)
+    except ImportError:
+        return [("plant.engine", "mujoco is not installed (pip install 'roboadapt[mujoco]')")]
+    try:
+        mjcf(robot, None, None)
+    except DescriptionError as err:
+        return list(err.problems)
+    return []
 
 
 class MujocoPlant:

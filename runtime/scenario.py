@@ -83,6 +83,7 @@ class Plant(_S):
     saturation: Union[bool, list[float]] = False   # true: the description's torque limits
     delay_samples: float = 0.0            # computation delay in samples; a fraction = within the sample
     prediction_torque: Literal["commanded", "delivered"] = "commanded"   # erratum 11
+    engine: Literal["generated", "mujoco"] = "generated"   # the generated C plant, or MuJoCo (runtime/mujoco_plant.py)
 
 
 class Sensors(_S):
@@ -465,6 +466,10 @@ def from_document(raw, path: str | Path, robots: dict | None = None, allow_long:
         problems.append(("sensors.encoder_bits_per_pi", "must be positive" if not bits > 0 else
                          f"at most {MAX_ENCODER_BITS} (a finer quantum is below a double's resolution)"))
     _check_plant_parameters(doc, robot, problems)
+    if doc.plant.engine == "mujoco":
+        from .mujoco_plant import engine_problems
+        rate, nsub = doc.rates.controller_hz, doc.rates.plant_substeps
+        problems.extend(engine_problems(robot, 1.0 / (rate * nsub) if rate > 0 and nsub >= 1 else None))
     pl = doc.plant.payload
     if pl is not None:
         if not pl.mass > 0:

@@ -301,7 +301,12 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
                else np.asarray(sat, dtype=float) if sat else np.zeros(n))
     coul = np.broadcast_to(np.asarray(doc.plant.coulomb or 0.0, dtype=float), (n,))
     visc = np.broadcast_to(np.asarray(doc.plant.viscous or 0.0, dtype=float), (n,))
-    plant = Plant(lib, model.robot.name, n, pi_true, visc, coul, tau_max, doc.plant.actuator_bandwidth, q0, qd0)
+    if doc.plant.engine == "mujoco":   # a plant nobody here wrote (runtime/mujoco_plant.py)
+        from .mujoco_plant import MujocoPlant
+        plant = MujocoPlant(scn.robot, pi_true, [p.name for p in model.params], visc, coul, tau_max,
+                            doc.plant.actuator_bandwidth, q0, qd0)
+    else:
+        plant = Plant(lib, model.robot.name, n, pi_true, visc, coul, tau_max, doc.plant.actuator_bandwidth, q0, qd0)
     ctrl = Controller(lib, c_name(model.robot.name, scn.law, scn.adaptation), cfg, a0)
     rng = np.random.default_rng(doc.seed)
     enc = Encoder(doc.sensors.encoder_bits_per_pi)
@@ -380,6 +385,9 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     met["diverged_at"] = None if diverged is None else diverged[0]
     if diverged is not None:
         met["diverged_reason"] = diverged[1]
+    met["plant_engine"] = doc.plant.engine
+    if doc.plant.engine == "mujoco" and scn.robot.loops:
+        met["constraint_violation_m"] = plant.constraint_violation   # largest loop-closure residual
     out.update(log_metadata(model, every))
     return Result(out, met)
 

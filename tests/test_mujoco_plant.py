@@ -103,3 +103,63 @@ def test_unsupported_joint_relations_are_refused(tmp_path):
     with pytest.raises(DescriptionError) as err:
         MujocoPlant(robot, model.pi_nominal, [p.name for p in model.params])
     assert any("mujoco" in reason for _, reason in err.value.problems)
+
+
+def _scenario(tmp_path, base: str, **plant) -> Path:
+    import yaml
+    doc = yaml.safe_load((ROOT / "robots" / "scenarios" / base).read_text())
+    doc["robot"] = str((ROOT / "robots" / "scenarios" / doc["robot"]).resolve())
+    doc.setdefault("plant", {}).update(plant)
+    p = tmp_path / f"{Path(base).stem}_{'_'.join(plant)}.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+def test_closed_loop_on_mujoco_fourbar(tmp_path):
+    """The §3.4.4 adaptive loop with MuJoCo's four-bar (pin closed by a constraint) as the plant:
+    the same peak errors as on the generated plant to 1 %, the final estimates within 1e-3, and the
+    pin held to 1e-5 m. (Near t = 1.4 s the trajectory passes within 0.2° of the parallelogram's
+    singular configuration q2 = q1, where MuJoCo's soft constraint gives a brief torque transient;
+    the README reports it.)"""
+    from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import run
+    base = "fourbar_slotine_li.yaml"
+    ref = run(scenario_mod.load(ROOT / "robots" / "scenarios" / base)).metrics
+    mj = run(scenario_mod.load(_scenario(tmp_path, base, engine="mujoco"))).metrics
+    assert mj["plant_engine"] == "mujoco" and ref["plant_engine"] == "generated"
+    for j in range(2):
+        assert mj["peak_error_deg"][j] == pytest.approx(ref["peak_error_deg"][j], rel=0.01)
+    assert np.abs(np.array(mj["final_a_hat"]) - ref["final_a_hat"]).max() < 1e-3
+    assert mj["constraint_violation_m"] < 1e-5
+
+
+def test_closed_loop_on_mujoco_open_chain_is_the_generated_one(tmp_path):
+    """Two-link arm with gravity, adaptive, actuator lag and saturation: MuJoCo and the generated
+    plant give the same closed loop (both RK4 at the same step on the same dynamics) to 1e-8."""
+    import yaml
+    from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import run
+    doc = {"name": "two_link_mj", "robot": str(ROOT / "robots" / "two_link_gravity.yaml"), "law": "slotine-li",
+           "adaptation": "gradient", "gains": {"Kd": 5, "Lambda": 8, "Gamma": 0.5},
+           "trajectory": {"type": "sinusoid", "offset": [0.2, 0.4], "amplitude": [0.5, 0.5], "omega": [2, 3]},
+           "plant": {"actuator_bandwidth": 50.0, "saturation": [60.0, 30.0]}, "duration": 2.0}
+    runs = {}
+    for engine in ("generated", "mujoco"):
+        doc["plant"]["engine"] = engine
+        p = tmp_path / f"{engine}.yaml"
+        p.write_text(yaml.safe_dump(doc))
+        runs[engine] = run(scenario_mod.load(p))
+    a, b = runs["generated"].log, runs["mujoco"].log
+    assert np.abs(a["q"] - b["q"]).max() < 1e-8
+    assert np.abs(a["a_hat"] - b["a_hat"]).max() < 1e-8
+
+
+def test_engine_validated_before_any_work(tmp_path):
+    from roboadapt.runtime import scenario as scenario_mod
+    bad = _scenario(tmp_path, "fourbar_slotine_li.yaml", engine="mujoco")
+    text = bad.read_text().replace("plant_substeps: 10", "plant_substeps: 2")
+    assert "plant_substeps: 2" in text
+    bad.write_text(text)
+    with pytest.raises(DescriptionError) as err:
+        scenario_mod.load(bad)
+    assert any(p == "rates.plant_substeps" and "mujoco" in r for p, r in err.value.problems)
