@@ -15,20 +15,43 @@ HEADER_DOC = r"""
  *
  * API.  All state lives in the caller-owned struct @P@_state; nothing is allocated,
  * nothing global is written, no I/O is done.  Matrices in @P@_config are row-major.
- *   @P@_init(&st, &cfg, a0)   copy the gains, set â = a0 (a0 = NULL: zeros), P = P0, filters
- *                             reset.  Returns 0, or a negative code if the configuration is
- *                             invalid (dt <= 0: -1; lambda_f <= 0 with a prediction-error
- *                             adaptation: -2; k0 <= 0 for BGF: -3; P0 or Γ₁ not positive
- *                             definite: -4; K0 not positive definite: -5; k_tau <= 0 with
- *                             k_end != 1 for CF: -6; for BGF ‖P0‖ > k0 (the thesis requires
- *                             ‖P(0)‖ ≤ k₀, §6.3): -7, or lambda0·dt >= 1: -8).
+ *   @P@_init(&st, &cfg, a0)   validate the configuration, copy it, set â = a0 (a0 = NULL:
+ *                             zeros), P = P0, filters and integrals reset.  Returns
+ *                             @PU@_INIT_OK (0) or a negative @P@_init_code (listed below with
+ *                             the field it names); on refusal the state is zeroed and must not
+ *                             be stepped.  Refused: NaN/Inf anywhere in cfg (±Inf is allowed in
+ *                             a_min/a_max only) or in a0; dt not finite > 0; a matrix gain this
+ *                             law reads (Kp, Kd, Lambda, Lambda2, Gamma, Gamma1, K0, see "Config
+ *                             fields read") not symmetric (|A_ij − A_ji| ≤ 1e-10·max|A|) or not
+ *                             positive definite (Cholesky of the whole symmetrized matrix);
+ *                             the scalar conditions of the table.
+ *   @P@_reset(&st, a0)        restart from the configuration already accepted by _init: P = P0,
+ *                             filters, integrals, step count and held torque reset, the measured
+ *                             torque forgotten; â = a0, or (a0 = NULL) the current â is kept (a
+ *                             warm restart after a fault).  Returns as _init.
  *   @P@_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
- *                             one sample: returns the torque tau (n) for the measured q, qd
- *                             and the desired trajectory, then advances the adaptation by
- *                             one sample period cfg.dt.
+ *                             one sample: writes the torque tau (n) for the measured q, qd and
+ *                             the desired trajectory, then advances the adaptation by one sample
+ *                             period cfg.dt.  Returns a @P@_status: >= 0 the torque is this
+ *                             sample's and the state advanced; < 0 the sample is rejected: tau is
+ *                             the last torque of a successful step (zero before the first one),
+ *                             and â, P, the filters and integrals are exactly as before the call
+ *                             (ERR_INPUT: nothing was computed; ERR_OUTPUT/ERR_GAIN: rolled back),
+ *                             so the next valid sample continues as if the rejected one had
+ *                             never arrived.  Holding the last torque (not zero) is deliberate:
+ *                             zero torque drops an arm under gravity.  A caller that sees
+ *                             repeated errors should stop the robot; _reset (or _init) restarts.
+ *                             Compile without -ffast-math (the checks use isfinite()).
  *   @P@_estimates(&st)        â (m)            @P@_s(&st)        s = q̇ − q̇_r (n)
  *   @P@_prediction_error(&st) e = Wâ − y (n)   @P@_gain(&st)     P (m×m, row-major)
  *   @P@_gain_norm(&st)        ‖P‖₂             @P@_forgetting(&st) λ(t) (BGF/CF/EFLS)
+ *   @P@_set_measured_torque(&st, tau_m)   see below; returns ERR_INPUT if tau_m is not finite
+ *                             (it is stored all the same, and every _step returns ERR_INPUT
+ *                             until a finite measured torque is set), else OK.
+ *
+ * Config fields read by this law (units: [q_i] rad or m, [τ_i] N·m or N per joint i, [a_j]
+ * of base parameter j, as listed in @ROBOT@_parameters.h; other fields are ignored):
+@FIELDS_READ@
  *
  * Definitions (thesis notation).  q̃ = q − q_d;  q̇_r = q̇_d − Λq̃ [− Λ₂z];
  * q̈_r = q̈_d − Λq̃̇ [− Λ₂q̃];  s = q̇ − q̇_r (eq. 3-1..3-3, erratum 1; z = ∫q̃ for the
@@ -79,6 +102,129 @@ HEADER_DOC = r"""
  *     since ‖P⁺‖ ≤ e^{λΔ}‖P‖ and p·e^{λ₀Δ(1 − p/k₀)} ≤ k₀ for p ≤ k₀ (λ₀Δ < 1).
 """
 
+
+# ---------------------------------------------------------------------------- codes
+
+#: status codes of ``<P>_step`` (suffix of the enum constant ``<PU>_<suffix>``, value, meaning).
+#: One table drives the header, the ctypes binding's messages, the Python reference and the docs.
+STEP_CODES = [
+    ("OK", 0, "τ computed, state advanced"),
+    ("AT_BOUND", 1, "τ computed, state advanced; with use_bounds, at least one â_j (â₀_j for pi) "
+                    "was held at a_min_j/a_max_j this sample (§5.4)"),
+    ("ERR_INPUT", -1, "a non-finite input (t, q, q̇, q_d, q̇_d, q̈_d or the measured torque): "
+                      "tau = the last good torque, the state is untouched"),
+    ("ERR_OUTPUT", -2, "τ, â (â₀) or P came out non-finite (e.g. finite inputs so large that the "
+                       "model overflows): tau = the last good torque, the state is rolled back"),
+    ("ERR_GAIN", -3, "a Cholesky factorization failed (the information matrix Q = P⁻¹ or "
+                     "P⁻¹ + ΔWᵀW lost positive definiteness): tau = the last good torque, the state "
+                     "is rolled back"),
+]
+
+#: return codes of ``<P>_init`` (and ``<P>_reset``): (suffix, value, config field, reason).
+INIT_CODES = [
+    ("INIT_OK", 0, "", "configuration accepted"),
+    ("EINIT_DT", -1, "dt", "not a finite positive sample period"),
+    ("EINIT_LAMBDA_F", -2, "lambda_f", "not finite and positive (prediction-error laws)"),
+    ("EINIT_K0_BOUND", -3, "k0", "not finite and positive (BGF)"),
+    ("EINIT_GAMMA", -4, "Gamma", "not symmetric positive definite"),
+    ("EINIT_K0_MATRIX", -5, "K0", "not symmetric positive definite (CF)"),
+    ("EINIT_K_TAU", -6, "k_tau", "not positive while k_end != 1 (CF)"),
+    ("EINIT_P0_ABOVE_K0", -7, "Gamma", "BGF needs ‖P(0)‖ ≤ k0 (§6.3)"),
+    ("EINIT_LAMBDA0_DT", -8, "lambda0", "BGF needs lambda0·dt < 1"),
+    ("EINIT_NONFINITE", -9, "", "NaN or ±Inf in the configuration (±Inf allowed only in a_min/a_max) "
+                                "or in a0"),
+    ("EINIT_GAMMA1", -10, "Gamma1", "not symmetric positive definite (pi)"),
+    ("EINIT_KD", -11, "Kd", "not symmetric positive definite"),
+    ("EINIT_LAMBDA", -12, "Lambda", "not symmetric positive definite (Slotine–Li laws)"),
+    ("EINIT_LAMBDA2", -13, "Lambda2", "not symmetric positive definite (integral law)"),
+    ("EINIT_KP", -14, "Kp", "not symmetric positive definite (pd, computed-torque)"),
+    ("EINIT_LAMBDA_H", -15, "lambda_h", "not finite and positive (slotine-li-lambda-h)"),
+    ("EINIT_LAMBDA0", -16, "lambda0", "negative forgetting rate (EFLS/BGF/CF)"),
+    ("EINIT_BOUNDS", -17, "a_min", "a_min_j > a_max_j with use_bounds"),
+    ("EINIT_NEGATIVE", -18, "deadzone", "a dead zone or stiction magnitude is negative"),
+    ("EINIT_K_END", -19, "k_end", "not finite and positive (CF)"),
+]
+
+#: relative tolerance of the symmetry check of the matrix gains: |A_ij − A_ji| ≤ SYM_RTOL·max|A|
+SYM_RTOL = 1e-10
+
+
+def init_message(code: int) -> str:
+    """`field: reason` for an ``_init`` return code (for the bindings' error messages)."""
+    for _, value, field, reason in INIT_CODES:
+        if value == code:
+            return f"{field}: {reason}" if field else reason
+    return "unknown code"
+
+
+def step_message(code: int) -> str:
+    for name, value, meaning in STEP_CODES:
+        if value == code:
+            return f"{name}: {meaning}"
+    return "unknown code"
+
+
+def fields_read(law: str, adaptation: str) -> list[str]:
+    """The config fields a (law, adaptation) reads, in struct order (the header lists them;
+    the init validates exactly these gains).  Every law reads Lambda through s = q̇ − q̇_r,
+    which the stiction term uses; only the Slotine–Li laws require it to be positive definite."""
+    a = ADAPTATIONS[adaptation]
+    used = {"dt", "Lambda", "stiction"}
+    if law in ("pd", "computed-torque"):
+        used |= {"Kp", "Kd"}
+    if law in ("slotine-li", "slotine-li-integral"):
+        used |= {"Kd"}
+    if law == "slotine-li-integral":
+        used |= {"Lambda2"}
+    if law == "slotine-li-lambda-h":
+        used |= {"lambda_h"}
+    if adaptation != "none":
+        used |= {"Gamma", "use_bounds", "a_min", "a_max"}
+    if a.pi_type:
+        used |= {"Gamma1"}
+    if a.tracking:
+        used |= {"deadzone"}
+    if a.prediction:
+        used |= {"lambda_f"}
+    if a.gain in ("efls", "bgf", "cf"):
+        used |= {"lambda0"}
+    if a.gain == "bgf":
+        used |= {"k0"}
+    if a.gain == "cf":
+        used |= {"K0", "k_end", "k_tau"}
+    return [name for _, name, _, _ in CONFIG_FIELDS if name in used]
+
+
+def field_unit(name: str, adaptation: str) -> str:
+    """Unit of a config field; [q_i], [τ_i] are the joint units (rad or m; N·m or N) and
+    [a_j] the unit of base parameter j (see <robot>_parameters.h)."""
+    ls = ADAPTATIONS[adaptation].prediction
+    p_unit = "[a_j][a_k]/([τ]²·s)" if ls else "[a_j][a_k]/J"
+    return {
+        "dt": "s", "Kp": "[τ_i]/[q_j]", "Kd": "[τ_i]·s/[q_j]", "Lambda": "[q_i]/([q_j]·s)",
+        "Lambda2": "[q_i]/([q_j]·s²)", "lambda_h": "1/s", "Gamma": p_unit, "Gamma1": "[a_j][a_k]/W",
+        "lambda_f": "rad/s", "lambda0": "1/s", "k0": p_unit, "K0": p_unit, "k_end": "1", "k_tau": "s",
+        "deadzone": "[q_i]/s", "stiction": "[τ_i]", "use_bounds": "flag (0/1)", "a_min": "[a_j]",
+        "a_max": "[a_j]",
+    }[name]
+
+
+def _enum_c(PU: str) -> str:
+    lines = ["typedef enum {"]
+    rows = [(f"{PU}_{n}", v, d) for n, v, d in STEP_CODES]
+    for i, (n, v, d) in enumerate(rows):
+        lines.append(f"  {n} = {v}{',' if i < len(rows) - 1 else ''}   /* {d} */")
+    lines.append("} " + PU.lower() + "_status;")
+    lines.append("")
+    lines.append("/* return codes of _init and _reset (0 = accepted; the config field and reason) */")
+    lines.append("typedef enum {")
+    rows = [(f"{PU}_{n}", v, f, r) for n, v, f, r in INIT_CODES]
+    for i, (n, v, f, r) in enumerate(rows):
+        lines.append(f"  {n} = {v}{',' if i < len(rows) - 1 else ''}   /* {f + ': ' if f else ''}{r} */")
+    lines.append("} " + PU.lower() + "_init_code;")
+    return "\n".join(lines)
+
+
 # ---------------------------------------------------------------------------- header
 
 #: fields of <P>_config: (C type, name, array length expression or None, comment).
@@ -119,8 +265,15 @@ _H = r"""/* @P@.h
 #ifndef @PU@_H
 #define @PU@_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define @PU@_N @N@
 #define @PU@_M @MM@
+
+/* status codes of @P@_step */
+@ENUMS@
 
 typedef struct {
 @CONFIG_FIELDS@
@@ -148,11 +301,15 @@ typedef struct {
   double K0inv[@MM@ * @MM@];              /* CF: K₀⁻¹ */
   double Ginv[@MM@ * @MM@];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[@N@ * @MM@];                   /* last filtered regressor */
+  struct {                                /* what a step changes, saved for its rollback */
+@BAK_FIELDS@
+  } bak;
   long iw[@SZ_IW@];
   double w[@SZ_W@];                       /* kernel work array */
 } @P@_state;
 
 int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0);
+int @P@_reset(@P@_state *st, const double *a0);
 int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
              const double *q_d, const double *qd_d, const double *qdd_d, double *tau);
 const double *@P@_estimates(const @P@_state *st);
@@ -164,12 +321,16 @@ double @P@_forgetting(const @P@_state *st);
 /* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
    instead of the commanded torque in the prediction error's filtered torque y from the next
    step on (erratum 11); never called = the commanded torque is used */
-void @P@_set_measured_torque(@P@_state *st, const double *tau);
+int @P@_set_measured_torque(@P@_state *st, const double *tau);
 /* sizes, for bindings */
 int @P@_n(void);
 int @P@_m(void);
 unsigned long @P@_state_size(void);
 unsigned long @P@_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
 """
@@ -178,6 +339,7 @@ unsigned long @P@_config_size(void);
 
 _C = r"""/* @P@.c — see @P@.h for the API, the laws and their discretization. */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 #include "@P@.h"
 #include "@ROBOT@_kernels.h"
@@ -185,6 +347,8 @@ _C = r"""/* @P@.c — see @P@.h for the API, the laws and their discretization. 
 #define N @N@
 #define M @MM@
 #define MR @M@  /* real number of adapted parameters (M is at least 1 for array sizes) */
+#define NM (N > M ? N : M)
+#define SYM_RTOL @SYM_RTOL@
 
 static void kernel(int (*f)(const double **, double **, long *, double *, int),
                    const double **arg, double **res, @P@_state *st)
@@ -349,6 +513,56 @@ static void gamma_times(const @P@_state *st, const double *x, double *y)
   }
 }
 
+/* 1 if all k values are finite */
+static int all_finite(const double *x, int k)
+{
+  int i;
+  for (i = 0; i < k; ++i) if (!isfinite(x[i])) return 0;
+  return 1;
+}
+
+/* 1 if none of the k values is NaN (±Inf allowed: the parameter bounds) */
+static int no_nan(const double *x, int k)
+{
+  int i;
+  for (i = 0; i < k; ++i) if (isnan(x[i])) return 0;
+  return 1;
+}
+
+/* 0 if the n×n A is symmetric (|A_ij − A_ji| ≤ SYM_RTOL·max|A|) and positive definite
+   (Cholesky of the whole symmetrized matrix, not one triangle), else -1 */
+static int spd_check(int n, const double *A)
+{
+  double L[NM * NM], amax = 0.0;
+  int i, j;
+  for (i = 0; i < n * n; ++i) if (fabs(A[i]) > amax) amax = fabs(A[i]);
+  for (i = 0; i < n; ++i)
+    for (j = i + 1; j < n; ++j)
+      if (fabs(A[i * n + j] - A[j * n + i]) > SYM_RTOL * amax) return -1;
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < n; ++j) L[i * n + j] = 0.5 * (A[i * n + j] + A[j * n + i]);
+  return cholesky(n, L);
+}
+
+/* the state a step changes: saved before it, restored when it is rejected */
+static void save(@P@_state *st)
+{
+@SAVE@
+}
+
+static void restore(@P@_state *st)
+{
+@RESTORE@
+}
+
+/* a rejected sample: the last good torque, the given status */
+static int reject(const @P@_state *st, double *tau, int status)
+{
+  int i;
+  for (i = 0; i < N; ++i) tau[i] = st->tau_prev[i];
+  return status;
+}
+
 int @P@_n(void) { return N; }
 int @P@_m(void) { return MR; }
 unsigned long @P@_state_size(void) { return (unsigned long)sizeof(@P@_state); }
@@ -359,36 +573,71 @@ const double *@P@_prediction_error(const @P@_state *st) { return st->e; }
 const double *@P@_gain(const @P@_state *st) { return st->P; }
 double @P@_gain_norm(const @P@_state *st) { return sym_norm2(st->P); }
 double @P@_forgetting(const @P@_state *st) { return st->lambda; }
-void @P@_set_measured_torque(@P@_state *st, const double *tau)
+int @P@_set_measured_torque(@P@_state *st, const double *tau)
 {
   int i;
   for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
   st->use_meas = 1;
+  return all_finite(tau, N) ? @PU@_OK : @PU@_ERR_INPUT;
+}
+
+/* the checks of _init, in the order of their codes' precedence (see the header) */
+static int validate(const @P@_config *cfg, const double *a0)
+{
+  int i;
+  (void)i;
+  if (!(cfg->dt > 0.0) || !isfinite(cfg->dt)) return @PU@_EINIT_DT;
+@FINITE_CHECKS@
+  if (a0 && !all_finite(a0, MR)) return @PU@_EINIT_NONFINITE;
+@INIT_CHECKS@
+  return @PU@_INIT_OK;
+}
+
+/* state from st->cfg (already validated) and the estimates a (NULL: zeros); the rest of the
+   state is zero on entry */
+static int setup(@P@_state *st, const double *a)
+{
+  int i;
+  double L[M * M];
+  for (i = 0; i < MR; ++i) {
+    st->a[i] = a ? a[i] : 0.0;
+    st->a0[i] = st->a[i];
+  }
+  memcpy(st->P, st->cfg.Gamma, sizeof(st->P));
+  st->gamma_diag = is_diagonal(MR, st->cfg.Gamma);
+  st->diag_Kp = is_diagonal(N, st->cfg.Kp);
+  st->diag_Kd = is_diagonal(N, st->cfg.Kd);
+  st->diag_Lambda = is_diagonal(N, st->cfg.Lambda);
+  st->diag_Lambda2 = is_diagonal(N, st->cfg.Lambda2);
+@INIT_GAIN@
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
+  (void)no_nan;
+  st->pnorm = sym_norm2(st->P);
+  st->k = 0;
+  return @PU@_INIT_OK;
 }
 
 int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
 {
-  int i;
-  double L[M * M];
+  int rc;
   memset(st, 0, sizeof(*st));
-  if (!(cfg->dt > 0.0)) return -1;
-@INIT_CHECKS@
+  rc = validate(cfg, a0);
+  if (rc != @PU@_INIT_OK) return rc;
   st->cfg = *cfg;
-  for (i = 0; i < MR; ++i) {
-    st->a[i] = a0 ? a0[i] : 0.0;
-    st->a0[i] = st->a[i];
-  }
-  memcpy(st->P, cfg->Gamma, sizeof(st->P));
-  st->gamma_diag = is_diagonal(MR, cfg->Gamma);
-  st->diag_Kp = is_diagonal(N, cfg->Kp);
-  st->diag_Kd = is_diagonal(N, cfg->Kd);
-  st->diag_Lambda = is_diagonal(N, cfg->Lambda);
-  st->diag_Lambda2 = is_diagonal(N, cfg->Lambda2);
-@INIT_GAIN@
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
-  st->pnorm = sym_norm2(st->P);
-@INIT_POST@  st->k = 0;
-  return 0;
+  rc = setup(st, a0);
+  if (rc != @PU@_INIT_OK) memset(st, 0, sizeof(*st));
+  return rc;
+}
+
+int @P@_reset(@P@_state *st, const double *a0)
+{
+  double a[M];
+  int i;
+  for (i = 0; i < M; ++i) a[i] = 0.0;
+  for (i = 0; i < MR; ++i) a[i] = a0 ? a0[i] : st->@ASRC@[i];
+  if (!all_finite(a, MR)) return @PU@_EINIT_NONFINITE;
+  memset(&st->t, 0, sizeof(*st) - offsetof(@P@_state, t));
+  return setup(st, a);
 }
 
 int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
@@ -400,9 +649,16 @@ int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
   double *res[@SZ_RES@];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
   double drive[M], adot[M];
-  int i, j, k;
+  int i, j, k, status = @PU@_OK, bound = 0;
   (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
-  (void)dt; (void)qddr; (void)qdr; (void)j;
+  (void)dt; (void)qddr; (void)qdr; (void)j; (void)bound;
+  /* ---- inputs: a non-finite one rejects the sample before anything is changed ---- */
+  if (!isfinite(t)) return reject(st, tau, @PU@_ERR_INPUT);
+  for (i = 0; i < N; ++i)
+    if (!isfinite(q[i]) || !isfinite(qd[i]) || !isfinite(q_d[i]) || !isfinite(qd_d[i]) ||
+        !isfinite(qdd_d[i]) || (st->use_meas && !isfinite(st->tau_meas[i])))
+      return reject(st, tau, @PU@_ERR_INPUT);
+  save(st);
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];
     qtd[i] = qd[i] - qd_d[i];
@@ -427,10 +683,19 @@ int @P@_step(@P@_state *st, double t, const double *q, const double *qd,
 @PREDICTION@
 @UPDATE@
 @GAIN_UPDATE@
+  /* ---- outputs: a non-finite one (or a failed factorization) rolls the sample back ---- */
+  if (status == @PU@_OK) {
+    if (!all_finite(tau, N) || !all_finite(st->a, MR) || !all_finite(st->a0, MR)) status = @PU@_ERR_OUTPUT;
+@CHECK_P@
+  }
+  if (status != @PU@_OK) {
+    restore(st);
+    return reject(st, tau, status);
+  }
   for (i = 0; i < N; ++i) st->tau_prev[i] = tau[i];
   st->t = t;
   st->k += 1;
-  return 0;
+  return bound ? @PU@_AT_BOUND : @PU@_OK;
 }
 """
 
@@ -565,7 +830,7 @@ _GAIN = {
             st->Q[i * MR + j] = K0inv[i * MR + j] / k_next
                                 + f * (st->Q[i * MR + j] - K0inv[i * MR + j] / k_now) + dt * ww;
           }
-        (void)spd_inverse(MR, st->Q, L, st->P);
+        if (spd_inverse(MR, st->Q, L, st->P) != 0) status = @PU@_ERR_GAIN;
       }
     }""",
 }
@@ -580,7 +845,7 @@ _INFO_UPDATE = r"""    {
           for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
           st->Q[i * MR + j] = f * st->Q[i * MR + j] + dt * ww;
         }
-      (void)spd_inverse(MR, st->Q, L, st->P);
+      if (spd_inverse(MR, st->Q, L, st->P) != 0) status = @PU@_ERR_GAIN;
 @NORM_UPDATE@
     }"""
 
@@ -595,7 +860,10 @@ _ADOT_IMPLICIT = r"""  {
         for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
         A[i * MR + j] = @PINV@[i * MR + j] + dt * ww;
       }
-    if (spd_solve(MR, A, L, drive, adot) != 0) matvec(MR, MR, st->P, drive, adot);
+    if (spd_solve(MR, A, L, drive, adot) != 0) {   /* P⁻¹ + ΔWᵀW not positive definite */
+      status = @PU@_ERR_GAIN;
+      for (j = 0; j < MR; ++j) adot[j] = 0.0;
+    }
   }"""
 
 _UPDATE = r"""  /* â ← â + Δ·(−P drive), with the bounds of §5.4 */
@@ -603,13 +871,75 @@ _UPDATE = r"""  /* â ← â + Δ·(−P drive), with the bounds of §5.4 */
   for (j = 0; j < MR; ++j) {
     double r = -adot[j];
     double *aj = @ATARGET@ + j;
-    if (c->use_bounds && ((*aj >= c->a_max[j] && r > 0.0) || (*aj <= c->a_min[j] && r < 0.0))) r = 0.0;
+    if (c->use_bounds && ((*aj >= c->a_max[j] && r > 0.0) || (*aj <= c->a_min[j] && r < 0.0))) {
+      r = 0.0;
+      bound = 1;
+    }
     *aj += dt * r;
     if (c->use_bounds) {
-      if (*aj > c->a_max[j]) *aj = c->a_max[j];
-      if (*aj < c->a_min[j]) *aj = c->a_min[j];
+      if (*aj > c->a_max[j]) { *aj = c->a_max[j]; bound = 1; }
+      if (*aj < c->a_min[j]) { *aj = c->a_min[j]; bound = 1; }
     }
   }"""
+
+
+def _rollback_fields(law: str, adaptation: str) -> list[tuple[str, str | None]]:
+    """(state field, C array size or None for a scalar) that a step of this law changes before
+    it can know whether the sample is good: saved by ``save()``, restored on rejection."""
+    a = ADAPTATIONS[adaptation]
+    out: list[tuple[str, str | None]] = [("s", "N")]
+    if law == "slotine-li-integral":
+        out.append(("z", "N"))
+    if adaptation != "none":
+        out.append(("a", "M"))
+    if a.pi_type:
+        out.append(("a0", "M"))
+    if a.prediction:
+        out += [("e", "N"), ("fYp", "N * M"), ("fYb", "N * M"), ("fp0", "N"), ("fb0", "N"), ("ftau", "N"),
+                ("pYp", "N * M"), ("pYb", "N * M"), ("pp0", "N"), ("pb0", "N"), ("W", "N * M")]
+        if a.gain != "constant":
+            out += [("Q", "M * M"), ("P", "M * M"), ("pnorm", None), ("lambda", None)]
+    return out
+
+
+def _init_checks(law: str, adaptation: str) -> list[str]:
+    """C lines of validate() after the finiteness checks, in the order mirrored by
+    :func:`roboadapt.runtime.reference.init_code`."""
+    a = ADAPTATIONS[adaptation]
+    out = []
+    if law in ("pd", "computed-torque"):
+        out.append("  if (spd_check(N, cfg->Kp)) return @PU@_EINIT_KP;")
+    if law in ("pd", "computed-torque", "slotine-li", "slotine-li-integral"):
+        out.append("  if (spd_check(N, cfg->Kd)) return @PU@_EINIT_KD;")
+    if law in ("slotine-li", "slotine-li-integral", "slotine-li-lambda-h"):
+        out.append("  if (spd_check(N, cfg->Lambda)) return @PU@_EINIT_LAMBDA;")
+    if law == "slotine-li-integral":
+        out.append("  if (spd_check(N, cfg->Lambda2)) return @PU@_EINIT_LAMBDA2;")
+    if law == "slotine-li-lambda-h":
+        out.append("  if (!(cfg->lambda_h > 0.0)) return @PU@_EINIT_LAMBDA_H;")
+    out.append("  for (i = 0; i < N; ++i) if (cfg->stiction[i] < 0.0) return @PU@_EINIT_NEGATIVE;")
+    if a.tracking:
+        out.append("  for (i = 0; i < N; ++i) if (cfg->deadzone[i] < 0.0) return @PU@_EINIT_NEGATIVE;")
+    if adaptation != "none":
+        out.append("  if (spd_check(MR, cfg->Gamma)) return @PU@_EINIT_GAMMA;")
+        out.append("  if (cfg->use_bounds)\n    for (i = 0; i < MR; ++i)\n"
+                   "      if (!(cfg->a_min[i] <= cfg->a_max[i])) return @PU@_EINIT_BOUNDS;")
+    if a.pi_type:
+        out.append("  if (spd_check(MR, cfg->Gamma1)) return @PU@_EINIT_GAMMA1;")
+    if a.prediction:
+        out.append("  if (!(cfg->lambda_f > 0.0)) return @PU@_EINIT_LAMBDA_F;")
+    if a.gain in ("efls", "bgf", "cf"):
+        out.append("  if (cfg->lambda0 < 0.0) return @PU@_EINIT_LAMBDA0;")
+    if a.gain == "bgf":
+        out.append("  if (!(cfg->k0 > 0.0)) return @PU@_EINIT_K0_BOUND;")
+        out.append("  if (sym_norm2(cfg->Gamma) > cfg->k0 * (1.0 + 1e-12)) return @PU@_EINIT_P0_ABOVE_K0;"
+                   "   /* ‖P(0)‖ ≤ k₀ (§6.3) */")
+        out.append("  if (!(cfg->lambda0 * cfg->dt < 1.0)) return @PU@_EINIT_LAMBDA0_DT;")
+    if a.gain == "cf":
+        out.append("  if (spd_check(MR, cfg->K0)) return @PU@_EINIT_K0_MATRIX;")
+        out.append("  if (!(cfg->k_end > 0.0)) return @PU@_EINIT_K_END;")
+        out.append("  if (cfg->k_end != 1.0 && !(cfg->k_tau > 0.0)) return @PU@_EINIT_K_TAU;")
+    return out
 
 
 def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, sizes: dict) -> dict[str, str]:
@@ -620,23 +950,30 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
     gain_update = _GAIN[a.gain].replace("@INFO_UPDATE@", _INFO_UPDATE).replace(
         "@NORM_UPDATE@", "      st->pnorm = sym_norm2(st->P);   /* BGF's forgetting factor needs ‖P‖ */"
         if a.gain == "bgf" else "")
-    init_checks = []
-    if a.prediction:
-        init_checks.append("  if (!(cfg->lambda_f > 0.0)) return -2;")
-    if a.gain == "bgf":
-        init_checks.append("  if (!(cfg->k0 > 0.0)) return -3;")
-    init_post = ""
-    if a.gain == "bgf":
-        init_post = ("  if (st->pnorm > cfg->k0 * (1.0 + 1e-12)) return -7;   /* ‖P(0)‖ ≤ k₀ (§6.3) */\n"
-                     "  if (!(cfg->lambda0 * cfg->dt < 1.0)) return -8;\n")
-    init_gain = ""
+    init_checks, init_gain = _init_checks(law, adaptation), ""
     if a.gain in ("sls", "efls", "bgf", "cf"):
-        init_gain = "  if (spd_inverse(MR, cfg->Gamma, L, st->Q) != 0) return -4;\n"
+        init_gain = "  if (spd_inverse(MR, st->cfg.Gamma, L, st->Q) != 0) return @PU@_EINIT_GAMMA;\n"
     if a.prediction and a.gain == "constant":
-        init_gain += "  if (spd_inverse(MR, cfg->Gamma, L, st->Ginv) != 0) return -4;\n"
+        init_gain += "  if (spd_inverse(MR, st->cfg.Gamma, L, st->Ginv) != 0) return @PU@_EINIT_GAMMA;\n"
     if a.gain == "cf":
-        init_gain += "  if (spd_inverse(MR, cfg->K0, L, st->K0inv) != 0) return -5;\n"
-        init_checks.append("  if (cfg->k_end != 1.0 && !(cfg->k_tau > 0.0)) return -6;")
+        init_gain += "  if (spd_inverse(MR, st->cfg.K0, L, st->K0inv) != 0) return @PU@_EINIT_K0_MATRIX;\n"
+    finite = []
+    for ctype, name, length, _ in CONFIG_FIELDS:
+        if ctype != "double" or name == "dt":
+            continue
+        ptr, cnt = (f"&cfg->{name}", "1") if length is None else (f"cfg->{name}", length.replace("M", "MR"))
+        fn = "no_nan" if name in ("a_min", "a_max") else "all_finite"
+        finite.append(f"  if (!{fn}({ptr}, {cnt})) return @PU@_EINIT_NONFINITE;")
+    bak = _rollback_fields(law, adaptation)
+    bak_fields = "\n".join(f"    double {f}{'' if size is None else '[' + size.replace('N', str(n)).replace('M', str(mm)) + ']'};"
+                           for f, size in bak)
+    save = "\n".join(f"  st->bak.{f} = st->{f};" if size is None else
+                     f"  memcpy(st->bak.{f}, st->{f}, sizeof(st->{f}));" for f, size in bak)
+    restore = "\n".join(f"  st->{f} = st->bak.{f};" if size is None else
+                        f"  memcpy(st->{f}, st->bak.{f}, sizeof(st->{f}));" for f, size in bak)
+    check_p = ("    if (!all_finite(st->P, MR * MR) || !all_finite(st->Q, MR * MR)) status = @PU@_ERR_OUTPUT;"
+               if a.prediction and a.gain != "constant" else "")
+    fields_doc = "\n".join(f" *   {name:<10} {field_unit(name, adaptation)}" for name in fields_read(law, adaptation))
     update = ""
     if a.tracking or a.prediction:
         adot = _ADOT_IMPLICIT.replace("@PINV@", "st->Q" if a.gain != "constant" else "st->Ginv") if a.prediction \
@@ -659,17 +996,23 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
                           + gain_update) if a.prediction and gain_update else "",
         "@UPDATE@": update,
         "@INIT_CHECKS@": "\n".join(init_checks),
-        "@INIT_POST@": init_post,
+        "@FINITE_CHECKS@": "\n".join(finite),
         "@INIT_GAIN@": init_gain,
+        "@SAVE@": save,
+        "@RESTORE@": restore,
+        "@CHECK_P@": check_p,
+        "@ASRC@": "a0" if a.pi_type else "a",
     }
-    common = {"@P@": P, "@PU@": P.upper(), "@ROBOT@": robot, "@N@": str(n), "@M@": str(m),
+    common = {"@SYM_RTOL@": repr(SYM_RTOL), "@P@": P, "@PU@": P.upper(), "@ROBOT@": robot, "@N@": str(n), "@M@": str(m),
               "@MM@": str(mm), "@LAW@": law, "@ADAPT@": adaptation,
               "@SZ_ARG@": str(sizes["arg"]), "@SZ_RES@": str(sizes["res"]),
               "@SZ_IW@": str(sizes["iw"]), "@SZ_W@": str(sizes["w"])}
     src = _C
     for k, v in subs.items():
         src = src.replace(k, v)
-    hdr = _H.replace("@DOC@", HEADER_DOC.strip("\n")).replace("@CONFIG_FIELDS@", _config_c(n, mm))
+    hdr = (_H.replace("@DOC@", HEADER_DOC.strip("\n")).replace("@CONFIG_FIELDS@", _config_c(n, mm))
+           .replace("@FIELDS_READ@", fields_doc).replace("@ENUMS@", _enum_c(P.upper()))
+           .replace("@BAK_FIELDS@", bak_fields))
     for k, v in common.items():
         src = src.replace(k, v)
         hdr = hdr.replace(k, v)

@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from roboadapt.codegen.controller_c import CONFIG_FIELDS
+from roboadapt.codegen.controller_c import CONFIG_FIELDS, init_message
 
 _DP = ctypes.POINTER(ctypes.c_double)
 
@@ -78,20 +78,30 @@ class Controller:
         f("init").argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP]
         rc = f("init")(self.state, ctypes.byref(self.cfg), _ptr(a))
         if rc != 0:
-            raise ValueError(f"controller init rejected the configuration (code {rc})")
+            raise ValueError(f"controller init rejected the configuration (code {rc}: {init_message(rc)})")
         self.tau = np.zeros(self.n)
+        self.status = 0   # of the last step (codegen.controller_c.STEP_CODES; < 0: sample rejected)
 
     def set_measured_torque(self, tau):
         f = getattr(self.lib, f"{self.p}_set_measured_torque")
         f.argtypes = [ctypes.c_void_p, _DP]
-        f(self.state, _ptr(np.ascontiguousarray(tau, dtype=float)))
+        f.restype = ctypes.c_int
+        return f(self.state, _ptr(np.ascontiguousarray(tau, dtype=float)))
+
+    def reset(self, a0=None) -> int:
+        """``_reset``: restart with the accepted configuration (a0 None: keep the current â)."""
+        f = getattr(self.lib, f"{self.p}_reset")
+        f.argtypes = [ctypes.c_void_p, _DP]
+        f.restype = ctypes.c_int
+        a = None if a0 is None else np.ascontiguousarray(np.resize(np.asarray(a0, dtype=float), max(self.m, 1)))
+        return f(self.state, None if a is None else _ptr(a))
 
     def _vec(self, name, k):
         return np.ctypeslib.as_array(getattr(self.lib, f"{self.p}_{name}")(self.state), shape=(k,)).copy()
 
     def step(self, t, q, qd, q_d, qd_d, qdd_d) -> np.ndarray:
         args = [np.ascontiguousarray(x, dtype=float) for x in (q, qd, q_d, qd_d, qdd_d)]
-        self._step(self.state, t, *map(_ptr, args), _ptr(self.tau))
+        self.status = self._step(self.state, t, *map(_ptr, args), _ptr(self.tau))
         return self.tau.copy()
 
     @property

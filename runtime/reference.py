@@ -5,17 +5,107 @@ functions evaluated from Python, exactly the sampled algorithm that
 :mod:`roboadapt.codegen.controller_c` emits (same equations, same discretization, same
 order of operations as documented in the generated header).  Tests require
 the compiled C to agree with it to ~1e-12; the benchmark times it against the C.
+
+It mirrors the C's validation and status codes too (:func:`init_code`, ``step``'s
+``status`` attribute): a rejected configuration raises ``ValueError`` naming the code; a
+rejected sample (non-finite input, non-finite output, failed Cholesky factorization) returns
+the last good torque and leaves the state exactly as before.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
+from roboadapt.codegen.controller_c import CONFIG_FIELDS, INIT_CODES, STEP_CODES, SYM_RTOL, init_message
 from roboadapt.codegen.laws import ADAPTATIONS
 from roboadapt.symbolic.model import Model
+
+STATUS = {name: value for name, value, _ in STEP_CODES}
+INIT = {name: value for name, value, _, _ in INIT_CODES}
 
 
 def _mat(cfg, name, k):
     return np.asarray(cfg.get(name, np.zeros(k * k)), dtype=float).reshape(k, k)
+
+
+def _spd(A) -> bool:
+    """Symmetric to SYM_RTOL·max|A| and positive definite (Cholesky of the symmetrized matrix)."""
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return True
+    amax = np.abs(A).max()
+    if np.any(np.abs(A - A.T) > SYM_RTOL * amax):
+        return False
+    try:
+        np.linalg.cholesky(0.5 * (A + A.T))
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def init_code(law: str, adaptation: str, config: dict, a0, n: int, m: int) -> int:
+    """The code the generated ``_init`` returns for this configuration (0: accepted); the
+    checks and their order are those of ``validate()`` in the C (controller_c._init_checks)."""
+    a = ADAPTATIONS[adaptation]
+    c = dict(config)
+    mm = max(m, 1)
+    dt = float(c.get("dt", 0.0))
+    if not (dt > 0 and np.isfinite(dt)):
+        return INIT["EINIT_DT"]
+    for ctype, name, _, _ in CONFIG_FIELDS:
+        if ctype != "double" or name not in c:
+            continue
+        v = np.asarray(c[name], dtype=float)
+        bad = np.isnan(v) if name in ("a_min", "a_max") else ~np.isfinite(v)
+        if np.any(bad):
+            return INIT["EINIT_NONFINITE"]
+    if a0 is not None and not np.all(np.isfinite(np.asarray(a0, dtype=float)[:m])):
+        return INIT["EINIT_NONFINITE"]
+    get = lambda k: float(c.get(k, 0.0))  # noqa: E731
+    if law in ("pd", "computed-torque") and not _spd(_mat(c, "Kp", n)):
+        return INIT["EINIT_KP"]
+    if law in ("pd", "computed-torque", "slotine-li", "slotine-li-integral") and not _spd(_mat(c, "Kd", n)):
+        return INIT["EINIT_KD"]
+    if law in ("slotine-li", "slotine-li-integral", "slotine-li-lambda-h") and not _spd(_mat(c, "Lambda", n)):
+        return INIT["EINIT_LAMBDA"]
+    if law == "slotine-li-integral" and not _spd(_mat(c, "Lambda2", n)):
+        return INIT["EINIT_LAMBDA2"]
+    if law == "slotine-li-lambda-h" and not get("lambda_h") > 0:
+        return INIT["EINIT_LAMBDA_H"]
+    if np.any(np.asarray(c.get("stiction", np.zeros(n)), dtype=float) < 0):
+        return INIT["EINIT_NEGATIVE"]
+    if a.tracking and np.any(np.asarray(c.get("deadzone", np.zeros(n)), dtype=float) < 0):
+        return INIT["EINIT_NEGATIVE"]
+    if adaptation != "none":
+        if not _spd(_mat(c, "Gamma", mm)[:m, :m]):
+            return INIT["EINIT_GAMMA"]
+        lo = np.asarray(c.get("a_min", np.zeros(mm)), dtype=float)[:m]
+        hi = np.asarray(c.get("a_max", np.zeros(mm)), dtype=float)[:m]
+        if c.get("use_bounds", 0) and not np.all(lo <= hi):
+            return INIT["EINIT_BOUNDS"]
+    if a.pi_type and not _spd(_mat(c, "Gamma1", mm)[:m, :m]):
+        return INIT["EINIT_GAMMA1"]
+    if a.prediction and not get("lambda_f") > 0:
+        return INIT["EINIT_LAMBDA_F"]
+    if a.gain in ("efls", "bgf", "cf") and get("lambda0") < 0:
+        return INIT["EINIT_LAMBDA0"]
+    if a.gain == "bgf":
+        if not get("k0") > 0:
+            return INIT["EINIT_K0_BOUND"]
+        G = _mat(c, "Gamma", mm)[:m, :m]
+        if m and np.linalg.eigvalsh(0.5 * (G + G.T))[-1] > get("k0") * (1 + 1e-12):
+            return INIT["EINIT_P0_ABOVE_K0"]
+        if not get("lambda0") * dt < 1:
+            return INIT["EINIT_LAMBDA0_DT"]
+    if a.gain == "cf":
+        if not _spd(_mat(c, "K0", mm)[:m, :m]):
+            return INIT["EINIT_K0_MATRIX"]
+        if not get("k_end") > 0:
+            return INIT["EINIT_K_END"]
+        if get("k_end") != 1.0 and not get("k_tau") > 0:
+            return INIT["EINIT_K_TAU"]
+    return INIT["INIT_OK"]
 
 
 class ReferenceController:
@@ -23,6 +113,9 @@ class ReferenceController:
         self.model, self.law, self.ad = model, law, ADAPTATIONS[adaptation]
         n, m = model.n, model.m
         self.n, self.m = n, m
+        code = init_code(law, adaptation, config, a0, n, m)
+        if code != 0:
+            raise ValueError(f"controller init rejected the configuration (code {code}: {init_message(code)})")
         c = dict(config)
         self.dt = float(c["dt"])
         self.Kp, self.Kd = _mat(c, "Kp", n), _mat(c, "Kd", n)
@@ -52,10 +145,47 @@ class ReferenceController:
         self.s, self.e = np.zeros(n), np.zeros(n)
         self.k = 0
         self.tau_meas = None
+        self.tau_prev = np.zeros(n)
+        self.status = 0
         self.f = {k: model.function(k) for k in ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")}
 
-    def set_measured_torque(self, tau):
+    def set_measured_torque(self, tau) -> int:
         self.tau_meas = np.array(tau, dtype=float)
+        return STATUS["OK"] if np.all(np.isfinite(self.tau_meas)) else STATUS["ERR_INPUT"]
+
+    #: what a step may change before it knows whether the sample is good (the C's bak struct)
+    _ROLLBACK = ("s", "e", "z", "a", "a0", "P", "Q", "pnorm", "lam", "fYp", "fYb", "fp0", "fb0", "ftau",
+                 "pYp", "pYb", "pp0", "pb0")
+
+    def step(self, t, q, qd, q_d, qd_d, qdd_d):
+        """One sample (the C's ``_step``): returns τ and sets ``self.status`` to the C's status code."""
+        ins = [np.asarray(x, dtype=float) for x in (q, qd, q_d, qd_d, qdd_d)]
+        finite = np.isfinite(t) and all(np.all(np.isfinite(x)) for x in ins) and (
+            self.tau_meas is None or np.all(np.isfinite(self.tau_meas)))
+        if not finite:
+            self.status = STATUS["ERR_INPUT"]
+            return self.tau_prev.copy()
+        saved = {k: copy.deepcopy(getattr(self, k)) for k in self._ROLLBACK if hasattr(self, k)}
+        self._bound = False
+        with np.errstate(all="ignore"):
+            try:
+                tau = self._step(t, *ins)
+                status = STATUS["OK"]
+            except np.linalg.LinAlgError:
+                tau, status = None, STATUS["ERR_GAIN"]
+            if status == 0 and not (np.all(np.isfinite(tau)) and np.all(np.isfinite(self.a))
+                                    and np.all(np.isfinite(self.a0))
+                                    and (self.Q is None or (np.all(np.isfinite(self.P)) and np.all(np.isfinite(self.Q))))):
+                status = STATUS["ERR_OUTPUT"]
+        if status != 0:
+            for k, v in saved.items():
+                setattr(self, k, v)
+            self.status = status
+            return self.tau_prev.copy()
+        self.tau_prev = np.array(tau, dtype=float)
+        self.k += 1
+        self.status = STATUS["AT_BOUND"] if self._bound else STATUS["OK"]
+        return tau
 
     def _power(self):
         """‖P‖₂ = λ_max(P) (the C uses Jacobi rotations; both are exact to rounding)."""
@@ -65,8 +195,7 @@ class ReferenceController:
         Y, t0 = self.f[name](*args)
         return np.array(Y).reshape(self.n, self.m), np.array(t0).ravel()
 
-    def step(self, t, q, qd, q_d, qd_d, qdd_d):
-        q, qd, q_d, qd_d, qdd_d = (np.asarray(x, dtype=float) for x in (q, qd, q_d, qd_d, qdd_d))
+    def _step(self, t, q, qd, q_d, qd_d, qdd_d):
         dt = self.dt
         qt, qtd = q - q_d, qd - qd_d
         qdr = qd_d - self.Lam @ qt
@@ -122,7 +251,9 @@ class ReferenceController:
             self.ftau = al * self.ftau + (1 - al) * (tau if self.tau_meas is None else self.tau_meas)
         if self.ad.prediction:
             Pinv = self.Q if self.ad.gain != "constant" else self.Ginv
-            adot = np.linalg.solve(Pinv + dt * (W.T @ W), drive)   # backward Euler in the −PWᵀWã term
+            A = Pinv + dt * (W.T @ W)
+            np.linalg.cholesky(A)      # the C solves by Cholesky: not positive definite -> ERR_GAIN
+            adot = np.linalg.solve(A, drive)   # backward Euler in the −PWᵀWã term
         elif self.ad.tracking:
             adot = (self.Gamma if self.ad.pi_type else self.P) @ drive
         if self.ad.tracking or self.ad.prediction:
@@ -131,9 +262,11 @@ class ReferenceController:
                 r = -adot[j]
                 if self.use_bounds and ((target[j] >= self.a_max[j] and r > 0) or (target[j] <= self.a_min[j] and r < 0)):
                     r = 0.0
+                    self._bound = True
                 target[j] += dt * r
-                if self.use_bounds:
+                if self.use_bounds and not self.a_min[j] <= target[j] <= self.a_max[j]:
                     target[j] = min(max(target[j], self.a_min[j]), self.a_max[j])
+                    self._bound = True
         if self.ad.prediction and self.ad.gain != "constant":
             WW = W.T @ W
             if self.ad.gain == "cf":
@@ -148,8 +281,9 @@ class ReferenceController:
                 self.lam = {"sls": 0.0, "efls": self.l0,
                             "bgf": max(self.l0 * (1 - self.pnorm / self.k0), 0.0) if self.k0 else 0.0}[self.ad.gain]
                 self.Q = np.exp(-self.lam * dt) * self.Q + dt * WW
+            np.linalg.cholesky(self.Q)   # the C inverts by Cholesky: not positive definite -> ERR_GAIN
             Pn = np.linalg.inv(self.Q)
             self.P = 0.5 * (Pn + Pn.T)
-            self.pnorm = self._power()   # (the C computes it after BGF updates and on demand)
-        self.k += 1
+            if np.all(np.isfinite(self.P)):
+                self.pnorm = self._power()   # (the C computes it after BGF updates and on demand)
         return tau

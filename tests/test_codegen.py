@@ -184,7 +184,7 @@ static int run_@P@(void) {
       qdes[i] = 0.5 + 0.3 * (1.0 - cos(3.0 * t)); qd_[i] = 0.9 * sin(3.0 * t); qdd_[i] = 2.7 * cos(3.0 * t);
     }
     if (k >= 1000) @P@_set_measured_torque(&st, ps.tau_a);
-    if (@P@_step(&st, t, ps.q, ps.qd, qdes, qd_, qdd_, tau) != 0) return 4;
+    { int rc_ = @P@_step(&st, t, ps.q, ps.qd, qdes, qd_, qdd_, tau); if (rc_ < 0) { printf("status %d at step %d\n", rc_, k); return 4; } }
     if (@R@_plant_advance(&ps, tau, 0.005, 10) != 0) return 5;
   }
   for (i = 0; i < N; ++i) if (!(fabs(ps.q[i]) < 1e3)) return 6;
