@@ -18,14 +18,18 @@ _H = r"""/* @R@_plant.h — simulated plant for closed-loop tests (see @R@_plant
 #ifndef @RU@_PLANT_H
 #define @RU@_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define @RU@_PLANT_N @N@
 #define @RU@_PLANT_NPI @NPI@
 
 typedef struct {
-  double pi[@NPI@];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[@N@];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[@N@];       /* unmodeled Coulomb friction, N m */
-  double tau_max[@N@];       /* torque saturation (<= 0: none), N m */
+  double pi[@NPI@];          /* true standard parameters (order, names, units: @R@_parameters.h) */
+  double viscous[@N@];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[@N@];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[@N@];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } @R@_plant_config;
 
@@ -46,6 +50,10 @@ int @R@_plant_advance(@R@_plant_state *st, const double *tau_cmd, double T, int 
 int @R@_plant_accel(@R@_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long @R@_plant_state_size(void);
 unsigned long @R@_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
 """
