@@ -41,6 +41,10 @@ HEADER_DOC = r"""
  *                             never arrived.  Holding the last torque (not zero) is deliberate:
  *                             zero torque drops an arm under gravity.  A caller that sees
  *                             repeated errors should stop the robot; _reset (or _init) restarts.
+ *                             A finite but absurd sample (|q̇| ~ 1e200) whose outputs happen to be
+ *                             finite is accepted (e.g. the first sample of a prediction-error law,
+ *                             W(0) = 0); its filters then hold it, later samples may be rejected
+ *                             (ERR_GAIN/ERR_OUTPUT) until _reset.
  *                             Compile without -ffast-math (the checks use isfinite()).
  *   @P@_estimates(&st)        â (m)            @P@_s(&st)        s = q̇ − q̇_r (n)
  *   @P@_prediction_error(&st) e = Wâ − y (n)   @P@_gain(&st)     P (m×m, row-major)
@@ -141,7 +145,7 @@ INIT_CODES = [
     ("EINIT_LAMBDA_H", -15, "lambda_h", "not finite and positive (slotine-li-lambda-h)"),
     ("EINIT_LAMBDA0", -16, "lambda0", "negative forgetting rate (EFLS/BGF/CF)"),
     ("EINIT_BOUNDS", -17, "a_min", "a_min_j > a_max_j with use_bounds"),
-    ("EINIT_NEGATIVE", -18, "deadzone", "a dead zone or stiction magnitude is negative"),
+    ("EINIT_NEGATIVE", -18, "deadzone/stiction", "a dead-zone or stiction magnitude is negative"),
     ("EINIT_K_END", -19, "k_end", "not finite and positive (CF)"),
 ]
 

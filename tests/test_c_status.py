@@ -289,3 +289,12 @@ def test_header_documents_every_code_with_its_value(kit):
             assert re.search(rf"\b{P.upper()}_{name} = {value}\b", h), (P, name)
         for name, value, _, _ in INIT_CODES:
             assert re.search(rf"\b{P.upper()}_{name} = {value}\b", h), (P, name)
+
+
+def test_docs_list_every_code_with_its_value():
+    """docs/generated-c.md is the user's table of codes: it must match the generator's."""
+    text = (ROOT / "docs" / "generated-c.md").read_text()
+    for name, value, _ in STEP_CODES:
+        assert f"| `{name}` | {value} |" in text, name
+    for name, value, _, _ in INIT_CODES:
+        assert f"| `{name}` | {value} |" in text, name
