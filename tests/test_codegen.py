@@ -31,8 +31,9 @@ def test_generated_is_reproduced_byte_for_byte(robot, models, tmp_path):
     out = tmp_path / robot
     write_sources(models[robot], BUNDLED_LAWS, out)
     committed = ROOT / "generated" / robot
-    names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(p.name for p in committed.iterdir() if p.suffix not in (".o", ".a", ".so"))
+    names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())   # example/ is a sub-folder
+    assert names == sorted(str(p.relative_to(committed)) for p in committed.rglob("*")
+                           if p.is_file() and p.suffix not in (".o", ".a", ".so") and p.name != "example_main")
     mismatch = [n for n in names if not filecmp.cmp(out / n, committed / n, shallow=False)]
     assert not mismatch, f"stale generated/{robot}: {mismatch} (run `roboadapt generate --bundled`)"
 
