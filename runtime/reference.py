@@ -109,11 +109,13 @@ def init_code(law: str, adaptation: str, config: dict, a0, n: int, m: int) -> in
 
 
 class ReferenceController:
-    def __init__(self, model: Model, law: str, adaptation: str, config: dict, a0=None):
+    def __init__(self, model: Model, law: str, adaptation: str, config: dict, a0=None, validate: bool = True):
+        """``validate=False`` skips the checks of the generated ``_init`` (init_code): only for
+        negative controls that need a configuration the C refuses (e.g. Γ = −Γ)."""
         self.model, self.law, self.ad = model, law, ADAPTATIONS[adaptation]
         n, m = model.n, model.m
         self.n, self.m = n, m
-        code = init_code(law, adaptation, config, a0, n, m)
+        code = init_code(law, adaptation, config, a0, n, m) if validate else 0
         if code != 0:
             raise ValueError(f"controller init rejected the configuration (code {code}: {init_message(code)})")
         c = dict(config)

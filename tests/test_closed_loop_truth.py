@@ -96,7 +96,7 @@ def run_c(tmp_path, law, adaptation, gains, hz, duration, substeps=10, tag=""):
     return simulate.run(scn, model()).log
 
 
-def python_loop(cfg, law, adaptation, duration, plant="scipy", nsub=1, pi=None):
+def python_loop(cfg, law, adaptation, duration, plant="scipy", nsub=1, pi=None, validate=True):
     """The sampled closed loop, written independently of runtime.simulate.
 
     Controller: ReferenceController; plant: solve_ivp (``plant="scipy"``) or a numpy RK4
@@ -106,7 +106,7 @@ def python_loop(cfg, law, adaptation, duration, plant="scipy", nsub=1, pi=None):
     dyn = dynamics(None if pi is None else tuple(pi))
     dt = cfg["dt"]
     steps = int(round(duration / dt))
-    rc = ReferenceController(model(), law, adaptation, cfg, np.zeros(4))
+    rc = ReferenceController(model(), law, adaptation, cfg, np.zeros(4), validate=validate)
     q0, qd0, _ = desired(0.0)
     x = np.concatenate([q0, qd0])
     log = {k: [] for k in ("t", "q", "qd", "tau", "a_hat", "s", "e")}
@@ -282,7 +282,8 @@ def test_lyapunov_check_fails_with_the_wrong_adaptation_sign():
     hz, T = 10000.0, 0.1
     cfg = {"dt": 1 / hz, "Kd": KD * I2, "Lambda": LAM * I2}
     good = python_loop({**cfg, "Gamma": GAMMA * I4}, "slotine-li", "gradient", T, plant="rk4", nsub=1)
-    bad = python_loop({**cfg, "Gamma": -GAMMA * I4}, "slotine-li", "gradient", T, plant="rk4", nsub=1)
+    bad = python_loop({**cfg, "Gamma": -GAMMA * I4}, "slotine-li", "gradient", T, plant="rk4", nsub=1,
+                      validate=False)     # (the generated _init, and the reference by default, refuse −Γ)
     rg, rb = lyapunov_report(good, 1 / hz), lyapunov_report(bad, 1 / hz)
     assert rg["max_step_rel"] <= TOL_STEP_REL and rg["max_resid_rel"] <= TOL_RESID_REL
     assert rg["final_rel"] < 1.0
