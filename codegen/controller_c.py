@@ -24,11 +24,11 @@ HEADER_DOC = r"""
  *                             law reads (Kp, Kd, Lambda, Lambda2, Gamma, Gamma1, K0, see "Config
  *                             fields read") not symmetric (|A_ij − A_ji| ≤ 1e-10·max|A|) or not
  *                             positive definite (Cholesky of the whole symmetrized matrix);
- *                             the scalar conditions of the table.
+ *                             the scalar conditions listed with the codes (@P@_init_code, below).
  *   @P@_reset(&st, a0)        restart from the configuration already accepted by _init: P = P0,
  *                             filters, integrals, step count and held torque reset, the measured
- *                             torque forgotten; â = a0, or (a0 = NULL) the current â is kept (a
- *                             warm restart after a fault).  Returns as _init.
+ *                             torque forgotten; â = a0, or (a0 = NULL) the current â (â₀ for pi)
+ *                             is kept (a warm restart after a fault).  Returns as _init.
  *   @P@_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
  *                             one sample: writes the torque tau (n) for the measured q, qd and
  *                             the desired trajectory, then advances the adaptation by one sample

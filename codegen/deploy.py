@@ -31,7 +31,7 @@ import sympy as sp
 from roboadapt import __version__
 from roboadapt.symbolic.model import Model
 
-from .controller_c import CONFIG_FIELDS, field_unit, fields_read
+from .controller_c import field_unit, fields_read
 from .laws import c_name
 
 _INERTIAL_UNIT = {"m": ("kg", 0), "mx": ("kg*m", 1), "my": ("kg*m", 1), "mz": ("kg*m", 1)}
@@ -396,6 +396,3 @@ def deploy_sources(model: Model, laws, cflags: str) -> dict[str, str]:
         "example/example_main.c": example,
     }
 
-
-__all__ = ["deploy_sources", "parameters_header", "base_units", "standard_unit", "joint_units",
-           "library_files", "CONFIG_FIELDS"]

@@ -15,7 +15,7 @@ import pytest
 
 from roboadapt.codegen.controller_c import CONFIG_FIELDS, fields_read
 from roboadapt.codegen.deploy import base_units
-from roboadapt.codegen.generate import BUNDLED_LAWS, CFLAGS, write_sources
+from roboadapt.codegen.generate import BUNDLED_LAWS, write_sources
 from roboadapt.codegen.laws import c_name
 from roboadapt.runtime.binding import Controller, Plant
 from roboadapt.runtime.build import build_shared, load as load_lib
