@@ -119,8 +119,9 @@ def test_manifest_lists_every_file_with_its_sha256_and_the_description_hash(work
     lines = (work / "g" / "MANIFEST.txt").read_text().splitlines()
     assert lines[0] == "roboadapt generated sources, manifest format 2"
     listed = {ln.split()[2]: ln.split()[1] for ln in lines if ln.startswith("file ")}
-    on_disk = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in (work / "g").iterdir()
-               if p.name != "MANIFEST.txt"}
+    on_disk = {p.relative_to(work / "g").as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+               for p in (work / "g").rglob("*") if p.is_file() and p.name != "MANIFEST.txt"}
+    assert "example/example_main.c" in on_disk          # the deployment kit's subfolder is listed too
     assert listed == on_disk
     desc = [ln.split() for ln in lines if ln.startswith("description ")]
     assert desc == [["description", hashlib.sha256(ROBOT.read_bytes()).hexdigest(), "one_link.yaml"]]
@@ -141,6 +142,10 @@ def test_legacy_manifest_folder_is_replaced_but_not_with_user_files(work, capsys
     """Folders written before the hashed manifest (format 1: name lines only) can still be
     regenerated (generated/ in the repository is one) — but not if they hold anything else."""
     assert generate(work / "g") == 0
+    # what a format-1 generator wrote: sources and the Makefile, none of the deployment kit
+    for extra in ("CMakeLists.txt", "one_link_controller.pc", "one_link_parameters.h"):
+        (work / "g" / extra).unlink()
+    shutil.rmtree(work / "g" / "example")
     (work / "g" / "MANIFEST.txt").write_text(
         "roboadapt generated sources for robot one_link\ncasadi 3.8.2\n"
         "controller one_link_slotine_li: law slotine-li, adaptation none\n")
@@ -382,3 +387,14 @@ def test_out_dot_says_how_to_see_the_new_files(work):
     assert generate(work / "g") == 0
     proc = _cli("generate", str(ROBOT), "--out", ".", cwd=work / "g")
     assert proc.returncode == 0 and "cd ." in proc.stderr
+
+
+def test_a_file_planted_in_the_example_subfolder_is_not_deleted(work):
+    """The deployment kit writes example/; a user's file put there makes the folder not ours."""
+    assert generate(work / "g") == 0
+    (work / "g" / "example" / "notes.txt").write_text("mine")
+    assert generate(work / "g") == 2
+    assert (work / "g" / "example" / "notes.txt").read_text() == "mine"
+    (work / "g" / "example" / "notes.txt").unlink()
+    subprocess.run(["make", "-s", "-C", str(work / "g"), "example"], check=True, capture_output=True)
+    assert generate(work / "g") == 0                  # the Makefile's example binary is a build product

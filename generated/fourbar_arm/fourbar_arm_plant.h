@@ -2,14 +2,18 @@
 #ifndef FOURBAR_ARM_PLANT_H
 #define FOURBAR_ARM_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define FOURBAR_ARM_PLANT_N 2
 #define FOURBAR_ARM_PLANT_NPI 24
 
 typedef struct {
-  double pi[24];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[2];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[2];       /* unmodeled Coulomb friction, N m */
-  double tau_max[2];       /* torque saturation (<= 0: none), N m */
+  double pi[24];          /* true standard parameters (order, names, units: fourbar_arm_parameters.h) */
+  double viscous[2];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[2];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[2];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } fourbar_arm_plant_config;
 
@@ -30,5 +34,9 @@ int fourbar_arm_plant_advance(fourbar_arm_plant_state *st, const double *tau_cmd
 int fourbar_arm_plant_accel(fourbar_arm_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long fourbar_arm_plant_state_size(void);
 unsigned long fourbar_arm_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -2,14 +2,18 @@
 #ifndef ONE_LINK_PLANT_H
 #define ONE_LINK_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define ONE_LINK_PLANT_N 1
 #define ONE_LINK_PLANT_NPI 6
 
 typedef struct {
-  double pi[6];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[1];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[1];       /* unmodeled Coulomb friction, N m */
-  double tau_max[1];       /* torque saturation (<= 0: none), N m */
+  double pi[6];          /* true standard parameters (order, names, units: one_link_parameters.h) */
+  double viscous[1];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[1];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[1];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } one_link_plant_config;
 
@@ -30,5 +34,9 @@ int one_link_plant_advance(one_link_plant_state *st, const double *tau_cmd, doub
 int one_link_plant_accel(one_link_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long one_link_plant_state_size(void);
 unsigned long one_link_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -2,14 +2,18 @@
 #ifndef PANDA_PLANT_H
 #define PANDA_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define PANDA_PLANT_N 7
 #define PANDA_PLANT_NPI 94
 
 typedef struct {
-  double pi[94];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[7];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[7];       /* unmodeled Coulomb friction, N m */
-  double tau_max[7];       /* torque saturation (<= 0: none), N m */
+  double pi[94];          /* true standard parameters (order, names, units: panda_parameters.h) */
+  double viscous[7];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[7];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[7];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } panda_plant_config;
 
@@ -30,5 +34,9 @@ int panda_plant_advance(panda_plant_state *st, const double *tau_cmd, double T, 
 int panda_plant_accel(panda_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long panda_plant_state_size(void);
 unsigned long panda_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -4,20 +4,50 @@
  *
  * API.  All state lives in the caller-owned struct panda_slotine_li_state; nothing is allocated,
  * nothing global is written, no I/O is done.  Matrices in panda_slotine_li_config are row-major.
- *   panda_slotine_li_init(&st, &cfg, a0)   copy the gains, set â = a0 (a0 = NULL: zeros), P = P0, filters
- *                             reset.  Returns 0, or a negative code if the configuration is
- *                             invalid (dt <= 0: -1; lambda_f <= 0 with a prediction-error
- *                             adaptation: -2; k0 <= 0 for BGF: -3; P0 or Γ₁ not positive
- *                             definite: -4; K0 not positive definite: -5; k_tau <= 0 with
- *                             k_end != 1 for CF: -6; for BGF ‖P0‖ > k0 (the thesis requires
- *                             ‖P(0)‖ ≤ k₀, §6.3): -7, or lambda0·dt >= 1: -8).
+ *   panda_slotine_li_init(&st, &cfg, a0)   validate the configuration, copy it, set â = a0 (a0 = NULL:
+ *                             zeros), P = P0, filters and integrals reset.  Returns
+ *                             PANDA_SLOTINE_LI_INIT_OK (0) or a negative panda_slotine_li_init_code (listed below with
+ *                             the field it names); on refusal the state is zeroed and must not
+ *                             be stepped.  Refused: NaN/Inf anywhere in cfg (±Inf is allowed in
+ *                             a_min/a_max only) or in a0; dt not finite > 0; a matrix gain this
+ *                             law reads (Kp, Kd, Lambda, Lambda2, Gamma, Gamma1, K0, see "Config
+ *                             fields read") not symmetric (|A_ij − A_ji| ≤ 1e-10·max|A|) or not
+ *                             positive definite (Cholesky of the whole symmetrized matrix);
+ *                             the scalar conditions listed with the codes (panda_slotine_li_init_code, below).
+ *   panda_slotine_li_reset(&st, a0)        restart from the configuration already accepted by _init: P = P0,
+ *                             filters, integrals, step count and held torque reset, the measured
+ *                             torque forgotten; â = a0, or (a0 = NULL) the current â (â₀ for pi)
+ *                             is kept (a warm restart after a fault).  Returns as _init.
  *   panda_slotine_li_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
- *                             one sample: returns the torque tau (n) for the measured q, qd
- *                             and the desired trajectory, then advances the adaptation by
- *                             one sample period cfg.dt.
+ *                             one sample: writes the torque tau (n) for the measured q, qd and
+ *                             the desired trajectory, then advances the adaptation by one sample
+ *                             period cfg.dt.  Returns a panda_slotine_li_status: >= 0 the torque is this
+ *                             sample's and the state advanced; < 0 the sample is rejected: tau is
+ *                             the last torque of a successful step (zero before the first one),
+ *                             and â, P, the filters and integrals are exactly as before the call
+ *                             (ERR_INPUT: nothing was computed; ERR_OUTPUT/ERR_GAIN: rolled back),
+ *                             so the next valid sample continues as if the rejected one had
+ *                             never arrived.  Holding the last torque (not zero) is deliberate:
+ *                             zero torque drops an arm under gravity.  A caller that sees
+ *                             repeated errors should stop the robot; _reset (or _init) restarts.
+ *                             A finite but absurd sample (|q̇| ~ 1e200) whose outputs happen to be
+ *                             finite is accepted (e.g. the first sample of a prediction-error law,
+ *                             W(0) = 0); its filters then hold it, later samples may be rejected
+ *                             (ERR_GAIN/ERR_OUTPUT) until _reset.
+ *                             Compile without -ffast-math (the checks use isfinite()).
  *   panda_slotine_li_estimates(&st)        â (m)            panda_slotine_li_s(&st)        s = q̇ − q̇_r (n)
  *   panda_slotine_li_prediction_error(&st) e = Wâ − y (n)   panda_slotine_li_gain(&st)     P (m×m, row-major)
  *   panda_slotine_li_gain_norm(&st)        ‖P‖₂             panda_slotine_li_forgetting(&st) λ(t) (BGF/CF/EFLS)
+ *   panda_slotine_li_set_measured_torque(&st, tau_m)   see below; returns ERR_INPUT if tau_m is not finite
+ *                             (it is stored all the same, and every _step returns ERR_INPUT
+ *                             until a finite measured torque is set), else OK.
+ *
+ * Config fields read by this law (units: [q_i] rad or m, [τ_i] N·m or N per joint i, [a_j]
+ * of base parameter j, as listed in panda_parameters.h; other fields are ignored):
+ *   dt         s
+ *   Kd         [τ_i]·s/[q_j]
+ *   Lambda     [q_i]/([q_j]·s)
+ *   stiction   [τ_i]
  *
  * Definitions (thesis notation).  q̃ = q − q_d;  q̇_r = q̇_d − Λq̃ [− Λ₂z];
  * q̈_r = q̈_d − Λq̃̇ [− Λ₂q̃];  s = q̇ − q̇_r (eq. 3-1..3-3, erratum 1; z = ∫q̃ for the
@@ -69,8 +99,45 @@
 #ifndef PANDA_SLOTINE_LI_H
 #define PANDA_SLOTINE_LI_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define PANDA_SLOTINE_LI_N 7
 #define PANDA_SLOTINE_LI_M 10
+
+/* status codes of panda_slotine_li_step */
+typedef enum {
+  PANDA_SLOTINE_LI_OK = 0,   /* τ computed, state advanced */
+  PANDA_SLOTINE_LI_AT_BOUND = 1,   /* τ computed, state advanced; with use_bounds, at least one â_j (â₀_j for pi) was held at a_min_j/a_max_j this sample (§5.4) */
+  PANDA_SLOTINE_LI_ERR_INPUT = -1,   /* a non-finite input (t, q, q̇, q_d, q̇_d, q̈_d or the measured torque): tau = the last good torque, the state is untouched */
+  PANDA_SLOTINE_LI_ERR_OUTPUT = -2,   /* τ, â (â₀) or P came out non-finite (e.g. finite inputs so large that the model overflows): tau = the last good torque, the state is rolled back */
+  PANDA_SLOTINE_LI_ERR_GAIN = -3   /* a Cholesky factorization failed (the information matrix Q = P⁻¹ or P⁻¹ + ΔWᵀW lost positive definiteness): tau = the last good torque, the state is rolled back */
+} panda_slotine_li_status;
+
+/* return codes of _init and _reset (0 = accepted; the config field and reason) */
+typedef enum {
+  PANDA_SLOTINE_LI_INIT_OK = 0,   /* configuration accepted */
+  PANDA_SLOTINE_LI_EINIT_DT = -1,   /* dt: not a finite positive sample period */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA_F = -2,   /* lambda_f: not finite and positive (prediction-error laws) */
+  PANDA_SLOTINE_LI_EINIT_K0_BOUND = -3,   /* k0: not finite and positive (BGF) */
+  PANDA_SLOTINE_LI_EINIT_GAMMA = -4,   /* Gamma: not symmetric positive definite */
+  PANDA_SLOTINE_LI_EINIT_K0_MATRIX = -5,   /* K0: not symmetric positive definite (CF) */
+  PANDA_SLOTINE_LI_EINIT_K_TAU = -6,   /* k_tau: not positive while k_end != 1 (CF) */
+  PANDA_SLOTINE_LI_EINIT_P0_ABOVE_K0 = -7,   /* Gamma: BGF needs ‖P(0)‖ ≤ k0 (§6.3) */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA0_DT = -8,   /* lambda0: BGF needs lambda0·dt < 1 */
+  PANDA_SLOTINE_LI_EINIT_NONFINITE = -9,   /* NaN or ±Inf in the configuration (±Inf allowed only in a_min/a_max) or in a0 */
+  PANDA_SLOTINE_LI_EINIT_GAMMA1 = -10,   /* Gamma1: not symmetric positive definite (pi) */
+  PANDA_SLOTINE_LI_EINIT_KD = -11,   /* Kd: not symmetric positive definite */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA = -12,   /* Lambda: not symmetric positive definite (Slotine–Li laws) */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA2 = -13,   /* Lambda2: not symmetric positive definite (integral law) */
+  PANDA_SLOTINE_LI_EINIT_KP = -14,   /* Kp: not symmetric positive definite (pd, computed-torque) */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA_H = -15,   /* lambda_h: not finite and positive (slotine-li-lambda-h) */
+  PANDA_SLOTINE_LI_EINIT_LAMBDA0 = -16,   /* lambda0: negative forgetting rate (EFLS/BGF/CF) */
+  PANDA_SLOTINE_LI_EINIT_BOUNDS = -17,   /* a_min: a_min_j > a_max_j with use_bounds */
+  PANDA_SLOTINE_LI_EINIT_NEGATIVE = -18,   /* deadzone/stiction: a dead-zone or stiction magnitude is negative */
+  PANDA_SLOTINE_LI_EINIT_K_END = -19   /* k_end: not finite and positive (CF) */
+} panda_slotine_li_init_code;
 
 typedef struct {
   double dt;                             /* sample period, s (> 0) */
@@ -116,11 +183,15 @@ typedef struct {
   double K0inv[10 * 10];              /* CF: K₀⁻¹ */
   double Ginv[10 * 10];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[7 * 10];                   /* last filtered regressor */
+  struct {                                /* what a step changes, saved for its rollback */
+    double s[7];
+  } bak;
   long iw[1];
   double w[489];                       /* kernel work array */
 } panda_slotine_li_state;
 
 int panda_slotine_li_init(panda_slotine_li_state *st, const panda_slotine_li_config *cfg, const double *a0);
+int panda_slotine_li_reset(panda_slotine_li_state *st, const double *a0);
 int panda_slotine_li_step(panda_slotine_li_state *st, double t, const double *q, const double *qd,
              const double *q_d, const double *qd_d, const double *qdd_d, double *tau);
 const double *panda_slotine_li_estimates(const panda_slotine_li_state *st);
@@ -132,11 +203,15 @@ double panda_slotine_li_forgetting(const panda_slotine_li_state *st);
 /* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
    instead of the commanded torque in the prediction error's filtered torque y from the next
    step on (erratum 11); never called = the commanded torque is used */
-void panda_slotine_li_set_measured_torque(panda_slotine_li_state *st, const double *tau);
+int panda_slotine_li_set_measured_torque(panda_slotine_li_state *st, const double *tau);
 /* sizes, for bindings */
 int panda_slotine_li_n(void);
 int panda_slotine_li_m(void);
 unsigned long panda_slotine_li_state_size(void);
 unsigned long panda_slotine_li_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -2,14 +2,18 @@
 #ifndef PLANAR_3LINK_PLANT_H
 #define PLANAR_3LINK_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define PLANAR_3LINK_PLANT_N 3
 #define PLANAR_3LINK_PLANT_NPI 18
 
 typedef struct {
-  double pi[18];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[3];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[3];       /* unmodeled Coulomb friction, N m */
-  double tau_max[3];       /* torque saturation (<= 0: none), N m */
+  double pi[18];          /* true standard parameters (order, names, units: planar_3link_parameters.h) */
+  double viscous[3];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[3];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[3];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } planar_3link_plant_config;
 
@@ -30,5 +34,9 @@ int planar_3link_plant_advance(planar_3link_plant_state *st, const double *tau_c
 int planar_3link_plant_accel(planar_3link_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long planar_3link_plant_state_size(void);
 unsigned long planar_3link_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

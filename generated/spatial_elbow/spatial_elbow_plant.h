@@ -2,14 +2,18 @@
 #ifndef SPATIAL_ELBOW_PLANT_H
 #define SPATIAL_ELBOW_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define SPATIAL_ELBOW_PLANT_N 3
 #define SPATIAL_ELBOW_PLANT_NPI 46
 
 typedef struct {
-  double pi[46];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[3];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[3];       /* unmodeled Coulomb friction, N m */
-  double tau_max[3];       /* torque saturation (<= 0: none), N m */
+  double pi[46];          /* true standard parameters (order, names, units: spatial_elbow_parameters.h) */
+  double viscous[3];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[3];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[3];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } spatial_elbow_plant_config;
 
@@ -30,5 +34,9 @@ int spatial_elbow_plant_advance(spatial_elbow_plant_state *st, const double *tau
 int spatial_elbow_plant_accel(spatial_elbow_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long spatial_elbow_plant_state_size(void);
 unsigned long spatial_elbow_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

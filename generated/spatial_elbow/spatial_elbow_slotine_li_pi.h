@@ -4,20 +4,56 @@
  *
  * API.  All state lives in the caller-owned struct spatial_elbow_slotine_li_pi_state; nothing is allocated,
  * nothing global is written, no I/O is done.  Matrices in spatial_elbow_slotine_li_pi_config are row-major.
- *   spatial_elbow_slotine_li_pi_init(&st, &cfg, a0)   copy the gains, set â = a0 (a0 = NULL: zeros), P = P0, filters
- *                             reset.  Returns 0, or a negative code if the configuration is
- *                             invalid (dt <= 0: -1; lambda_f <= 0 with a prediction-error
- *                             adaptation: -2; k0 <= 0 for BGF: -3; P0 or Γ₁ not positive
- *                             definite: -4; K0 not positive definite: -5; k_tau <= 0 with
- *                             k_end != 1 for CF: -6; for BGF ‖P0‖ > k0 (the thesis requires
- *                             ‖P(0)‖ ≤ k₀, §6.3): -7, or lambda0·dt >= 1: -8).
+ *   spatial_elbow_slotine_li_pi_init(&st, &cfg, a0)   validate the configuration, copy it, set â = a0 (a0 = NULL:
+ *                             zeros), P = P0, filters and integrals reset.  Returns
+ *                             SPATIAL_ELBOW_SLOTINE_LI_PI_INIT_OK (0) or a negative spatial_elbow_slotine_li_pi_init_code (listed below with
+ *                             the field it names); on refusal the state is zeroed and must not
+ *                             be stepped.  Refused: NaN/Inf anywhere in cfg (±Inf is allowed in
+ *                             a_min/a_max only) or in a0; dt not finite > 0; a matrix gain this
+ *                             law reads (Kp, Kd, Lambda, Lambda2, Gamma, Gamma1, K0, see "Config
+ *                             fields read") not symmetric (|A_ij − A_ji| ≤ 1e-10·max|A|) or not
+ *                             positive definite (Cholesky of the whole symmetrized matrix);
+ *                             the scalar conditions listed with the codes (spatial_elbow_slotine_li_pi_init_code, below).
+ *   spatial_elbow_slotine_li_pi_reset(&st, a0)        restart from the configuration already accepted by _init: P = P0,
+ *                             filters, integrals, step count and held torque reset, the measured
+ *                             torque forgotten; â = a0, or (a0 = NULL) the current â (â₀ for pi)
+ *                             is kept (a warm restart after a fault).  Returns as _init.
  *   spatial_elbow_slotine_li_pi_step(&st, t, q, qd, q_d, qd_d, qdd_d, tau)
- *                             one sample: returns the torque tau (n) for the measured q, qd
- *                             and the desired trajectory, then advances the adaptation by
- *                             one sample period cfg.dt.
+ *                             one sample: writes the torque tau (n) for the measured q, qd and
+ *                             the desired trajectory, then advances the adaptation by one sample
+ *                             period cfg.dt.  Returns a spatial_elbow_slotine_li_pi_status: >= 0 the torque is this
+ *                             sample's and the state advanced; < 0 the sample is rejected: tau is
+ *                             the last torque of a successful step (zero before the first one),
+ *                             and â, P, the filters and integrals are exactly as before the call
+ *                             (ERR_INPUT: nothing was computed; ERR_OUTPUT/ERR_GAIN: rolled back),
+ *                             so the next valid sample continues as if the rejected one had
+ *                             never arrived.  Holding the last torque (not zero) is deliberate:
+ *                             zero torque drops an arm under gravity.  A caller that sees
+ *                             repeated errors should stop the robot; _reset (or _init) restarts.
+ *                             A finite but absurd sample (|q̇| ~ 1e200) whose outputs happen to be
+ *                             finite is accepted (e.g. the first sample of a prediction-error law,
+ *                             W(0) = 0); its filters then hold it, later samples may be rejected
+ *                             (ERR_GAIN/ERR_OUTPUT) until _reset.
+ *                             Compile without -ffast-math (the checks use isfinite()).
  *   spatial_elbow_slotine_li_pi_estimates(&st)        â (m)            spatial_elbow_slotine_li_pi_s(&st)        s = q̇ − q̇_r (n)
  *   spatial_elbow_slotine_li_pi_prediction_error(&st) e = Wâ − y (n)   spatial_elbow_slotine_li_pi_gain(&st)     P (m×m, row-major)
  *   spatial_elbow_slotine_li_pi_gain_norm(&st)        ‖P‖₂             spatial_elbow_slotine_li_pi_forgetting(&st) λ(t) (BGF/CF/EFLS)
+ *   spatial_elbow_slotine_li_pi_set_measured_torque(&st, tau_m)   see below; returns ERR_INPUT if tau_m is not finite
+ *                             (it is stored all the same, and every _step returns ERR_INPUT
+ *                             until a finite measured torque is set), else OK.
+ *
+ * Config fields read by this law (units: [q_i] rad or m, [τ_i] N·m or N per joint i, [a_j]
+ * of base parameter j, as listed in spatial_elbow_parameters.h; other fields are ignored):
+ *   dt         s
+ *   Kd         [τ_i]·s/[q_j]
+ *   Lambda     [q_i]/([q_j]·s)
+ *   Gamma      [a_j][a_k]/J
+ *   Gamma1     [a_j][a_k]/W
+ *   deadzone   [q_i]/s
+ *   stiction   [τ_i]
+ *   use_bounds flag (0/1)
+ *   a_min      [a_j]
+ *   a_max      [a_j]
  *
  * Definitions (thesis notation).  q̃ = q − q_d;  q̇_r = q̇_d − Λq̃ [− Λ₂z];
  * q̈_r = q̈_d − Λq̃̇ [− Λ₂q̃];  s = q̇ − q̇_r (eq. 3-1..3-3, erratum 1; z = ∫q̃ for the
@@ -69,8 +105,45 @@
 #ifndef SPATIAL_ELBOW_SLOTINE_LI_PI_H
 #define SPATIAL_ELBOW_SLOTINE_LI_PI_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define SPATIAL_ELBOW_SLOTINE_LI_PI_N 3
 #define SPATIAL_ELBOW_SLOTINE_LI_PI_M 15
+
+/* status codes of spatial_elbow_slotine_li_pi_step */
+typedef enum {
+  SPATIAL_ELBOW_SLOTINE_LI_PI_OK = 0,   /* τ computed, state advanced */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_AT_BOUND = 1,   /* τ computed, state advanced; with use_bounds, at least one â_j (â₀_j for pi) was held at a_min_j/a_max_j this sample (§5.4) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_ERR_INPUT = -1,   /* a non-finite input (t, q, q̇, q_d, q̇_d, q̈_d or the measured torque): tau = the last good torque, the state is untouched */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_ERR_OUTPUT = -2,   /* τ, â (â₀) or P came out non-finite (e.g. finite inputs so large that the model overflows): tau = the last good torque, the state is rolled back */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_ERR_GAIN = -3   /* a Cholesky factorization failed (the information matrix Q = P⁻¹ or P⁻¹ + ΔWᵀW lost positive definiteness): tau = the last good torque, the state is rolled back */
+} spatial_elbow_slotine_li_pi_status;
+
+/* return codes of _init and _reset (0 = accepted; the config field and reason) */
+typedef enum {
+  SPATIAL_ELBOW_SLOTINE_LI_PI_INIT_OK = 0,   /* configuration accepted */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_DT = -1,   /* dt: not a finite positive sample period */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA_F = -2,   /* lambda_f: not finite and positive (prediction-error laws) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_K0_BOUND = -3,   /* k0: not finite and positive (BGF) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_GAMMA = -4,   /* Gamma: not symmetric positive definite */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_K0_MATRIX = -5,   /* K0: not symmetric positive definite (CF) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_K_TAU = -6,   /* k_tau: not positive while k_end != 1 (CF) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_P0_ABOVE_K0 = -7,   /* Gamma: BGF needs ‖P(0)‖ ≤ k0 (§6.3) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA0_DT = -8,   /* lambda0: BGF needs lambda0·dt < 1 */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_NONFINITE = -9,   /* NaN or ±Inf in the configuration (±Inf allowed only in a_min/a_max) or in a0 */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_GAMMA1 = -10,   /* Gamma1: not symmetric positive definite (pi) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_KD = -11,   /* Kd: not symmetric positive definite */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA = -12,   /* Lambda: not symmetric positive definite (Slotine–Li laws) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA2 = -13,   /* Lambda2: not symmetric positive definite (integral law) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_KP = -14,   /* Kp: not symmetric positive definite (pd, computed-torque) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA_H = -15,   /* lambda_h: not finite and positive (slotine-li-lambda-h) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_LAMBDA0 = -16,   /* lambda0: negative forgetting rate (EFLS/BGF/CF) */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_BOUNDS = -17,   /* a_min: a_min_j > a_max_j with use_bounds */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_NEGATIVE = -18,   /* deadzone/stiction: a dead-zone or stiction magnitude is negative */
+  SPATIAL_ELBOW_SLOTINE_LI_PI_EINIT_K_END = -19   /* k_end: not finite and positive (CF) */
+} spatial_elbow_slotine_li_pi_init_code;
 
 typedef struct {
   double dt;                             /* sample period, s (> 0) */
@@ -116,11 +189,17 @@ typedef struct {
   double K0inv[15 * 15];              /* CF: K₀⁻¹ */
   double Ginv[15 * 15];               /* Γ⁻¹ (constant-gain prediction-error laws) */
   double W[3 * 15];                   /* last filtered regressor */
+  struct {                                /* what a step changes, saved for its rollback */
+    double s[3];
+    double a[15];
+    double a0[15];
+  } bak;
   long iw[1];
   double w[95];                       /* kernel work array */
 } spatial_elbow_slotine_li_pi_state;
 
 int spatial_elbow_slotine_li_pi_init(spatial_elbow_slotine_li_pi_state *st, const spatial_elbow_slotine_li_pi_config *cfg, const double *a0);
+int spatial_elbow_slotine_li_pi_reset(spatial_elbow_slotine_li_pi_state *st, const double *a0);
 int spatial_elbow_slotine_li_pi_step(spatial_elbow_slotine_li_pi_state *st, double t, const double *q, const double *qd,
              const double *q_d, const double *qd_d, const double *qdd_d, double *tau);
 const double *spatial_elbow_slotine_li_pi_estimates(const spatial_elbow_slotine_li_pi_state *st);
@@ -132,11 +211,15 @@ double spatial_elbow_slotine_li_pi_forgetting(const spatial_elbow_slotine_li_pi_
 /* optional: the torque actually delivered by the actuators (e.g. from torque sensors), used
    instead of the commanded torque in the prediction error's filtered torque y from the next
    step on (erratum 11); never called = the commanded torque is used */
-void spatial_elbow_slotine_li_pi_set_measured_torque(spatial_elbow_slotine_li_pi_state *st, const double *tau);
+int spatial_elbow_slotine_li_pi_set_measured_torque(spatial_elbow_slotine_li_pi_state *st, const double *tau);
 /* sizes, for bindings */
 int spatial_elbow_slotine_li_pi_n(void);
 int spatial_elbow_slotine_li_pi_m(void);
 unsigned long spatial_elbow_slotine_li_pi_state_size(void);
 unsigned long spatial_elbow_slotine_li_pi_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -2,14 +2,18 @@
 #ifndef TWO_LINK_GRAVITY_PLANT_H
 #define TWO_LINK_GRAVITY_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define TWO_LINK_GRAVITY_PLANT_N 2
 #define TWO_LINK_GRAVITY_PLANT_NPI 12
 
 typedef struct {
-  double pi[12];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[2];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[2];       /* unmodeled Coulomb friction, N m */
-  double tau_max[2];       /* torque saturation (<= 0: none), N m */
+  double pi[12];          /* true standard parameters (order, names, units: two_link_gravity_parameters.h) */
+  double viscous[2];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[2];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[2];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } two_link_gravity_plant_config;
 
@@ -30,5 +34,9 @@ int two_link_gravity_plant_advance(two_link_gravity_plant_state *st, const doubl
 int two_link_gravity_plant_accel(two_link_gravity_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long two_link_gravity_plant_state_size(void);
 unsigned long two_link_gravity_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

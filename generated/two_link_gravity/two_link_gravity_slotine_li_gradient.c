@@ -1,5 +1,6 @@
 /* two_link_gravity_slotine_li_gradient.c — see two_link_gravity_slotine_li_gradient.h for the API, the laws and their discretization. */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 #include "two_link_gravity_slotine_li_gradient.h"
 #include "two_link_gravity_kernels.h"
@@ -7,6 +8,8 @@
 #define N 2
 #define M 4
 #define MR 4  /* real number of adapted parameters (M is at least 1 for array sizes) */
+#define NM (N > M ? N : M)
+#define SYM_RTOL 1e-10
 
 static void kernel(int (*f)(const double **, double **, long *, double *, int),
                    const double **arg, double **res, two_link_gravity_slotine_li_gradient_state *st)
@@ -173,6 +176,58 @@ static void gamma_times(const two_link_gravity_slotine_li_gradient_state *st, co
   }
 }
 
+/* 1 if all k values are finite */
+static int all_finite(const double *x, int k)
+{
+  int i;
+  for (i = 0; i < k; ++i) if (!isfinite(x[i])) return 0;
+  return 1;
+}
+
+/* 1 if none of the k values is NaN (±Inf allowed: the parameter bounds) */
+static int no_nan(const double *x, int k)
+{
+  int i;
+  for (i = 0; i < k; ++i) if (isnan(x[i])) return 0;
+  return 1;
+}
+
+/* 0 if the n×n A is symmetric (|A_ij − A_ji| ≤ SYM_RTOL·max|A|) and positive definite
+   (Cholesky of the whole symmetrized matrix, not one triangle), else -1 */
+static int spd_check(int n, const double *A)
+{
+  double L[NM * NM], amax = 0.0;
+  int i, j;
+  for (i = 0; i < n * n; ++i) if (fabs(A[i]) > amax) amax = fabs(A[i]);
+  for (i = 0; i < n; ++i)
+    for (j = i + 1; j < n; ++j)
+      if (fabs(A[i * n + j] - A[j * n + i]) > SYM_RTOL * amax) return -1;
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < n; ++j) L[i * n + j] = 0.5 * (A[i * n + j] + A[j * n + i]);
+  return cholesky(n, L);
+}
+
+/* the state a step changes: saved before it, restored when it is rejected */
+static void save(two_link_gravity_slotine_li_gradient_state *st)
+{
+  memcpy(st->bak.s, st->s, sizeof(st->s));
+  memcpy(st->bak.a, st->a, sizeof(st->a));
+}
+
+static void restore(two_link_gravity_slotine_li_gradient_state *st)
+{
+  memcpy(st->s, st->bak.s, sizeof(st->s));
+  memcpy(st->a, st->bak.a, sizeof(st->a));
+}
+
+/* a rejected sample: the last good torque, the given status */
+static int reject(const two_link_gravity_slotine_li_gradient_state *st, double *tau, int status)
+{
+  int i;
+  for (i = 0; i < N; ++i) tau[i] = st->tau_prev[i];
+  return status;
+}
+
 int two_link_gravity_slotine_li_gradient_n(void) { return N; }
 int two_link_gravity_slotine_li_gradient_m(void) { return MR; }
 unsigned long two_link_gravity_slotine_li_gradient_state_size(void) { return (unsigned long)sizeof(two_link_gravity_slotine_li_gradient_state); }
@@ -183,36 +238,94 @@ const double *two_link_gravity_slotine_li_gradient_prediction_error(const two_li
 const double *two_link_gravity_slotine_li_gradient_gain(const two_link_gravity_slotine_li_gradient_state *st) { return st->P; }
 double two_link_gravity_slotine_li_gradient_gain_norm(const two_link_gravity_slotine_li_gradient_state *st) { return sym_norm2(st->P); }
 double two_link_gravity_slotine_li_gradient_forgetting(const two_link_gravity_slotine_li_gradient_state *st) { return st->lambda; }
-void two_link_gravity_slotine_li_gradient_set_measured_torque(two_link_gravity_slotine_li_gradient_state *st, const double *tau)
+int two_link_gravity_slotine_li_gradient_set_measured_torque(two_link_gravity_slotine_li_gradient_state *st, const double *tau)
 {
   int i;
   for (i = 0; i < N; ++i) st->tau_meas[i] = tau[i];
   st->use_meas = 1;
+  return all_finite(tau, N) ? TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_OK : TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_ERR_INPUT;
+}
+
+/* the checks of _init, in the order of their codes' precedence (see the header) */
+static int validate(const two_link_gravity_slotine_li_gradient_config *cfg, const double *a0)
+{
+  int i;
+  (void)i;
+  if (!(cfg->dt > 0.0) || !isfinite(cfg->dt)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_DT;
+  if (!all_finite(cfg->Kp, N*N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->Kd, N*N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->Lambda, N*N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->Lambda2, N*N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->lambda_h, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->Gamma, MR*MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->Gamma1, MR*MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->lambda_f, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->lambda0, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->k0, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->K0, MR*MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->k_end, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(&cfg->k_tau, 1)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->deadzone, N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!all_finite(cfg->stiction, N)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!no_nan(cfg->a_min, MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (!no_nan(cfg->a_max, MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (a0 && !all_finite(a0, MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  if (spd_check(N, cfg->Kd)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_KD;
+  if (spd_check(N, cfg->Lambda)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_LAMBDA;
+  for (i = 0; i < N; ++i) if (cfg->stiction[i] < 0.0) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NEGATIVE;
+  for (i = 0; i < N; ++i) if (cfg->deadzone[i] < 0.0) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NEGATIVE;
+  if (spd_check(MR, cfg->Gamma)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_GAMMA;
+  if (cfg->use_bounds)
+    for (i = 0; i < MR; ++i)
+      if (!(cfg->a_min[i] <= cfg->a_max[i])) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_BOUNDS;
+  return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_INIT_OK;
+}
+
+/* state from st->cfg (already validated) and the estimates a (NULL: zeros); the rest of the
+   state is zero on entry */
+static int setup(two_link_gravity_slotine_li_gradient_state *st, const double *a)
+{
+  int i;
+  double L[M * M];
+  for (i = 0; i < MR; ++i) {
+    st->a[i] = a ? a[i] : 0.0;
+    st->a0[i] = st->a[i];
+  }
+  memcpy(st->P, st->cfg.Gamma, sizeof(st->P));
+  st->gamma_diag = is_diagonal(MR, st->cfg.Gamma);
+  st->diag_Kp = is_diagonal(N, st->cfg.Kp);
+  st->diag_Kd = is_diagonal(N, st->cfg.Kd);
+  st->diag_Lambda = is_diagonal(N, st->cfg.Lambda);
+  st->diag_Lambda2 = is_diagonal(N, st->cfg.Lambda2);
+
+  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
+  (void)no_nan;
+  st->pnorm = sym_norm2(st->P);
+  st->k = 0;
+  return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_INIT_OK;
 }
 
 int two_link_gravity_slotine_li_gradient_init(two_link_gravity_slotine_li_gradient_state *st, const two_link_gravity_slotine_li_gradient_config *cfg, const double *a0)
 {
-  int i;
-  double L[M * M];
+  int rc;
   memset(st, 0, sizeof(*st));
-  if (!(cfg->dt > 0.0)) return -1;
-
+  rc = validate(cfg, a0);
+  if (rc != TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_INIT_OK) return rc;
   st->cfg = *cfg;
-  for (i = 0; i < MR; ++i) {
-    st->a[i] = a0 ? a0[i] : 0.0;
-    st->a0[i] = st->a[i];
-  }
-  memcpy(st->P, cfg->Gamma, sizeof(st->P));
-  st->gamma_diag = is_diagonal(MR, cfg->Gamma);
-  st->diag_Kp = is_diagonal(N, cfg->Kp);
-  st->diag_Kd = is_diagonal(N, cfg->Kd);
-  st->diag_Lambda = is_diagonal(N, cfg->Lambda);
-  st->diag_Lambda2 = is_diagonal(N, cfg->Lambda2);
+  rc = setup(st, a0);
+  if (rc != TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_INIT_OK) memset(st, 0, sizeof(*st));
+  return rc;
+}
 
-  (void)L; (void)spd_inverse; (void)spd_solve; (void)kernel; (void)yts; (void)gamma_times; (void)gain_mv;
-  st->pnorm = sym_norm2(st->P);
-  st->k = 0;
-  return 0;
+int two_link_gravity_slotine_li_gradient_reset(two_link_gravity_slotine_li_gradient_state *st, const double *a0)
+{
+  double a[M];
+  int i;
+  for (i = 0; i < M; ++i) a[i] = 0.0;
+  for (i = 0; i < MR; ++i) a[i] = a0 ? a0[i] : st->a[i];
+  if (!all_finite(a, MR)) return TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_EINIT_NONFINITE;
+  memset(&st->t, 0, sizeof(*st) - offsetof(two_link_gravity_slotine_li_gradient_state, t));
+  return setup(st, a);
 }
 
 int two_link_gravity_slotine_li_gradient_step(two_link_gravity_slotine_li_gradient_state *st, double t, const double *q, const double *qd,
@@ -224,9 +337,16 @@ int two_link_gravity_slotine_li_gradient_step(two_link_gravity_slotine_li_gradie
   double *res[2];
   double qt[N], qtd[N], qdr[N], qddr[N], tmp[N], tmp2[N];
   double drive[M], adot[M];
-  int i, j, k;
+  int i, j, k, status = TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_OK, bound = 0;
   (void)arg; (void)res; (void)drive; (void)adot; (void)k; (void)tmp2;
-  (void)dt; (void)qddr; (void)qdr; (void)j;
+  (void)dt; (void)qddr; (void)qdr; (void)j; (void)bound;
+  /* ---- inputs: a non-finite one rejects the sample before anything is changed ---- */
+  if (!isfinite(t)) return reject(st, tau, TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_ERR_INPUT);
+  for (i = 0; i < N; ++i)
+    if (!isfinite(q[i]) || !isfinite(qd[i]) || !isfinite(q_d[i]) || !isfinite(qd_d[i]) ||
+        !isfinite(qdd_d[i]) || (st->use_meas && !isfinite(st->tau_meas[i])))
+      return reject(st, tau, TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_ERR_INPUT);
+  save(st);
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - q_d[i];
     qtd[i] = qd[i] - qd_d[i];
@@ -265,17 +385,29 @@ int two_link_gravity_slotine_li_gradient_step(two_link_gravity_slotine_li_gradie
   for (j = 0; j < MR; ++j) {
     double r = -adot[j];
     double *aj = st->a + j;
-    if (c->use_bounds && ((*aj >= c->a_max[j] && r > 0.0) || (*aj <= c->a_min[j] && r < 0.0))) r = 0.0;
+    if (c->use_bounds && ((*aj >= c->a_max[j] && r > 0.0) || (*aj <= c->a_min[j] && r < 0.0))) {
+      r = 0.0;
+      bound = 1;
+    }
     *aj += dt * r;
     if (c->use_bounds) {
-      if (*aj > c->a_max[j]) *aj = c->a_max[j];
-      if (*aj < c->a_min[j]) *aj = c->a_min[j];
+      if (*aj > c->a_max[j]) { *aj = c->a_max[j]; bound = 1; }
+      if (*aj < c->a_min[j]) { *aj = c->a_min[j]; bound = 1; }
     }
   }
 
+  /* ---- outputs: a non-finite one (or a failed factorization) rolls the sample back ---- */
+  if (status == TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_OK) {
+    if (!all_finite(tau, N) || !all_finite(st->a, MR) || !all_finite(st->a0, MR)) status = TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_ERR_OUTPUT;
+
+  }
+  if (status != TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_OK) {
+    restore(st);
+    return reject(st, tau, status);
+  }
   for (i = 0; i < N; ++i) st->tau_prev[i] = tau[i];
   st->t = t;
   st->k += 1;
-  return 0;
+  return bound ? TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_AT_BOUND : TWO_LINK_GRAVITY_SLOTINE_LI_GRADIENT_OK;
 }
 

@@ -2,14 +2,18 @@
 #ifndef UR5_PLANT_H
 #define UR5_PLANT_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define UR5_PLANT_N 6
 #define UR5_PLANT_NPI 82
 
 typedef struct {
-  double pi[82];          /* true standard parameters (order of the model's parameter list) */
-  double viscous[6];       /* unmodeled viscous friction, N m s/rad */
-  double coulomb[6];       /* unmodeled Coulomb friction, N m */
-  double tau_max[6];       /* torque saturation (<= 0: none), N m */
+  double pi[82];          /* true standard parameters (order, names, units: ur5_parameters.h) */
+  double viscous[6];       /* unmodeled viscous friction, N·m·s/rad (prismatic joint: N·s/m) */
+  double coulomb[6];       /* unmodeled Coulomb friction, N·m (prismatic joint: N) */
+  double tau_max[6];       /* torque saturation (<= 0: none), N·m (prismatic joint: N) */
   double actuator_bandwidth; /* first-order actuator, rad/s (<= 0: ideal) */
 } ur5_plant_config;
 
@@ -30,5 +34,9 @@ int ur5_plant_advance(ur5_plant_state *st, const double *tau_cmd, double T, int 
 int ur5_plant_accel(ur5_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd);
 unsigned long ur5_plant_state_size(void);
 unsigned long ur5_plant_config_size(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
