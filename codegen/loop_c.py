@@ -1,0 +1,497 @@
+"""The whole closed loop in C: ``<P>_loop.c/.h`` for one generated controller ``<P>``.
+
+One call of ``<P>_loop_run`` runs N controller samples of the closed loop that
+:func:`roboadapt.runtime.simulate.run` drives sample by sample from Python, and writes the log
+into caller-provided buffers.  It calls the generated controller (``<P>_step`` and its
+accessors) and the generated plant (``<robot>_plant_advance``) and adds, per sample k
+(t_k = k·Δ, zero-order hold):
+
+1. the desired trajectory q_d, q̇_d, q̈_d at t_k: the sinusoids of eq. 3-23, the
+   point-to-point quintics with rests (eq. 3-24, erratum 4), or an expression trajectory
+   compiled to C separately (:func:`trajectory_sources`), called through a function pointer;
+2. the measurement: encoder quantization q_m = δ·rint(q/δ) and the tachometer (white noise
+   added to q̇, then a cascade of first-order filters x ← a·x + (1 − a)·u, a = e^{−ωh},
+   updated after every plant substep and once at t = 0, starting settled);
+3. with ``delivered``, the plant's delivered torque handed to the controller
+   (``<P>_set_measured_torque``, erratum 11);
+4. τ_k = ``<P>_step``(t_k, q_m, q̇_m, q_d, q̇_d, q̈_d);
+5. the computation delay: a queue of ``delay_whole`` whole samples, and, with
+   ``delay_late`` = f·nsub > 0, the newest torque arriving ``delay_late`` substeps into the
+   sample;
+6. the log row (every ``decimate``-th sample): t, q, q̇, q_d, q̇_d, τ, the applied and the
+   delivered torque, â, s, e, ‖P‖, λ;
+7. ``nsub`` plant substeps of h (saturation and actuator dynamics are the plant's), each
+   followed by a tachometer update;
+8. the divergence test of the Python loop: q not finite, max |q̇| > 1e4 (a NaN q̇ does not
+   count, as numpy's max propagates it), or H losing positive definiteness in a substep.
+
+Every operation is the one the Python loop performs, in the same order and in the same
+precision, so that the logs are bit-identical (``tests/test_compiled_loop.py``): the constants
+that Python computes once (δ, a = e^{−ωh}, h = Δ/nsub, the quintics' cycle and duration) are
+passed in rather than recomputed; Python's float ``%`` and ``//`` are reproduced exactly;
+``pow`` is called through a volatile exponent so that the compiler cannot replace pow(x, 2) by
+x·x where Python calls libm.  The velocity noise is not generated in C: it is the sequence of
+numpy's ``Generator.normal`` for the scenario's seed, passed in by the caller (one buffer per
+call; ``noise = NULL`` when there is no noise).
+
+The loop allocates nothing: the tachometer and delay-queue work arrays are the caller's, and
+so are the log buffers (any of which may be NULL: not logged).  Every state is in the
+caller-owned ``<P>_loop_state``, which embeds the controller and the plant states.
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+from .laws import ADAPTATIONS, c_name
+
+TRAJ_SINUSOID, TRAJ_P2P_CLOSED, TRAJ_P2P_OPEN, TRAJ_EXPRESSION = 0, 1, 2, 3
+STATUS_RUNNING, STATUS_DIVERGED, STATUS_INDEFINITE, STATUS_CONTROLLER = 0, 1, 2, 3
+
+#: fields of <P>_loop_config (C type, name, array length or None, comment); the ctypes
+#: mirror in runtime/compiled_loop.py is built from this list and checked against sizeof.
+LOOP_CONFIG_FIELDS = [
+    ("double", "dt", None, "controller sample period Δ, s"),
+    ("double", "h", None, "plant substep (Δ/nsub, as Python computes it)"),
+    ("int", "nsub", None, "plant RK4 substeps per sample (>= 1)"),
+    ("int", "delay_whole", None, "whole samples of computation delay"),
+    ("int", "delay_late", None, "substeps into the sample before the newest torque arrives (0: none)"),
+    ("int", "delivered", None, "1: the controller's prediction error is fed the delivered torque"),
+    ("double", "enc_delta", None, "encoder quantum δ, rad (<= 0: no quantization)"),
+    ("int", "tach_poles", None, "tachometer first-order filters (0: none)"),
+    ("double", "tach_a", None, "e^{-ωh} of each filter"),
+    ("int", "noise", None, "1: velocity noise from the buffer passed to _run (and _init)"),
+    ("int", "traj", None, "0 sinusoid, 1 point-to-point closed, 2 point-to-point open, 3 expression"),
+    ("double", "offset", "N", "sinusoid: q_d = offset + amplitude (1 - cos ωt)"),
+    ("double", "amplitude", "N", ""),
+    ("double", "omega", "N", ""),
+    ("const double *", "waypoints", None, "point-to-point: n_waypoints rows of N (caller-owned)"),
+    ("int", "n_waypoints", None, ""),
+    ("double", "move_time", None, ""),
+    ("double", "rest_time", None, ""),
+    ("double", "cycle", None, "legs × (move_time + rest_time)"),
+    ("double", "duration", None, "cycle × repeat"),
+    ("fn", "expr", None, "expression trajectory: int f(double t, double *q, double *qd, double *qdd)"),
+    ("int", "decimate", None, "log every decimate-th sample (>= 1)"),
+    ("int", "gain_varies", None, "0: P is constant, ‖P‖ is computed once"),
+]
+
+
+def _fields_c(n: int) -> str:
+    out = []
+    for ctype, name, length, comment in LOOP_CONFIG_FIELDS:
+        if ctype == "fn":
+            decl = f"  int (*{name})(double t, double *q, double *qd, double *qdd);"
+        else:
+            sep = "" if ctype.endswith("*") else " "
+            decl = f"  {ctype}{sep}{name}{'' if length is None else '[' + str(n) + ']'};"
+        out.append(decl.ljust(44) + (f" /* {comment} */" if comment else ""))
+    return "\n".join(out)
+
+
+_H = r"""/* @L@.h — the closed loop of controller @P@ against the @R@ plant, N samples per call.
+ * Generated by roboadapt (codegen/loop_c.py); see @L@.c for what one sample does.
+ *
+ *   @L@_init(&st, &lcfg, &ccfg, a0, &pcfg, q0, qd0, tach_work, delay_work, noise0)
+ *       copies the three configurations, initialises the plant at (q0, qd0), the controller
+ *       (returns its nonzero init code if it rejects ccfg), the delay queue (zeros) and the
+ *       tachometer (one update with qd0 and noise0, n values, or NULL).  tach_work holds
+ *       max(tach_poles, 1)·N doubles, delay_work (delay_whole + (delay_late > 0) + 1)·N; both
+ *       stay the caller's and must outlive the state.
+ *   @L@_run(&st, nsteps, noise, &log)
+ *       runs up to nsteps samples from where the last call stopped; noise holds
+ *       nsteps·nsub·N values (NULL without noise); log rows are appended (row r at offset r·n
+ *       of each buffer; NULL buffers are not written).  Returns the samples run; stops early
+ *       when the loop diverges (see _status).
+ *   @L@_status(&st)     0 running, 1 plant state diverged, 2 H lost positive definiteness,
+ *                       3 the controller step returned a nonzero code (_controller_code)
+ *   @L@_stop_time(&st)  t of the divergence (t_k + Δ), as the Python loop reports it
+ *   @L@_samples(&st), @L@_rows(&st)   samples run and log rows written so far
+ *   @L@_stats(&st, out) full-rate statistics over every sample, also when decimating:
+ *       out[0..N) peak |q − q_d| signed, [N..2N) Σ(q − q_d)², [2N..3N) peak |τ|, rad and N m
+ *   @L@_controller(&st), @L@_plant(&st)   the embedded states
+ */
+#ifndef @LU@_H
+#define @LU@_H
+
+#include "@P@.h"
+#include "@R@_plant.h"
+
+typedef struct {
+@FIELDS@
+} @L@_config;
+
+typedef struct {
+  double *t, *q, *qd, *q_d, *qd_d, *tau, *tau_applied, *tau_delivered;
+  double *a_hat, *s, *e, *gain_norm, *forgetting;
+} @L@_log;
+
+typedef struct {
+  @L@_config cfg;
+  @P@_state ctrl;
+  @R@_plant_state plant;
+  double *tach;                  /* tachometer filter states (caller's work array) */
+  double *ring;                  /* delay queue (caller's work array) */
+  int ring_len, ring_head, tach_started;
+  long k, rows;
+  int status, controller_code;
+  double stop_time;
+  double gnorm;
+  int gnorm_ok;
+  double err_peak[@N@], err_sumsq[@N@], tau_peak[@N@];
+} @L@_state;
+
+int @L@_init(@L@_state *st, const @L@_config *lcfg, const @P@_config *ccfg, const double *a0,
+             const @R@_plant_config *pcfg, const double *q0, const double *qd0,
+             double *tach_work, double *delay_work, const double *noise0);
+long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log);
+int @L@_status(const @L@_state *st);
+int @L@_controller_code(const @L@_state *st);
+double @L@_stop_time(const @L@_state *st);
+long @L@_samples(const @L@_state *st);
+long @L@_rows(const @L@_state *st);
+void @L@_stats(const @L@_state *st, double *out);
+@P@_state *@L@_controller(@L@_state *st);
+@R@_plant_state *@L@_plant(@L@_state *st);
+unsigned long @L@_state_size(void);
+unsigned long @L@_config_size(void);
+unsigned long @L@_log_size(void);
+
+#endif
+"""
+
+_C = r"""/* @L@.c — see @L@.h.  Generated by roboadapt (codegen/loop_c.py).
+ *
+ * One sample, exactly as runtime/simulate.py does it (same operations, same order):
+ * trajectory at t_k = k·Δ; q_m = encoder(q); q̇_m = tachometer output; [measured torque];
+ * τ = step(...); delay queue; log row; nsub × (plant substep, tachometer update);
+ * divergence test.
+ */
+#include <math.h>
+#include <string.h>
+#include "@L@.h"
+
+#define N @N@
+#define MR @M@
+
+unsigned long @L@_state_size(void) { return (unsigned long)sizeof(@L@_state); }
+unsigned long @L@_config_size(void) { return (unsigned long)sizeof(@L@_config); }
+unsigned long @L@_log_size(void) { return (unsigned long)sizeof(@L@_log); }
+int @L@_status(const @L@_state *st) { return st->status; }
+int @L@_controller_code(const @L@_state *st) { return st->controller_code; }
+double @L@_stop_time(const @L@_state *st) { return st->stop_time; }
+long @L@_samples(const @L@_state *st) { return st->k; }
+long @L@_rows(const @L@_state *st) { return st->rows; }
+@P@_state *@L@_controller(@L@_state *st) { return &st->ctrl; }
+@R@_plant_state *@L@_plant(@L@_state *st) { return &st->plant; }
+
+void @L@_stats(const @L@_state *st, double *out)
+{
+  int i;
+  for (i = 0; i < N; ++i) {
+    out[i] = st->err_peak[i];
+    out[N + i] = st->err_sumsq[i];
+    out[2 * N + i] = st->tau_peak[i];
+  }
+}
+
+/* libm pow with an exponent the compiler cannot see (Python's float ** calls libm pow; GCC
+   would turn pow(x, 2.0) into x*x) */
+static double py_pow(double x, double y)
+{
+  volatile double yy = y;
+  return pow(x, yy);
+}
+
+/* Python's float a % b and a // b (CPython's float_divmod) */
+static double py_mod(double a, double b)
+{
+  double mod = fmod(a, b);
+  if (mod != 0.0) {
+    if ((b < 0.0) != (mod < 0.0)) mod += b;
+  } else {
+    mod = copysign(0.0, b);
+  }
+  return mod;
+}
+
+static double py_floordiv(double a, double b)
+{
+  double mod = fmod(a, b), div = (a - mod) / b, fl;
+  if (mod != 0.0 && ((b < 0.0) != (mod < 0.0))) div -= 1.0;
+  if (div != 0.0) {
+    fl = floor(div);
+    if (div - fl > 0.5) fl += 1.0;
+  } else {
+    fl = copysign(0.0, a / b);
+  }
+  return fl;
+}
+
+/* quintic move a → b (eq. 3-24, erratum 4), as runtime/trajectories.PointToPoint._quintic */
+static void quintic(const @L@_config *c, const double *a, const double *b, double tl,
+                    double *q, double *qd, double *qdd)
+{
+  const double T = c->move_time, tau = tl / T;
+  const double s = 10.0 * py_pow(tau, 3.0) - 15.0 * py_pow(tau, 4.0) + 6.0 * py_pow(tau, 5.0);
+  const double sd = (30.0 * py_pow(tau, 2.0) - 60.0 * py_pow(tau, 3.0) + 30.0 * py_pow(tau, 4.0)) / T;
+  const double sdd = (60.0 * tau - 180.0 * py_pow(tau, 2.0) + 120.0 * py_pow(tau, 3.0)) / py_pow(T, 2.0);
+  int i;
+  for (i = 0; i < N; ++i) {
+    const double d = b[i] - a[i];
+    q[i] = a[i] + d * s;
+    qd[i] = d * sd;
+    qdd[i] = d * sdd;
+  }
+}
+
+static void hold(const double *p, double *q, double *qd, double *qdd)
+{
+  int i;
+  for (i = 0; i < N; ++i) {
+    q[i] = p[i];
+    qd[i] = 0.0;
+    qdd[i] = 0.0;
+  }
+}
+
+/* q_d, q̇_d, q̈_d at t (runtime/trajectories.py); returns nonzero if an expression failed */
+static int trajectory(const @L@_config *c, double t, double *q, double *qd, double *qdd)
+{
+  int i;
+  if (c->traj == 0) {          /* eq. 3-23: offset + A (1 − cos ωt) */
+    for (i = 0; i < N; ++i) {
+      const double cw = cos(c->omega[i] * t), sw = sin(c->omega[i] * t);
+      q[i] = c->offset[i] + c->amplitude[i] * (1.0 - cw);
+      qd[i] = c->amplitude[i] * c->omega[i] * sw;
+      qdd[i] = c->amplitude[i] * (c->omega[i] * c->omega[i]) * cw;
+    }
+    return 0;
+  }
+  if (c->traj == 1) {          /* closed: A → B → … → A, each move followed by a rest */
+    const int legs = c->n_waypoints;
+    double tc, tl;
+    long k;
+    if (c->duration > 0.0) {
+      double x = (0.0 > t) ? 0.0 : t;
+      const double y = c->duration - 1e-12;
+      x = (y < x) ? y : x;
+      tc = py_mod(x, c->cycle);
+    } else {
+      tc = 0.0;
+    }
+    k = (long)py_floordiv(tc, c->move_time + c->rest_time);
+    if (k > legs - 1) k = legs - 1;
+    tl = tc - (double)k * (c->move_time + c->rest_time);
+    if (t >= c->duration) hold(c->waypoints, q, qd, qdd);
+    else if (tl >= c->move_time) hold(c->waypoints + ((k + 1) % legs) * N, q, qd, qdd);
+    else quintic(c, c->waypoints + k * N, c->waypoints + ((k + 1) % legs) * N, tl, q, qd, qdd);
+    return 0;
+  }
+  if (c->traj == 2) {          /* open: A → B → …, then hold the last waypoint */
+    const int last = c->n_waypoints - 1;
+    long k = (long)py_floordiv((0.0 > t) ? 0.0 : t, c->move_time + c->rest_time);
+    double tl;
+    if (k > last - 1) k = last - 1;
+    tl = t - (double)k * (c->move_time + c->rest_time);
+    if (tl >= c->move_time || t >= c->duration)
+      hold(c->waypoints + (t >= c->duration ? last : k + 1) * N, q, qd, qdd);
+    else
+      quintic(c, c->waypoints + k * N, c->waypoints + (k + 1) * N, (0.0 > tl) ? 0.0 : tl, q, qd, qdd);
+    return 0;
+  }
+  return c->expr(t, q, qd, qdd);
+}
+
+/* tachometer: u = q̇ + noise; cascade x_p ← a x_p + (1 − a) x_{p−1} (runtime/sensors.py) */
+static void tach_update(@L@_state *st, const double *qd, const double *noise)
+{
+  const @L@_config *c = &st->cfg;
+  double u[N];
+  int i, p;
+  for (i = 0; i < N; ++i) u[i] = qd[i] + (noise ? noise[i] : 0.0);
+  if (c->tach_poles == 0) {
+    for (i = 0; i < N; ++i) st->tach[i] = u[i];
+    return;
+  }
+  if (!st->tach_started) {     /* start settled */
+    for (p = 0; p < c->tach_poles; ++p)
+      for (i = 0; i < N; ++i) st->tach[p * N + i] = u[i];
+    st->tach_started = 1;
+  }
+  for (p = 0; p < c->tach_poles; ++p) {
+    const double *inp = p == 0 ? u : st->tach + (p - 1) * N;
+    for (i = 0; i < N; ++i) st->tach[p * N + i] = c->tach_a * st->tach[p * N + i] + (1.0 - c->tach_a) * inp[i];
+  }
+}
+
+int @L@_init(@L@_state *st, const @L@_config *lcfg, const @P@_config *ccfg, const double *a0,
+             const @R@_plant_config *pcfg, const double *q0, const double *qd0,
+             double *tach_work, double *delay_work, const double *noise0)
+{
+  int rc, i;
+  memset(st, 0, sizeof(*st));
+  st->cfg = *lcfg;
+  @R@_plant_init(&st->plant, pcfg, q0, qd0);
+  rc = @P@_init(&st->ctrl, ccfg, a0);
+  if (rc != 0) return rc;
+  st->tach = tach_work;
+  st->ring = delay_work;
+  st->ring_len = lcfg->delay_whole + (lcfg->delay_late > 0 ? 1 : 0);
+  for (i = 0; i < (st->ring_len + 1) * N; ++i) st->ring[i] = 0.0;
+  tach_update(st, qd0, lcfg->noise ? noise0 : 0);
+  return 0;
+}
+
+static void put(double *dst, long row, int k, const double *src)
+{
+  if (dst) memcpy(dst + row * k, src, sizeof(double) * (size_t)k);
+}
+
+long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log)
+{
+  const @L@_config *c = &st->cfg;
+  const int nsub = c->nsub, late = c->delay_late, cap = st->ring_len + 1;
+  long done;
+  double qd_des[N], qdd_des[N], qddd_des[N], q_m[N], qd_m[N], tau[N];
+  int i, j;
+  for (done = 0; done < nsteps && st->status == 0; ++done) {
+    const double t = (double)st->k * c->dt;
+    const double *tach_out = st->tach + (c->tach_poles > 0 ? c->tach_poles - 1 : 0) * N;
+    const double *tau_app, *tau_next;
+    int rc;
+    if (trajectory(c, t, qd_des, qdd_des, qddd_des) != 0) {
+      st->status = 3;
+      st->controller_code = -100;
+      st->stop_time = t;
+      break;
+    }
+    for (i = 0; i < N; ++i) {
+      q_m[i] = c->enc_delta > 0.0 ? c->enc_delta * rint(st->plant.q[i] / c->enc_delta) : st->plant.q[i];
+      qd_m[i] = tach_out[i];
+    }
+    if (c->delivered) @P@_set_measured_torque(&st->ctrl, st->plant.tau_a);
+    rc = @P@_step(&st->ctrl, t, q_m, qd_m, qd_des, qdd_des, qddd_des, tau);
+    if (rc != 0) {
+      st->status = 3;
+      st->controller_code = rc;
+      st->stop_time = t;
+      break;
+    }
+    /* queue.append(τ); τ_applied = queue.pop(0); τ_next = queue[0] */
+    memcpy(st->ring + ((st->ring_head + st->ring_len) % cap) * N, tau, sizeof(tau));
+    tau_app = st->ring + st->ring_head * N;
+    st->ring_head = (st->ring_head + 1) % cap;
+    tau_next = late ? st->ring + st->ring_head * N : tau_app;
+    for (i = 0; i < N; ++i) {
+      const double err = st->plant.q[i] - qd_des[i];
+      if (fabs(err) > fabs(st->err_peak[i])) st->err_peak[i] = err;
+      st->err_sumsq[i] += err * err;
+      if (fabs(tau[i]) > st->tau_peak[i]) st->tau_peak[i] = fabs(tau[i]);
+    }
+    if (st->k % c->decimate == 0) {
+      const long r = st->rows;
+      if (log->t) log->t[r] = t;
+      put(log->q, r, N, st->plant.q);
+      put(log->qd, r, N, st->plant.qd);
+      put(log->q_d, r, N, qd_des);
+      put(log->qd_d, r, N, qdd_des);
+      put(log->tau, r, N, tau);
+      put(log->tau_applied, r, N, tau_app);
+      put(log->tau_delivered, r, N, st->plant.tau_a);
+      put(log->a_hat, r, MR, @P@_estimates(&st->ctrl));
+      put(log->s, r, N, @P@_s(&st->ctrl));
+      put(log->e, r, N, @P@_prediction_error(&st->ctrl));
+      if (log->gain_norm) {
+        if (c->gain_varies || !st->gnorm_ok) {
+          st->gnorm = @P@_gain_norm(&st->ctrl);
+          st->gnorm_ok = 1;
+        }
+        log->gain_norm[r] = st->gnorm;
+      }
+      if (log->forgetting) log->forgetting[r] = @P@_forgetting(&st->ctrl);
+      st->rows = r + 1;
+    }
+    for (j = 0; j < nsub; ++j) {
+      const double *u = (j < late || !late) ? tau_app : tau_next;
+      if (@R@_plant_advance(&st->plant, u, c->h, 1) != 0) {
+        st->status = 2;
+        break;
+      }
+      tach_update(st, st->plant.qd, noise ? noise + (done * nsub + j) * N : 0);
+    }
+    if (st->status == 0) {
+      int finite = 1, nan_qd = 0;
+      double vmax = 0.0;
+      for (i = 0; i < N; ++i) {
+        if (!isfinite(st->plant.q[i])) finite = 0;
+        if (isnan(st->plant.qd[i])) nan_qd = 1;
+        if (fabs(st->plant.qd[i]) > vmax) vmax = fabs(st->plant.qd[i]);
+      }
+      if (!finite || (!nan_qd && vmax > 1e4)) st->status = 1;
+    }
+    if (st->status != 0) st->stop_time = t + c->dt;
+    st->k += 1;
+  }
+  return done;
+}
+"""
+
+
+def loop_prefix(robot: str, law: str, adaptation: str) -> str:
+    return c_name(robot, law, adaptation) + "_loop"
+
+
+def loop_sources(robot: str, law: str, adaptation: str, n: int, m: int) -> dict[str, str]:
+    """Text of ``<P>_loop.h`` and ``<P>_loop.c`` for the controller ``<P>`` of (law, adaptation)."""
+    ADAPTATIONS[adaptation]  # KeyError for an unknown name (callers validate first)
+    P = c_name(robot, law, adaptation)
+    L = P + "_loop"
+    subs = {"@FIELDS@": _fields_c(n), "@L@": L, "@LU@": L.upper(), "@P@": P, "@R@": robot,
+            "@N@": str(n), "@M@": str(m)}
+    h, c = _H, _C
+    for k, v in subs.items():
+        h, c = h.replace(k, v), c.replace(k, v)
+    return {f"{L}.h": h, f"{L}.c": c}
+
+
+def trajectory_sources(name: str, texts: list[str], n: int) -> dict[str, str]:
+    """An expression trajectory compiled to C: ``int <name>(double t, double *q, double *qd,
+    double *qdd)``, from CasADi code generation of q_d(t) and its first two derivatives
+    (taken by CasADi's algorithmic differentiation; the Python loop takes them symbolically
+    with sympy, so the two agree to rounding, not bit for bit).  The work arrays are on the
+    stack: no global state."""
+    from roboadapt.symbolic import expressions as ex
+    from roboadapt.symbolic.kinematics import CASADI_FUNCS
+    import math
+    import tempfile
+    from pathlib import Path
+
+    t = ca.SX.sym("t")
+    env = {"t": t, "pi": math.pi}
+    q = ca.vertcat(*[ex.evaluate(ex.parse(x, ["t"]), env, CASADI_FUNCS, float) for x in texts])
+    qd = ca.jacobian(q, t)
+    qdd = ca.jacobian(qd, t)
+    f = ca.Function(f"{name}_f", [t], [ca.densify(q), ca.densify(qd), ca.densify(qdd)])
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}_f.c", {"with_header": False, "casadi_real": "double",
+                                              "casadi_int": "long", "prefix": f"{name}_",
+                                              "verbose": False})
+        cg.add(f)
+        cg.generate(tmp + "/")
+        code = Path(tmp, f"{name}_f.c").read_text()
+    from .kernels import _silence_unused
+    code = _silence_unused(code)
+    wrapper = f"""
+/* q_d(t), q̇_d(t), q̈_d(t) of the scenario's expression trajectory (n = {n}) */
+int {name}(double t, double *q, double *qd, double *qdd)
+{{
+  const double *arg[{max(f.sz_arg(), 1)}];
+  double *res[{max(f.sz_res(), 3)}];
+  long iw[{max(f.sz_iw(), 1)}];
+  double w[{max(f.sz_w(), 1)}];
+  arg[0] = &t;
+  res[0] = q; res[1] = qd; res[2] = qdd;
+  return {name}_f(arg, res, iw, w, 0);
+}}
+"""
+    return {f"{name}.c": code + wrapper}

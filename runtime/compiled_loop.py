@@ -1,0 +1,291 @@
+"""The closed loop at compiled speed: validate → build → one C call → the log.
+
+:func:`run_compiled` runs a scenario through ``<P>_loop_run`` (:mod:`roboadapt.codegen.loop_c`)
+and returns the same :class:`roboadapt.runtime.simulate.Result` as
+:func:`roboadapt.runtime.simulate.run`: the same log dict (same keys, shapes and dtypes) and
+the same metrics.  The Python-driven loop stays the truth: with the same seed both give the
+same log, bit for bit for every trajectory but the expression type (whose derivatives CasADi
+takes by algorithmic differentiation where the Python loop uses sympy: equal to rounding).
+
+Decisions (docs/compiled-loop.md):
+
+* The loop's C is generated on demand, never committed: the sources of ``generate`` for the
+  scenario's (law, adaptation) plus ``<P>_loop.c/.h`` are written to a private temporary folder
+  and compiled into the build cache of :mod:`roboadapt.runtime.build` (keyed by the hash of the
+  sources and flags), with the generated Makefile's flags, so the controller and the plant are
+  the same machine code as in the Python loop.  A library is built once per process and per
+  (robot, law, adaptation); an expression trajectory is compiled into a small library of its own
+  (also cached) and called through a function pointer, so it never rebuilds the robot's kernels.
+* The velocity noise is numpy's ``Generator.normal`` for the scenario's seed (the Python loop's
+  sequence), handed to C in blocks of at most ``noise_block`` values; without noise the whole run
+  is one C call.
+* ``decimate = k`` keeps every k-th log row; the peak, RMS and peak-torque metrics are then taken
+  from full-rate statistics the C loop accumulates at every sample (RMS to rounding of the sum's
+  order), the others from the kept rows.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import shutil
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from roboadapt.codegen.generate import write_sources
+from roboadapt.codegen.laws import ADAPTATIONS, c_name
+from roboadapt.codegen.loop_c import (LOOP_CONFIG_FIELDS, STATUS_CONTROLLER, STATUS_DIVERGED,
+                                      STATUS_INDEFINITE, TRAJ_EXPRESSION, TRAJ_P2P_CLOSED,
+                                      TRAJ_P2P_OPEN, TRAJ_SINUSOID, loop_prefix, loop_sources,
+                                      trajectory_sources)
+from roboadapt.symbolic.description import DescriptionError
+from roboadapt.symbolic.model import Model, build_model
+
+from .binding import Controller, Plant
+from .build import build_shared, load as load_lib
+from .scenario import Scenario
+from .simulate import Result, controller_config, metrics, plant_parameters, trajectory_of
+from .trajectories import Expression, PointToPoint, Sinusoid
+
+_DP = ctypes.POINTER(ctypes.c_double)
+LOG_KEYS = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "tau_delivered", "a_hat", "s", "e",
+            "gain_norm", "forgetting")
+
+_LIBS: dict = {}
+_TRAJ: dict = {}
+
+
+def loop_library(model: Model, law: str, adaptation: str, generated: Path | None = None,
+                 flags: tuple[str, ...] = ()) -> ctypes.CDLL:
+    """The compiled library of (law, adaptation) with its loop: built once, then cached.
+
+    ``generated``: take the kernels, plant and controller sources from this folder (the output
+    of ``roboadapt generate``) instead of generating them."""
+    key = (model.robot.source, model.robot.name, law, adaptation, str(generated), flags)
+    if key not in _LIBS:
+        robot = model.robot.name
+        with tempfile.TemporaryDirectory(prefix="roboadapt-loop-") as tmp:
+            out = Path(tmp) / robot
+            if generated is None:
+                write_sources(model, [(law, adaptation)], out)
+            else:
+                prefix = c_name(robot, law, adaptation)
+                if not (Path(generated) / f"{prefix}.c").exists():
+                    raise DescriptionError([("--generated", f"{generated} has no {prefix}.c (generate it "
+                                             f"with --law {law} --adaptation {adaptation})")])
+                out.mkdir()
+                for f in Path(generated).glob("*.[ch]"):
+                    shutil.copy(f, out / f.name)
+                for f in out.glob("*_loop.[ch]"):      # a loop from elsewhere is not ours to build
+                    f.unlink()
+            for name, text in loop_sources(robot, law, adaptation, model.n, model.m).items():
+                (out / name).write_text(text)
+            _LIBS[key] = build_shared(out, robot, flags)
+    return load_lib(_LIBS[key])
+
+
+def expression_function(texts: list[str], n: int) -> tuple[ctypes.CDLL, int]:
+    """(library, address) of the compiled expression trajectory ``int f(t, q, qd, qdd)``."""
+    key = (tuple(texts), n)
+    if key not in _TRAJ:
+        name = "roboadapt_traj_" + hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
+        with tempfile.TemporaryDirectory(prefix="roboadapt-traj-") as tmp:
+            for fname, text in trajectory_sources(name, texts, n).items():
+                Path(tmp, fname).write_text(text)
+            path = build_shared(Path(tmp), name)
+        lib = load_lib(path)
+        fn = getattr(lib, name)
+        _TRAJ[key] = (lib, ctypes.cast(fn, ctypes.c_void_p).value)
+    return _TRAJ[key]
+
+
+class _Api:
+    """ctypes view of one ``<P>_loop`` (structs mirrored from LOOP_CONFIG_FIELDS, checked
+    against the C sizeof)."""
+
+    def __init__(self, lib: ctypes.CDLL, prefix: str, n: int):
+        self.lib, self.L, self.n = lib, prefix, n
+        fields = []
+        for ctype, name, length, _ in LOOP_CONFIG_FIELDS:
+            base = {"double": ctypes.c_double, "int": ctypes.c_int, "const double *": ctypes.c_void_p,
+                    "fn": ctypes.c_void_p}[ctype]
+            fields.append((name, base if length is None else base * n))
+        self.Config = type(f"LoopConfig_{n}", (ctypes.Structure,), {"_fields_": fields})
+        self.Log = type("LoopLog", (ctypes.Structure,), {"_fields_": [(k, _DP) for k in LOG_KEYS]})
+        f = self.f
+        for name in ("state_size", "config_size", "log_size"):
+            f(name).restype = ctypes.c_ulong
+        if ctypes.sizeof(self.Config) != f("config_size")() or ctypes.sizeof(self.Log) != f("log_size")():
+            raise RuntimeError("loop config/log struct layout mismatch between Python and C")
+        self.state_size = f("state_size")()
+        f("init").argtypes = [ctypes.c_void_p] * 5 + [_DP, _DP, _DP, _DP, _DP]
+        f("init").restype = ctypes.c_int
+        f("run").argtypes = [ctypes.c_void_p, ctypes.c_long, _DP, ctypes.c_void_p]
+        f("run").restype = ctypes.c_long
+        for name, rt in (("status", ctypes.c_int), ("controller_code", ctypes.c_int),
+                         ("stop_time", ctypes.c_double), ("samples", ctypes.c_long), ("rows", ctypes.c_long)):
+            f(name).argtypes = [ctypes.c_void_p]
+            f(name).restype = rt
+        f("stats").argtypes = [ctypes.c_void_p, _DP]
+        f("stats").restype = None
+
+    def f(self, name):
+        return getattr(self.lib, f"{self.L}_{name}")
+
+
+_APIS: dict = {}
+
+
+def _api(lib, prefix: str, n: int) -> _Api:
+    key = (id(lib), prefix)
+    if key not in _APIS:
+        _APIS[key] = (_Api(lib, prefix, n), lib)   # keep lib alive with its API
+    return _APIS[key][0]
+
+
+def _ptr(a):
+    return None if a is None else a.ctypes.data_as(_DP)
+
+
+def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int = 1,
+                 generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS) -> Result:
+    """Run ``scn`` in one C call (one per ``noise_block`` noise values with velocity noise).
+
+    Same arguments and result as :func:`roboadapt.runtime.simulate.run`; ``lib`` is a library
+    from :func:`loop_library` (built here if None); ``keep`` selects the logged signals (the
+    others are empty arrays; ``t``, ``q``, ``q_d``, ``tau`` and ``a_hat`` are needed by the
+    metrics and always kept)."""
+    if not (isinstance(decimate, int) and decimate >= 1):
+        raise DescriptionError([("decimate", "must be an integer >= 1")])
+    model = model or build_model(scn.robot)
+    doc, n, m = scn.doc, model.n, model.m
+    if isinstance(doc.initial_estimates, dict):          # §5.5 second run: the first run's final â
+        from .scenario import load as load_scenario
+        first = load_scenario(scn.path.parent / doc.initial_estimates["from_scenario"])
+        a_first = run_compiled(first).metrics
+        scn = replace(scn, doc=doc.model_copy(update={"initial_estimates": list(a_first["final_a_hat"])}))
+        doc = scn.doc
+    cfg, a0 = controller_config(scn, model)
+    pi_true = plant_parameters(model, scn)
+    if lib is None:
+        lib = loop_library(model, scn.law, scn.adaptation, generated)
+    api = _api(lib, loop_prefix(model.robot.name, scn.law, scn.adaptation), n)
+
+    traj = trajectory_of(scn)
+    q0, qd0, _ = traj(0.0)
+    if doc.initial_state:
+        q0 = np.asarray(doc.initial_state.get("q", q0), dtype=float)
+        qd0 = np.asarray(doc.initial_state.get("qd", qd0), dtype=float)
+    q0, qd0 = np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(qd0, dtype=float)
+    sat = doc.plant.saturation
+    tau_max = (np.array([c.torque_limit or 0.0 for c in scn.robot.coordinates]) if sat is True
+               else np.asarray(sat, dtype=float) if sat else np.zeros(n))
+    coul = np.broadcast_to(np.asarray(doc.plant.coulomb or 0.0, dtype=float), (n,))
+    visc = np.broadcast_to(np.asarray(doc.plant.viscous or 0.0, dtype=float), (n,))
+    # the bindings marshal the two configurations exactly as the Python loop does (and the
+    # controller's init validates its configuration the same way)
+    plant = Plant(lib, model.robot.name, n, pi_true, visc, coul, tau_max, doc.plant.actuator_bandwidth, q0, qd0)
+    ctrl = Controller(lib, c_name(model.robot.name, scn.law, scn.adaptation), cfg, a0)
+
+    dt = cfg["dt"]
+    steps = int(round(doc.duration / dt))
+    nsub = doc.rates.plant_substeps
+    h = dt / nsub
+    whole = int(np.floor(doc.plant.delay_samples))
+    late = int(round((doc.plant.delay_samples - whole) * nsub))
+    noise = doc.sensors.velocity_noise
+    bits = doc.sensors.encoder_bits_per_pi
+    poles = doc.sensors.tachometer_poles
+
+    lc = api.Config()
+    lc.dt, lc.h, lc.nsub = dt, h, nsub
+    lc.delay_whole, lc.delay_late = whole, late
+    lc.delivered = int(doc.plant.prediction_torque == "delivered")
+    lc.enc_delta = np.pi / 2.0 ** bits if bits else 0.0      # sensors.Encoder
+    lc.tach_poles = poles
+    lc.tach_a = float(np.exp(-(2 * np.pi * doc.sensors.tachometer_cutoff_hz) * h))   # sensors.Tachometer
+    lc.noise = int(noise > 0)
+    lc.decimate = decimate
+    lc.gain_varies = int(ADAPTATIONS[scn.adaptation].gain != "constant")
+    keep_alive = []
+    if isinstance(traj, Sinusoid):
+        lc.traj = TRAJ_SINUSOID
+        lc.offset[:], lc.amplitude[:], lc.omega[:] = list(traj.o), list(traj.A), list(traj.w)
+    elif isinstance(traj, PointToPoint):
+        lc.traj = TRAJ_P2P_CLOSED if traj.closed else TRAJ_P2P_OPEN
+        wp = np.ascontiguousarray(traj.P, dtype=float)
+        keep_alive.append(wp)
+        lc.waypoints, lc.n_waypoints = wp.ctypes.data, len(wp)
+        lc.move_time, lc.rest_time, lc.cycle, lc.duration = traj.T, traj.R, traj.cycle, traj.duration
+    elif isinstance(traj, Expression):
+        lc.traj = TRAJ_EXPRESSION
+        tlib, addr = expression_function(list(doc.trajectory.q), n)
+        keep_alive.append(tlib)
+        lc.expr = addr
+    else:  # pragma: no cover - trajectory_of knows three types
+        raise DescriptionError([("trajectory.type", f"not supported by the compiled loop: {type(traj).__name__}")])
+
+    rng = np.random.default_rng(doc.seed)
+    tach_work = np.zeros(max(poles, 1) * n)
+    delay_work = np.zeros((whole + (1 if late else 0) + 1) * n)
+    noise0 = rng.normal(0.0, noise, n) if noise > 0 else None
+    state = ctypes.create_string_buffer(api.state_size)
+    rc = api.f("init")(state, ctypes.byref(lc), ctypes.byref(ctrl.cfg), _ptr(np.ascontiguousarray(a0, dtype=float)),
+                       ctypes.byref(plant.cfg), _ptr(q0), _ptr(qd0), _ptr(tach_work), _ptr(delay_work), _ptr(noise0))
+    if rc != 0:
+        raise ValueError(f"controller init rejected the configuration (code {rc})")
+
+    rows = (steps + decimate - 1) // decimate
+    need = {"t", "q", "q_d", "tau", "a_hat"}
+    widths = {"t": 0, "gain_norm": 0, "forgetting": 0, "a_hat": m}
+    bufs = {}
+    for k in LOG_KEYS:
+        w = widths.get(k, n)
+        if k in keep or k in need:
+            bufs[k] = np.zeros((rows,) if k in ("t", "gain_norm", "forgetting") else (rows, w))
+        else:
+            bufs[k] = None
+    log = api.Log(**{k: _ptr(v) for k, v in bufs.items() if v is not None and v.size})
+
+    run = api.f("run")
+    if noise > 0:
+        block = max(1, noise_block // (nsub * n))
+        done = 0
+        while done < steps and api.f("status")(state) == 0:
+            cnt = min(block, steps - done)
+            z = rng.normal(0.0, noise, cnt * nsub * n)
+            done += run(state, cnt, _ptr(z), ctypes.byref(log))
+    else:
+        run(state, steps, None, ctypes.byref(log))
+
+    status = api.f("status")(state)
+    nrows = api.f("rows")(state)
+    out = {}
+    for k in LOG_KEYS:
+        v = bufs[k]
+        out[k] = v[:nrows] if v is not None else np.zeros((0,) if k in ("t", "gain_norm", "forgetting") else (0, n))
+    a_true = model.base.K_array() @ pi_true[model.base.unknown] if m else np.zeros(0)
+    out["a_true"] = a_true
+    met = metrics(out, model, scn, a_true)
+    samples = api.f("samples")(state)
+    if decimate > 1:
+        st = np.zeros(3 * n)
+        api.f("stats")(state, _ptr(st))
+        peak, sumsq, tpeak = np.degrees(st[:n]), st[n:2 * n], st[2 * n:]
+        met["peak_error_deg"] = peak.tolist()
+        met["peak_abs_error_deg"] = np.abs(peak).tolist()
+        met["rms_error_deg"] = np.degrees(np.sqrt(sumsq / samples)).tolist()
+        met["peak_torque"] = tpeak.tolist()
+        met["decimate"] = decimate
+    met["diverged_at"] = None
+    if status != 0:
+        met["diverged_at"] = api.f("stop_time")(state)
+        met["diverged_reason"] = {STATUS_DIVERGED: "plant state diverged",
+                                  STATUS_INDEFINITE: "plant: inertia matrix lost positive definiteness"}.get(
+            status, f"controller step returned code {api.f('controller_code')(state)}")
+        if status == STATUS_CONTROLLER and api.f("controller_code")(state) == -100:
+            met["diverged_reason"] = "expression trajectory could not be evaluated"
+    del keep_alive
+    return Result(out, met)
