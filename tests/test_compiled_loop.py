@@ -1,0 +1,295 @@
+"""The closed loop in C (codegen/loop_c.py, runtime/compiled_loop.py) against the Python-driven
+loop of runtime/simulate.py, which is the truth: same scenario and seed ⇒ the same log.
+
+Every bundled scenario (robots/scenarios/, the thesis studies included) is run by both
+engines and every logged signal is compared bit for bit; the default run caps each scenario at
+0.3 simulated seconds, ``ROBOADAPT_FULL_LOOP=1`` runs the full durations.  The options no
+bundled scenario uses (expression trajectories, fractional and whole delays, noise without
+filters, noise handed over in several blocks, closed point-to-point cycles with repeats, an
+initial state off the trajectory, both kinds of divergence, decimation) are tested on
+purpose-made scenarios.
+"""
+import copy
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from roboadapt.runtime import scenario
+from roboadapt.runtime.compiled_loop import LOG_KEYS, loop_library, run_compiled
+from roboadapt.runtime.simulate import run
+from roboadapt.symbolic.description import DescriptionError
+from roboadapt.symbolic.model import build_model
+
+ROOT = Path(__file__).resolve().parents[1]
+FULL = os.environ.get("ROBOADAPT_FULL_LOOP") == "1"
+BUNDLED = sorted((ROOT / "robots" / "scenarios").glob("*.yaml")) + sorted(
+    (ROOT / "robots" / "scenarios" / "thesis").glob("*.yaml"))
+FOURBAR = str(ROOT / "robots" / "fourbar_arm.yaml")
+BASE = {"robot": FOURBAR, "law": "slotine-li", "adaptation": "gradient",
+        "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03}, "duration": 1.0,
+        "rates": {"controller_hz": 200, "plant_substeps": 10}}
+
+_MODELS = {}
+
+
+def model_of(scn):
+    if scn.robot.source not in _MODELS:
+        _MODELS[scn.robot.source] = build_model(scn.robot)
+    return _MODELS[scn.robot.source]
+
+
+def differences(py, c, rtol=0.0):
+    """Signals whose logs differ (shape, or any value beyond rtol·max(1, |x|))."""
+    bad = []
+    assert set(py.log) == set(c.log) == set(LOG_KEYS) | {"a_true"}
+    for k in py.log:
+        a, b = np.asarray(py.log[k]), np.asarray(c.log[k])
+        if a.shape != b.shape or a.dtype != b.dtype:
+            bad.append(f"{k}: shape {a.shape} vs {b.shape}")
+        elif rtol == 0.0:
+            if not np.array_equal(a, b, equal_nan=True):
+                bad.append(f"{k}: max diff {np.nanmax(np.abs(a - b)):.3g}")
+        elif a.size and not np.all(np.abs(a - b) <= rtol * np.maximum(1.0, np.abs(a))):
+            bad.append(f"{k}: max diff {np.nanmax(np.abs(a - b)):.3g}")
+    return bad
+
+
+def scenario_file(tmp_path, doc, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(doc))
+    return scenario.load(p)
+
+
+def variant(**upd):
+    d = copy.deepcopy(BASE)
+    d.update(upd)
+    return d
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=[p.name for p in BUNDLED])
+def test_bundled_scenarios_bit_identical(path):
+    """Both engines on the same library: every signal of every sample is the same double."""
+    scn = scenario.load(path)
+    if not FULL:
+        scn.doc.duration = min(scn.doc.duration, 0.3)
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    c = run_compiled(scn, model, lib=lib)
+    py = run(scn, model, lib=lib)
+    assert differences(py, c) == []
+    assert c.metrics == py.metrics
+    assert len(c.log["t"]) == int(round(scn.doc.duration * scn.doc.rates.controller_hz))
+
+
+def test_python_loop_with_its_own_library():
+    """The Python loop's own library (simulate.compiled_library, no loop source in it) gives the
+    same log: the loop source does not change the controller's or the plant's machine code."""
+    scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / "s5_5_adaptive_load.yaml")
+    model = model_of(scn)
+    assert differences(run(scn, model), run_compiled(scn, model)) == []
+
+
+FEATURES = {
+    "fractional_delay": {"plant": {"delay_samples": 1.3}},
+    "half_sample_delay_everything_on": {
+        "plant": {"delay_samples": 0.5, "saturation": [2, 2], "actuator_bandwidth": 40, "coulomb": 0.05,
+                  "viscous": [0.01, 0.02], "prediction_torque": "delivered"},
+        "adaptation": "composite-bgf",
+        "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03, "lambda_f": 30, "lambda0": 1, "k0": 0.1,
+                  "stiction": [0.02, 0.01], "deadzone": [0.001, 0.001]},
+        "sensors": {"encoder_bits_per_pi": 10, "velocity_noise": 0.05, "tachometer_poles": 2,
+                    "tachometer_cutoff_hz": 30},
+        "seed": 7},
+    "noise_without_filters": {"sensors": {"velocity_noise": 0.01}, "seed": 3},
+    "two_whole_samples_of_delay": {"plant": {"delay_samples": 2}, "gains": {"Kd": 1, "Lambda": 5, "Gamma": 0.03}},
+    "closed_point_to_point_repeated": {
+        "trajectory": {"type": "point-to-point", "waypoints_deg": [[0, 0], [30, 60], [-20, 10]],
+                       "move_time": 0.3, "rest_time": 0.05, "repeat": 2}, "duration": 2.5},
+    "open_point_to_point_no_rest": {
+        "trajectory": {"type": "point-to-point", "waypoints": [[0, 0], [0.5, 1.0], [1.0, -0.5]],
+                       "move_time": 0.25, "rest_time": 0.0, "closed": False}, "duration": 1.0},
+    "initial_state_off_the_trajectory": {"initial_state": {"q": [0.1, 0.2], "qd": [0.5, -0.5]}},
+    "integral_law_pi_adaptation": {"law": "slotine-li-integral", "adaptation": "gradient",
+                                   "gains": {"Kd": 3, "Lambda": 10, "Lambda2": 20, "Gamma": 0.03}},
+    "lambda_h_cf_time_varying_bound": {
+        "law": "slotine-li-lambda-h", "adaptation": "composite-cf",
+        "gains": {"Lambda": 10, "lambda_h": 5, "Gamma": 0.03, "lambda_f": 30, "lambda0": 1, "K0": 0.05,
+                  "k_end": 0.5, "k_tau": 0.5}},
+    "computed_torque_estimator_sls": {"law": "computed-torque", "adaptation": "estimator-sls",
+                                      "gains": {"omega": 10, "Gamma": 0.03, "lambda_f": 30},
+                                      "initial_estimates": "nominal"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(FEATURES))
+def test_features_bit_identical(name, tmp_path):
+    scn = scenario_file(tmp_path, variant(**FEATURES[name]))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    # a small noise block: the noise crosses several C calls
+    c = run_compiled(scn, model, lib=lib, noise_block=1000)
+    py = run(scn, model, lib=lib)
+    assert differences(py, c) == []
+    assert c.metrics == py.metrics
+
+
+def test_expression_trajectory(tmp_path):
+    """An expression trajectory runs as CasADi-generated C (derivatives by algorithmic
+    differentiation, where the Python loop differentiates with sympy): equal to rounding."""
+    scn = scenario_file(tmp_path, variant(trajectory={"type": "expression", "q": [
+        "pi/4 + 0.5*sin(2*t)", "0.3*cos(3*t)^2 - exp(-t) + atan2(t, 1 + t^2)"]}, duration=2.0))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    c, py = run_compiled(scn, model, lib=lib), run(scn, model, lib=lib)
+    assert differences(py, c, rtol=1e-12) == []
+    # and the trajectory itself is q(t) with its derivatives: compare with the closed form
+    t = c.log["t"]
+    assert np.allclose(c.log["q_d"][:, 0], np.pi / 4 + 0.5 * np.sin(2 * t), rtol=0, atol=1e-15)
+    assert np.allclose(c.log["qd_d"][:, 0], np.cos(2 * t), rtol=0, atol=1e-15)
+    qd2 = -1.8 * np.cos(3 * t) * np.sin(3 * t) + np.exp(-t) + (1 - t ** 2) / ((1 + t ** 2) ** 2 + t ** 2)
+    assert np.allclose(c.log["qd_d"][:, 1], qd2, rtol=0, atol=1e-14)
+
+
+def test_divergence_inertia_loses_definiteness(tmp_path):
+    """K_d = 400 at 200 Hz is unstable as a sampled law; the four-bar's H then fails in a
+    substep.  Both engines stop at the same sample with the same reason."""
+    scn = scenario_file(tmp_path, variant(gains={"Kd": 400, "Lambda": 10, "Gamma": 0.03}, duration=3.0))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    c, py = run_compiled(scn, model, lib=lib), run(scn, model, lib=lib)
+    assert py.metrics["diverged_at"] is not None and len(py.log["t"]) < 600
+    assert differences(py, c) == []
+    assert c.metrics == py.metrics
+
+
+def test_divergence_state(tmp_path):
+    """The one-link arm's H is constant (it cannot fail); an unstable sampled PD drives q̇ past
+    1e4 rad/s: 'plant state diverged' at the same sample in both engines."""
+    doc = {"robot": str(ROOT / "robots" / "one_link.yaml"), "law": "pd", "gains": {"Kp": 1, "Kd": 100},
+           "trajectory": {"type": "sinusoid", "offset": [0], "amplitude": [1], "omega": [3]},
+           "rates": {"controller_hz": 200, "plant_substeps": 2}, "duration": 5.0}
+    scn = scenario_file(tmp_path, doc)
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    c, py = run_compiled(scn, model, lib=lib), run(scn, model, lib=lib)
+    assert py.metrics["diverged_reason"] == "plant state diverged"
+    assert differences(py, c) == []
+    assert c.metrics == py.metrics
+
+
+def test_decimation(tmp_path):
+    """decimate = k keeps rows 0, k, 2k, … of the full log; peak errors and torques are the
+    full-rate ones (the C loop accumulates them at every sample), the RMS equal to rounding."""
+    scn = scenario_file(tmp_path, variant(**FEATURES["half_sample_delay_everything_on"]))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    py = run(scn, model, lib=lib)
+    c = run_compiled(scn, model, lib=lib, decimate=7)
+    for k in LOG_KEYS:
+        assert np.array_equal(c.log[k], np.asarray(py.log[k])[::7]), k
+    for k in ("peak_error_deg", "peak_abs_error_deg", "peak_torque"):
+        assert c.metrics[k] == py.metrics[k], k
+    assert np.allclose(c.metrics["rms_error_deg"], py.metrics["rms_error_deg"], rtol=1e-12, atol=0)
+    assert c.metrics["decimate"] == 7
+
+
+def test_second_run_starts_from_the_first(tmp_path):
+    """initial_estimates: {from_scenario: …} runs the first scenario in C too."""
+    thesis = ROOT / "robots" / "scenarios" / "thesis"
+    first = scenario.load(thesis / "s5_5_adaptive_load.yaml")
+    second = scenario.load(thesis / "s5_5_adaptive_load_second_run.yaml")
+    c = run_compiled(second, model_of(second))
+    py = run(second, model_of(second))
+    assert differences(py, c) == []
+    assert c.metrics == py.metrics
+
+
+def test_bad_arguments(tmp_path):
+    scn = scenario_file(tmp_path, variant())
+    for bad in (0, -1, 2.5):
+        with pytest.raises(DescriptionError) as err:
+            run_compiled(scn, model_of(scn), decimate=bad)
+        assert err.value.problems[0][0] == "decimate"
+
+
+_SAN_MAIN = r"""
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "@L@.h"
+#define N @N@
+#define M @M@
+int main(void)
+{
+  static @L@_state st;
+  @L@_config lc;
+  @P@_config cc;
+  @R@_plant_config pc;
+  static double wp[3 * N], tach[3 * N], ring[3 * N], noise[50 * 10 * N], noise0[N];
+  static double t[2000], q[2000 * N], a_hat[2000 * M], gn[2000];
+  @L@_log log;
+  double q0[N], qd0[N], pi[] = @PI@;
+  long done = 0, r;
+  int i, traj, rc;
+  for (i = 0; i < 50 * 10 * N; ++i) noise[i] = 0.01 * sin(1.3 * i);
+  for (i = 0; i < N; ++i) noise0[i] = 0.001 * i;
+  for (i = 0; i < 3 * N; ++i) wp[i] = 0.3 * (i % 3) - 0.2;
+  for (traj = 0; traj < 3; ++traj) {
+    memset(&lc, 0, sizeof lc); memset(&cc, 0, sizeof cc); memset(&pc, 0, sizeof pc); memset(&log, 0, sizeof log);
+    lc.dt = 0.005; lc.nsub = 10; lc.h = lc.dt / 10; lc.delay_whole = 1; lc.delay_late = 5; lc.delivered = 1;
+    lc.enc_delta = 3.14159 / 4096; lc.tach_poles = 2; lc.tach_a = 0.9; lc.noise = 1; lc.traj = traj;
+    for (i = 0; i < N; ++i) { lc.offset[i] = 0.5; lc.amplitude[i] = 0.3; lc.omega[i] = 2 + i; }
+    lc.waypoints = wp; lc.n_waypoints = 3; lc.move_time = 0.2; lc.rest_time = 0.05; lc.cycle = 0.75; lc.duration = 1.5;
+    lc.decimate = 3; lc.gain_varies = 1;
+    cc.dt = lc.dt; cc.lambda_f = 30; cc.lambda0 = 1; cc.k0 = 1; cc.k_end = 1; cc.k_tau = 1;
+    for (i = 0; i < N; ++i) { cc.Kd[i * N + i] = 3; cc.Lambda[i * N + i] = 10; cc.deadzone[i] = 1e-3; cc.stiction[i] = 0.01; }
+    for (i = 0; i < M; ++i) cc.Gamma[i * M + i] = 0.03;
+    memcpy(pc.pi, pi, sizeof pi);
+    for (i = 0; i < N; ++i) { pc.tau_max[i] = 5; pc.coulomb[i] = 0.05; }
+    pc.actuator_bandwidth = 40;
+    for (i = 0; i < N; ++i) { q0[i] = 0.5; qd0[i] = 0; }
+    log.t = t; log.q = q; log.a_hat = a_hat; log.gain_norm = gn;
+    rc = @L@_init(&st, &lc, &cc, 0, &pc, q0, qd0, tach, ring, noise0);
+    if (rc != 0) { printf("init %d\n", rc); return 1; }
+    for (done = 0, r = 0; r < 6; ++r) done += @L@_run(&st, 50, noise, &log);
+    if (done != 300 || @L@_rows(&st) != 100) { printf("ran %ld rows %ld status %d\n", done, @L@_rows(&st), @L@_status(&st)); return 2; }
+    for (i = 0; i < 100 * N; ++i) if (!isfinite(q[i])) return 3;
+    printf("traj %d q %.6f a %.6f |P| %.6f\n", traj, q[99 * N], a_hat[99 * M], gn[99]);
+  }
+  return 0;
+}
+"""
+
+
+def test_loop_under_sanitizers(tmp_path):
+    """-fsanitize=address,undefined: the loop with every option on (fractional delay, delivered
+    torque, encoder, two filters, noise handed over in six calls, decimation, the three built-in
+    trajectories) and composite BGF on the four-bar, in a C harness: no report, finite logs."""
+    from roboadapt.codegen.generate import CFLAGS, write_sources
+    from roboadapt.codegen.laws import c_name
+    from roboadapt.codegen.loop_c import loop_sources
+    scn = scenario_file(tmp_path, variant(**FEATURES["half_sample_delay_everything_on"]))
+    model = model_of(scn)
+    src = tmp_path / "src"
+    write_sources(model, [(scn.law, scn.adaptation)], src)
+    for name, text in loop_sources(model.robot.name, scn.law, scn.adaptation, model.n, model.m).items():
+        (src / name).write_text(text)
+    P = c_name(model.robot.name, scn.law, scn.adaptation)
+    main = (_SAN_MAIN.replace("@L@", P + "_loop").replace("@P@", P).replace("@R@", model.robot.name)
+            .replace("@N@", str(model.n)).replace("@M@", str(model.m))
+            .replace("@PI@", "{" + ", ".join(repr(float(x)) for x in model.pi_nominal) + "}"))
+    (src / "main.c").write_text(main)
+    exe = tmp_path / "loop"
+    cmd = ["cc", *CFLAGS.split(), "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g",
+           *map(str, sorted(src.glob("*.c"))), "-lm", "-o", str(exe)]
+    build = subprocess.run(cmd, capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    r = subprocess.run([str(exe)], capture_output=True, text=True, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1"})
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    assert [ln.split()[:2] for ln in r.stdout.splitlines()] == [["traj", "0"], ["traj", "1"], ["traj", "2"]]
