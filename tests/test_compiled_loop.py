@@ -83,7 +83,8 @@ def test_bundled_scenarios_bit_identical(path):
     py = run(scn, model, lib=lib)
     assert differences(py, c) == []
     assert c.metrics == py.metrics
-    assert len(c.log["t"]) == int(round(scn.doc.duration * scn.doc.rates.controller_hz))
+    if c.metrics["diverged_at"] is None:
+        assert len(c.log["t"]) == int(round(scn.doc.duration * scn.doc.rates.controller_hz))
 
 
 def test_python_loop_with_its_own_library():
