@@ -29,6 +29,7 @@ import ctypes
 import hashlib
 import shutil
 import tempfile
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -58,12 +59,14 @@ _TRAJ: dict = {}
 
 
 def loop_library(model: Model, law: str, adaptation: str, generated: Path | None = None,
-                 flags: tuple[str, ...] = ()) -> ctypes.CDLL:
+                 flags: tuple[str, ...] = (), extra: dict[str, str] | None = None) -> ctypes.CDLL:
     """The compiled library of (law, adaptation) with its loop: built once, then cached.
 
     ``generated``: take the kernels, plant and controller sources from this folder (the output
-    of ``roboadapt generate``) instead of generating them."""
-    key = (model.robot.source, model.robot.name, law, adaptation, str(generated), flags)
+    of ``roboadapt generate``) instead of generating them; ``extra``: more sources (name → text)
+    compiled into the same library (bench/bench_loop.py adds its timing harness)."""
+    key = (model.robot.source, model.robot.name, law, adaptation, str(generated), flags,
+           tuple(sorted((extra or {}).items())))
     if key not in _LIBS:
         robot = model.robot.name
         with tempfile.TemporaryDirectory(prefix="roboadapt-loop-") as tmp:
@@ -81,6 +84,8 @@ def loop_library(model: Model, law: str, adaptation: str, generated: Path | None
                 for f in out.glob("*_loop.[ch]"):      # a loop from elsewhere is not ours to build
                     f.unlink()
             for name, text in loop_sources(robot, law, adaptation, model.n, model.m).items():
+                (out / name).write_text(text)
+            for name, text in (extra or {}).items():
                 (out / name).write_text(text)
             _LIBS[key] = build_shared(out, robot, flags)
     return load_lib(_LIBS[key])
@@ -150,13 +155,16 @@ def _ptr(a):
 
 
 def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int = 1,
-                 generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS) -> Result:
+                 generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS,
+                 probe: dict | None = None) -> Result:
     """Run ``scn`` in one C call (one per ``noise_block`` noise values with velocity noise).
 
     Same arguments and result as :func:`roboadapt.runtime.simulate.run`; ``lib`` is a library
     from :func:`loop_library` (built here if None); ``keep`` selects the logged signals (the
     others are empty arrays; ``t``, ``q``, ``q_d``, ``tau`` and ``a_hat`` are needed by the
-    metrics and always kept)."""
+    metrics and always kept).  ``probe`` (for bench/bench_loop.py): a dict; its ``"init"`` entry,
+    if any, is called as ``probe["init"](api, state)`` right after the C init, and
+    ``probe["run_seconds"]`` receives the wall time of the C run calls."""
     if not (isinstance(decimate, int) and decimate >= 1):
         raise DescriptionError([("decimate", "must be an integer >= 1")])
     model = model or build_model(scn.robot)
@@ -249,7 +257,10 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
             bufs[k] = None
     log = api.Log(**{k: _ptr(v) for k, v in bufs.items() if v is not None and v.size})
 
+    if probe is not None and "init" in probe:
+        probe["init"](api, state)
     run = api.f("run")
+    t_run = time.perf_counter()
     if noise > 0:
         block = max(1, noise_block // (nsub * n))
         done = 0
@@ -259,6 +270,8 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
             done += run(state, cnt, _ptr(z), ctypes.byref(log))
     else:
         run(state, steps, None, ctypes.byref(log))
+    if probe is not None:
+        probe["run_seconds"] = time.perf_counter() - t_run
 
     status = api.f("status")(state)
     nrows = api.f("rows")(state)
