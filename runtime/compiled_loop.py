@@ -36,8 +36,9 @@ from pathlib import Path
 import numpy as np
 
 from roboadapt.codegen.generate import write_sources
+from roboadapt.codegen.kernels import kernel_functions, work_sizes
 from roboadapt.codegen.laws import ADAPTATIONS, c_name
-from roboadapt.codegen.loop_c import (LOOP_CONFIG_FIELDS, STATUS_CONTROLLER, STATUS_DIVERGED,
+from roboadapt.codegen.loop_c import (CT_LAWS, LOOP_CONFIG_FIELDS, STATUS_CONTROLLER, STATUS_DIVERGED,
                                       STATUS_INDEFINITE, TRAJ_EXPRESSION, TRAJ_P2P_CLOSED,
                                       TRAJ_P2P_OPEN, TRAJ_SINUSOID, loop_prefix, loop_sources,
                                       trajectory_sources)
@@ -83,7 +84,8 @@ def loop_library(model: Model, law: str, adaptation: str, generated: Path | None
                     shutil.copy(f, out / f.name)
                 for f in out.glob("*_loop.[ch]"):      # a loop from elsewhere is not ours to build
                     f.unlink()
-            for name, text in loop_sources(robot, law, adaptation, model.n, model.m).items():
+            sizes = work_sizes(kernel_functions(model))
+            for name, text in loop_sources(robot, law, adaptation, model.n, model.m, sizes).items():
                 (out / name).write_text(text)
             for name, text in (extra or {}).items():
                 (out / name).write_text(text)
@@ -156,7 +158,7 @@ def _ptr(a):
 
 def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int = 1,
                  generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS,
-                 probe: dict | None = None) -> Result:
+                 probe: dict | None = None, _ct_steps: int | None = None) -> Result:
     """Run ``scn`` in one C call (one per ``noise_block`` noise values with velocity noise).
 
     Same arguments and result as :func:`roboadapt.runtime.simulate.run`; ``lib`` is a library
@@ -261,7 +263,12 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         probe["init"](api, state)
     run = api.f("run")
     t_run = time.perf_counter()
-    if noise > 0:
+    if _ct_steps is not None:                            # continuous-time mode (run_continuous)
+        ct = api.f("ct_run")
+        ct.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p]
+        ct.restype = ctypes.c_long
+        ct(state, steps, _ct_steps, ctypes.byref(log))
+    elif noise > 0:
         block = max(1, noise_block // (nsub * n))
         done = 0
         while done < steps and api.f("status")(state) == 0:
@@ -302,3 +309,69 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
             met["diverged_reason"] = "expression trajectory could not be evaluated"
     del keep_alive
     return Result(out, met)
+
+
+#: the metrics whose change under step halving decides the continuous-time step
+CT_QUOTED = ("peak_abs_error_deg", "rms_error_deg", "final_param_error_norm")
+
+
+def ct_problems(scn: Scenario) -> list[tuple[str, str]]:
+    """Why ``scn`` cannot run in continuous-time mode (empty: it can)."""
+    doc, problems = scn.doc, []
+    if (scn.law, scn.adaptation) not in CT_LAWS:
+        problems.append(("adaptation" if scn.law == "slotine-li" else "law",
+                         f"the continuous-time mode supports {', '.join(f'{l}/{a}' for l, a in CT_LAWS)}, "
+                         f"not {scn.law}/{scn.adaptation}"))
+    s = doc.sensors
+    if s.encoder_bits_per_pi or s.velocity_noise > 0 or s.tachometer_poles > 0:
+        problems.append(("sensors", "the continuous-time mode has ideal sensors (no encoder, noise or tachometer)"))
+    if doc.plant.delay_samples != 0:
+        problems.append(("plant.delay_samples", "the continuous-time mode has no computation delay"))
+    return problems
+
+
+def ct_change(fine: dict, coarse: dict) -> float:
+    """Largest relative change of the quoted numbers (CT_QUOTED) between two runs: per entry
+    |x_fine − x_coarse| / max(|x_fine|, 1e-9)."""
+    worst = 0.0
+    for k in CT_QUOTED:
+        a, b = np.atleast_1d(fine[k]).astype(float), np.atleast_1d(coarse[k]).astype(float)
+        worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-9))))
+    return worst
+
+
+def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: float = 1e-4,
+                   tolerance: float = 0.005, max_halvings: int = 6, decimate: int = 1) -> Result:
+    """The continuous-time closed loop (issue 11 item 2): the law evaluated continuously, the
+    plant, the actuators and â integrated together as one ODE by classical RK4 (``<P>_loop_ct_run``).
+
+    The log keeps the sample grid of ``rates.controller_hz`` (the log rate here, not a
+    controller rate).  The step is chosen by halving: runs at ``step`` (rounded so that a whole
+    number of steps fits a log interval) and at half of it; while the quoted numbers
+    (peak and RMS errors per joint, final ‖â − a‖) change by more than ``tolerance`` (0.5 %),
+    halve again.  The finer run is returned; ``metrics["continuous"]`` records the step, the
+    steps per log interval, the change of the last halving and the coarse run's numbers."""
+    problems = ct_problems(scn)
+    if not (step > 0 and tolerance > 0):
+        problems.append(("step", "step and tolerance must be positive"))
+    if problems:
+        raise DescriptionError(problems)
+    model = model or build_model(scn.robot)
+    lib = lib or loop_library(model, scn.law, scn.adaptation)
+    dt = 1.0 / scn.doc.rates.controller_hz
+    nct = max(1, int(np.ceil(dt / step - 1e-9)))
+    coarse = run_compiled(scn, model, lib=lib, decimate=decimate, _ct_steps=nct)
+    history = []
+    for _ in range(max_halvings + 1):
+        fine = run_compiled(scn, model, lib=lib, decimate=decimate, _ct_steps=2 * nct)
+        diverged = fine.metrics["diverged_at"] is not None or coarse.metrics["diverged_at"] is not None
+        change = float("inf") if diverged else ct_change(fine.metrics, coarse.metrics)
+        history.append({"steps_per_sample": 2 * nct, "step": dt / (2 * nct), "change": change})
+        if change <= tolerance:
+            break
+        coarse, nct = fine, 2 * nct
+    fine.metrics["continuous"] = {
+        "integrator": "RK4, fixed step", "step": dt / (2 * nct), "steps_per_sample": 2 * nct,
+        "halving_change": change, "tolerance": tolerance, "converged": change <= tolerance,
+        "coarse": {k: coarse.metrics[k] for k in CT_QUOTED}, "history": history}
+    return fine

@@ -294,3 +294,88 @@ def test_loop_under_sanitizers(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
     assert [ln.split()[:2] for ln in r.stdout.splitlines()] == [["traj", "0"], ["traj", "1"], ["traj", "2"]]
+
+
+# ---------------------------------------------------------------- continuous-time mode (item 2)
+
+def _reference_ode(scn, model, t_eval):
+    """The same closed loop written independently in numpy (the law, the adaptation, the
+    actuators and the plant's forward dynamics from the model's CasADi functions) and
+    integrated by scipy's adaptive, error-controlled DOP853 at tight tolerances."""
+    from scipy.integrate import solve_ivp
+    from roboadapt.runtime.simulate import controller_config, plant_parameters, trajectory_of
+    cfg, a0 = controller_config(scn, model)
+    pi = plant_parameters(model, scn)
+    n, m = model.n, model.m
+    traj = trajectory_of(scn)
+    f = {k: model.function(k) for k in ("tau_hat", "Yts", "plant_H", "plant_bias")}
+    w = scn.doc.plant.actuator_bandwidth
+    law = scn.law
+
+    def rhs(t, x):
+        q, qd, ta, a = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+        q_d, qd_d, qdd_d = traj(t)
+        e, ed = q - q_d, qd - qd_d
+        if law == "pd":
+            tau, adot = -cfg["Kp"] @ e - cfg["Kd"] @ ed, np.zeros(m)
+        else:
+            qdr, qddr = qd_d - cfg["Lambda"] @ e, qdd_d - cfg["Lambda"] @ ed
+            s = qd - qdr
+            tau = np.asarray(f["tau_hat"](q, qd, qdr, qddr, a)).ravel() - cfg["Kd"] @ s
+            adot = -cfg["Gamma"] @ np.asarray(f["Yts"](q, qd, qdr, qddr, s)).ravel() \
+                if scn.adaptation == "gradient" else np.zeros(m)
+        applied = ta if w > 0 else tau
+        H = np.asarray(f["plant_H"](q, pi))
+        qdd = np.linalg.solve(H, applied - np.asarray(f["plant_bias"](q, qd, pi)).ravel())
+        return np.concatenate([qd, qdd, w * (tau - ta) if w > 0 else np.zeros(n), adot])
+
+    q0, qd0, _ = traj(0.0)
+    x0 = np.concatenate([q0, qd0, np.zeros(n), a0[:m]])
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=1e-11, atol=1e-12)
+    assert sol.success
+    return sol.y.T
+
+
+@pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml"])
+def test_continuous_time_against_an_adaptive_integrator(name):
+    from roboadapt.runtime.compiled_loop import run_continuous
+    scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
+    scn.doc.duration = 1.0
+    model = model_of(scn)
+    c = run_continuous(scn, model)
+    assert c.metrics["continuous"]["converged"]
+    ref = _reference_ode(scn, model, c.log["t"])
+    n, m = model.n, model.m
+    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-8
+    assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < 1e-7
+    if m:
+        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:])) < 1e-8
+
+
+def test_continuous_time_teb_with_actuators_stays_bounded():
+    """§7.3.3, TEB with P = 0.2 I and 30 rad/s actuators over 10 s: bounded in continuous time
+    (the sampled loop at 1 kHz diverges at 3.4 s), and halving the step changes the quoted
+    numbers by less than 0.5 %."""
+    from roboadapt.runtime.compiled_loop import run_continuous
+    scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / "s7_3_teb_0_2_actuator.yaml")
+    scn.doc.duration = 10.0
+    c = run_continuous(scn, model_of(scn))
+    ct = c.metrics["continuous"]
+    assert c.metrics["diverged_at"] is None and ct["converged"] and ct["halving_change"] < 0.005
+    assert max(c.metrics["peak_abs_error_deg"]) < 60 and np.all(np.abs(c.log["a_hat"]) < 10)
+    scn.doc.duration = 4.0
+    sampled = run_compiled(scn, model_of(scn))
+    assert sampled.metrics["diverged_at"] is not None and 3 < sampled.metrics["diverged_at"] < 4
+
+
+def test_continuous_time_rejects_what_it_does_not_model(tmp_path):
+    from roboadapt.runtime.compiled_loop import run_continuous
+    for upd, where in (({"sensors": {"velocity_noise": 0.01}}, "sensors"),
+                       ({"sensors": {"encoder_bits_per_pi": 12}}, "sensors"),
+                       ({"plant": {"delay_samples": 1}}, "plant.delay_samples"),
+                       ({"adaptation": "pi", "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03, "Gamma1": 0.01}},
+                        "adaptation")):
+        scn = scenario_file(tmp_path, variant(**upd))
+        with pytest.raises(DescriptionError) as err:
+            run_continuous(scn, model_of(scn))
+        assert err.value.problems[0][0] == where, upd
