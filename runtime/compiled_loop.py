@@ -340,7 +340,7 @@ def ct_change(fine: dict, coarse: dict) -> float:
     return worst
 
 
-def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: float = 1e-4,
+def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: float = 1e-3,
                    tolerance: float = 0.005, max_halvings: int = 6, decimate: int = 1) -> Result:
     """The continuous-time closed loop (issue 11 item 2): the law evaluated continuously, the
     plant, the actuators and â integrated together as one ODE by classical RK4 (``<P>_loop_ct_run``).
