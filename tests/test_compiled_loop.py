@@ -342,14 +342,19 @@ def test_continuous_time_against_an_adaptive_integrator(name):
     scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
     scn.doc.duration = 1.0
     model = model_of(scn)
-    c = run_continuous(scn, model)
+    c = run_continuous(scn, model, step=1e-4)      # fine: the ODE itself is the reference's
     assert c.metrics["continuous"]["converged"]
     ref = _reference_ode(scn, model, c.log["t"])
     n, m = model.n, model.m
-    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-8
-    assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < 1e-7
+    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-9
+    assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < 1e-8
     if m:
-        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:])) < 1e-8
+        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:])) < 1e-9
+    # the default step (chosen by halving) is within 0.1 % of the reference on the quoted numbers
+    d = run_continuous(scn, model)
+    err = np.degrees(ref[:, :n] - d.log["q_d"])
+    assert np.allclose(d.metrics["peak_abs_error_deg"], np.abs(err).max(axis=0), rtol=1e-3, atol=0)
+    assert np.allclose(d.metrics["rms_error_deg"], np.sqrt(np.mean(err ** 2, axis=0)), rtol=1e-3, atol=0)
 
 
 def test_continuous_time_teb_with_actuators_stays_bounded():
