@@ -17,6 +17,8 @@ scenario at 1 kHz with 4 substeps), in interleaved rounds, best round reported:
   ns per sample;
 * ``overhead`` = c / (ctrl + plant) − 1: what the loop adds (trajectory, sensors, delay queue,
   log copies, divergence tests);
+* every figure twice: by the wall clock, and by the thread's CPU clock (the work done, without
+  the time the thread spent preempted; on an oversubscribed machine the two differ widely);
 * ``fixed``: the per-run fixed cost of run_compiled with the model and the library cached (a
   one-sample run), ms.
 
@@ -53,12 +55,16 @@ _HARNESS = r"""
 #include "@R@_plant.h"
 #define N @N@
 
+static int use_cpu_clock = 0;   /* 1: CLOCK_THREAD_CPUTIME_ID (the work done, without preemption) */
+
 static double now_ns(void)
 {
   struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
+  clock_gettime(use_cpu_clock ? CLOCK_THREAD_CPUTIME_ID : CLOCK_MONOTONIC, &ts);
   return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
 }
+
+void bench_clock(int cpu) { use_cpu_clock = cpu; }
 
 /* best (over reps passes) ns per controller step, replaying K samples of inputs
    (t, q, qd, q_d, qd_d, qdd_d) from the initial state *init */
@@ -126,6 +132,8 @@ def prepare(path, c_duration, py_duration):
     lib.bench_ctrl.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int]
     lib.bench_plant.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_double,
                                 ctypes.c_int]
+    lib.bench_clock.argtypes = [ctypes.c_int]
+    lib.bench_clock.restype = None
     return scn, model, lib
 
 
@@ -134,9 +142,10 @@ def one_round(scn, model, lib, c_duration, py_duration, reps):
     out = {}
     # Python loop
     doc.duration = py_duration
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     run_python(scn, model)
     out["python_sim_s_per_s"] = py_duration / (time.perf_counter() - t0)
+    out["cpu_python_sim_s_per_s"] = py_duration / (time.thread_time() - c0)
     # compiled loop, keeping copies of the initial controller and plant states
     doc.duration = c_duration
     templates = {}
@@ -151,12 +160,14 @@ def one_round(scn, model, lib, c_duration, py_duration, reps):
             templates[what] = ctypes.create_string_buffer(ctypes.string_at(ptr, getattr(lib, size_fn)()))
 
     probe = {"init": grab}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     res = run_compiled(scn, model, lib=lib, probe=probe)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     K = len(res.log["t"])
     out["c_sim_s_per_s"] = c_duration / wall
+    out["cpu_c_sim_s_per_s"] = c_duration / cpu
     out["c_ns_per_sample"] = probe["run_seconds"] / K * 1e9
+    out["cpu_c_ns_per_sample"] = probe["run_cpu_seconds"] / K * 1e9
     # the pieces alone, on the inputs the loop produced
     traj = trajectory_of(scn)
     qdd = np.array([traj(t)[2] for t in res.log["t"]])
@@ -165,10 +176,12 @@ def one_round(scn, model, lib, c_duration, py_duration, reps):
     tau = np.ascontiguousarray(res.log["tau_applied"])
     nsub = doc.rates.plant_substeps
     h = (1.0 / doc.rates.controller_hz) / nsub
-    out["ctrl_ns"] = lib.bench_ctrl(templates["ctrl"], inputs.ctypes.data, K, reps)
-    out["plant_ns_per_sample"] = lib.bench_plant(templates["plant"], tau.ctypes.data, K, nsub, h, reps)
-    out["overhead"] = out["c_ns_per_sample"] / (out["ctrl_ns"] + out["plant_ns_per_sample"]) - 1.0
-    out["c_over_python"] = out["c_sim_s_per_s"] / out["python_sim_s_per_s"]
+    for cpu, pre in ((0, ""), (1, "cpu_")):
+        lib.bench_clock(cpu)
+        out[pre + "ctrl_ns"] = lib.bench_ctrl(templates["ctrl"], inputs.ctypes.data, K, reps)
+        out[pre + "plant_ns_per_sample"] = lib.bench_plant(templates["plant"], tau.ctypes.data, K, nsub, h, reps)
+        out[pre + "overhead"] = out[pre + "c_ns_per_sample"] / (out[pre + "ctrl_ns"] + out[pre + "plant_ns_per_sample"]) - 1.0
+        out[pre + "c_over_python"] = out[pre + "c_sim_s_per_s"] / out[pre + "python_sim_s_per_s"]
     # fixed cost: a one-sample run with everything cached
     doc.duration = 1.0 / doc.rates.controller_hz
     best = 1e9
@@ -202,23 +215,27 @@ def main(argv=None):
            "overhead", "fixed ms")
     print(" | ".join(hdr))
     for name, rs in per.items():
-        best = {k: (min if k in ("c_ns_per_sample", "ctrl_ns", "plant_ns_per_sample", "fixed_ms") else max)(
+        best = {k: (min if k.endswith(("ns_per_sample", "ctrl_ns", "fixed_ms")) else max)(
             r[k] for r in rs) for k in rs[0]}
         # the overhead and ratio of the best rounds, and of each round (same-time measurements)
-        best["overhead_best_pieces"] = best["c_ns_per_sample"] / (best["ctrl_ns"] + best["plant_ns_per_sample"]) - 1
-        best["overhead_median_round"] = float(np.median([r["overhead"] for r in rs]))
-        best["c_over_python_median_round"] = float(np.median([r["c_over_python"] for r in rs]))
+        for pre in ("", "cpu_"):
+            best[pre + "overhead_best_pieces"] = best[pre + "c_ns_per_sample"] / (
+                best[pre + "ctrl_ns"] + best[pre + "plant_ns_per_sample"]) - 1
+            best[pre + "overhead_median_round"] = float(np.median([r[pre + "overhead"] for r in rs]))
+            best[pre + "c_over_python_median_round"] = float(np.median([r[pre + "c_over_python"] for r in rs]))
         scn = prepared[name][0]
         report["scenarios"][name] = {"scenario": str(SCENARIOS[[n for n, _ in SCENARIOS].index(name)][1]),
                                      "controller_hz": scn.doc.rates.controller_hz,
                                      "plant_substeps": scn.doc.rates.plant_substeps,
                                      "c_duration": dur[name][0], "python_duration": dur[name][1],
                                      "best": best, "rounds": rs}
-        print(f"{name} | {best['python_sim_s_per_s']:.1f} | {best['c_sim_s_per_s']:.0f} | "
-              f"{best['c_over_python']:.0f}x (median round {best['c_over_python_median_round']:.0f}x) | "
-              f"{best['c_ns_per_sample']:.0f} | {best['ctrl_ns']:.0f} | {best['plant_ns_per_sample']:.0f} | "
-              f"{100 * best['overhead_best_pieces']:+.1f}% (median round {100 * best['overhead_median_round']:+.1f}%) | "
-              f"{best['fixed_ms']:.2f}")
+        for pre, clock in (("", "wall"), ("cpu_", "cpu")):
+            print(f"{name} ({clock}) | {best[pre + 'python_sim_s_per_s']:.1f} | {best[pre + 'c_sim_s_per_s']:.0f} | "
+                  f"{best[pre + 'c_over_python']:.0f}x (median round {best[pre + 'c_over_python_median_round']:.0f}x) | "
+                  f"{best[pre + 'c_ns_per_sample']:.0f} | {best[pre + 'ctrl_ns']:.0f} | "
+                  f"{best[pre + 'plant_ns_per_sample']:.0f} | {100 * best[pre + 'overhead_best_pieces']:+.1f}% "
+                  f"(median round {100 * best[pre + 'overhead_median_round']:+.1f}%) | "
+                  + (f"{best['fixed_ms']:.2f}" if not pre else "-"))
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
     return 0

@@ -166,7 +166,8 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     others are empty arrays; ``t``, ``q``, ``q_d``, ``tau`` and ``a_hat`` are needed by the
     metrics and always kept).  ``probe`` (for bench/bench_loop.py): a dict; its ``"init"`` entry,
     if any, is called as ``probe["init"](api, state)`` right after the C init, and
-    ``probe["run_seconds"]`` receives the wall time of the C run calls."""
+    ``probe["run_seconds"]`` and ``["run_cpu_seconds"]`` receive the wall and CPU time of the
+    C run calls."""
     if not (isinstance(decimate, int) and decimate >= 1):
         raise DescriptionError([("decimate", "must be an integer >= 1")])
     model = model or build_model(scn.robot)
@@ -262,7 +263,7 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     if probe is not None and "init" in probe:
         probe["init"](api, state)
     run = api.f("run")
-    t_run = time.perf_counter()
+    t_run, c_run = time.perf_counter(), time.thread_time()
     if _ct_steps is not None:                            # continuous-time mode (run_continuous)
         ct = api.f("ct_run")
         ct.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p]
@@ -279,6 +280,7 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         run(state, steps, None, ctypes.byref(log))
     if probe is not None:
         probe["run_seconds"] = time.perf_counter() - t_run
+        probe["run_cpu_seconds"] = time.thread_time() - c_run
 
     status = api.f("status")(state)
     nrows = api.f("rows")(state)
