@@ -448,7 +448,8 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log);
 
 _CT_C = r"""
 /* ------------------------------------------------------------------ continuous-time mode */
-#define NX (3 * N + MR)
+#define XF (3 * N + MR)            /* offset of the prediction filters' states */
+#define NX (XF@CT_NX_PRED@)
 
 static void ct_matvec(const double *A, const double *x, double *y, int n)
 {
@@ -467,7 +468,8 @@ static double ct_sgn(double x) { return (x > 0.0) - (x < 0.0); }
    TEB â̇ = −Γ Yᵀs_Δ (eq. 3-12) with the dead zone and bounds of §5.3/§5.4;
    PD τ = −K_p q̃ − K_d q̃̇ (§3.4.4); plant q̈ = H⁻¹(τ_a − C q̇ − g − F) with the plant's
    saturation and first-order actuators τ̇_a = ω_a(sat τ − τ_a). */
-static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double *tau, double *s, double *deliv)
+static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double *tau, double *s, double *deliv,
+                   double *e)
 {
   const @P@_config *c = &st->ctrl.cfg;
   const @R@_plant_config *pc = &st->plant.cfg;
@@ -496,7 +498,9 @@ static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double 
       dx[2 * N + i] = 0.0;
       deliv[i] = u[i];
     }
+    e[i] = 0.0;
   }
+@CT_ADAPT@
   return @R@_plant_accel(&st->plant, q, qd, deliv, dx + N);
 }
 
@@ -504,20 +508,20 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
 {
   const @L@_config *c = &st->cfg;
   const double h = c->dt / (double)nct;
-  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], tau[N], s[N], deliv[N], zero[N];
+  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], tau[N], s[N], deliv[N], e[N];
   long done;
   int i, j;
   for (i = 0; i < N; ++i) {
     x[i] = st->plant.q[i];
     x[N + i] = st->plant.qd[i];
     x[2 * N + i] = st->plant.tau_a[i];
-    zero[i] = 0.0;
   }
   for (i = 0; i < MR; ++i) x[3 * N + i] = st->ctrl.a[i];
+@CT_LOAD@
   for (done = 0; done < nsteps && st->status == 0; ++done) {
     const double t0 = (double)st->k * c->dt;
     double qdes[N], qddes[N], qdddes[N];
-    if (ct_eval(st, t0, x, k1, tau, s, deliv) != 0) { st->status = 2; st->stop_time = t0; break; }
+    if (ct_eval(st, t0, x, k1, tau, s, deliv, e) != 0) { st->status = 2; st->stop_time = t0; break; }
     (void)trajectory(c, t0, qdes, qddes, qdddes);
     for (i = 0; i < N; ++i) {
       const double err = x[i] - qdes[i];
@@ -537,7 +541,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
       put(log->tau_delivered, r, N, deliv);
       put(log->a_hat, r, MR, x + 3 * N);
       put(log->s, r, N, s);
-      put(log->e, r, N, zero);
+      put(log->e, r, N, e);
       if (log->gain_norm) {
         if (!st->gnorm_ok) { st->gnorm = @P@_gain_norm(&st->ctrl); st->gnorm_ok = 1; }
         log->gain_norm[r] = st->gnorm;
@@ -547,13 +551,13 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     }
     for (j = 0; j < nct && st->status == 0; ++j) {
       const double t = t0 + (double)j * h;
-      if ((j > 0 && ct_eval(st, t, x, k1, tau, s, deliv) != 0)) { st->status = 2; break; }
+      if ((j > 0 && ct_eval(st, t, x, k1, tau, s, deliv, e) != 0)) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
-      if (ct_eval(st, t + 0.5 * h, xt, k2, tau, s, deliv) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + 0.5 * h, xt, k2, tau, s, deliv, e) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
-      if (ct_eval(st, t + 0.5 * h, xt, k3, tau, s, deliv) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + 0.5 * h, xt, k3, tau, s, deliv, e) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
-      if (ct_eval(st, t + h, xt, k4, tau, s, deliv) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + h, xt, k4, tau, s, deliv, e) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 @CT_CLAMP@
     }
@@ -575,6 +579,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     st->plant.tau_a[i] = x[2 * N + i];
   }
   for (i = 0; i < MR; ++i) st->ctrl.a[i] = x[3 * N + i];
+@CT_STORE@
   return done;
 }
 """
@@ -591,27 +596,26 @@ _CT_LAW = {
   res[0] = tau;
   (void)@R@_tau_hat(arg, res, st->ctrl.iw, st->ctrl.w, 0);
   ct_matvec(c->Kd, s, tmp, N);
-  for (i = 0; i < N; ++i) tau[i] -= tmp[i] + c->stiction[i] * ct_sgn(s[i]);
-@CT_ADAPT@""",
+  for (i = 0; i < N; ++i) tau[i] -= tmp[i] + c->stiction[i] * ct_sgn(s[i]);""",
     "pd": r"""  ct_matvec(c->Kp, qt, tmp, N);
   for (i = 0; i < N; ++i) tau[i] = -tmp[i];
   ct_matvec(c->Kd, qtd, tmp, N);
   for (i = 0; i < N; ++i) {
     tau[i] -= tmp[i];
     s[i] = 0.0;
-  }
-  for (i = 0; i < MR; ++i) dx[3 * N + i] = 0.0;""",
+  }""",
 }
 
 _CT_ADAPT = {
     "none": "  for (i = 0; i < MR; ++i) dx[3 * N + i] = 0.0;",
     "gradient": r"""  {
-    double sd[N], ys[MR > 0 ? MR : 1], g[MR > 0 ? MR : 1];
+    double sd[N], drive[MR > 0 ? MR : 1], g[MR > 0 ? MR : 1];
     for (i = 0; i < N; ++i) sd[i] = (fabs(s[i]) < c->deadzone[i]) ? 0.0 : s[i];
     arg[4] = sd;
-    res[0] = ys;
+    res[0] = drive;
     (void)@R@_Yts(arg, res, st->ctrl.iw, st->ctrl.w, 0);
-    ct_matvec(c->Gamma, ys, g, MR);
+@CT_PRED@
+    ct_matvec(c->Gamma, drive, g, MR);
     for (i = 0; i < MR; ++i) {
       double r = -g[i];
       if (c->use_bounds && ((a[i] >= c->a_max[i] && r > 0.0) || (a[i] <= c->a_min[i] && r < 0.0))) r = 0.0;
@@ -620,6 +624,63 @@ _CT_ADAPT = {
   }""",
 }
 
+#: composite CG (eq. 7-1 with 7-3, P = Γ): â̇ = −Γ(Yᵀs_Δ + Wᵀe), W = λ_f(Y_p − F[Y_p]) + F[Y_b],
+#: y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]), e = Wâ − y (eq. 7-2), the filters F = λ_f/(p + λ_f) as
+#: states: d/dt F[u] = λ_f(u − F[u])
+_CT_PRED = r"""    {
+      double Yp[N * MR], p0[N], Yb[N * MR], b0[N], W[N * MR];
+      const double *fYp = x + XF, *fYb = fYp + N * MR, *fp0 = fYb + N * MR, *fb0 = fp0 + N, *ftau = fb0 + N;
+      double *dfYp = dx + XF, *dfYb = dfYp + N * MR, *dfp0 = dfYb + N * MR, *dfb0 = dfp0 + N, *dftau = dfb0 + N;
+      const double lf = c->lambda_f;
+      const double *fed = st->cfg.delivered ? deliv : tau;
+      int j;
+      arg[0] = q; arg[1] = qd;
+      res[0] = Yp; res[1] = p0;
+      (void)@R@_Yp(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+      res[0] = Yb; res[1] = b0;
+      (void)@R@_Yb(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+      for (i = 0; i < N * MR; ++i) {
+        W[i] = lf * (Yp[i] - fYp[i]) + fYb[i];
+        dfYp[i] = lf * (Yp[i] - fYp[i]);
+        dfYb[i] = lf * (Yb[i] - fYb[i]);
+      }
+      for (i = 0; i < N; ++i) {
+        double ei = -(ftau[i] - (lf * (p0[i] - fp0[i]) + fb0[i]));
+        for (j = 0; j < MR; ++j) ei += W[i + N * j] * a[j];
+        e[i] = ei;
+        dfp0[i] = lf * (p0[i] - fp0[i]);
+        dfb0[i] = lf * (b0[i] - fb0[i]);
+        dftau[i] = lf * (fed[i] - ftau[i]);
+      }
+      for (j = 0; j < MR; ++j)
+        for (i = 0; i < N; ++i) drive[j] += W[i + N * j] * e[i];
+    }"""
+
+#: the filter states live in the controller's fields between calls; F[Y_p], F[p0] start at
+#: their values at t = 0, F[Y_b], F[b0], F[τ] at 0 (as the sampled controller does)
+_CT_LOAD = r"""  if (st->k == 0) {
+    const double *arg[@SZ_ARG@];
+    double *res[@SZ_RES@], p0[N];
+    arg[0] = st->plant.q; arg[1] = st->plant.qd;
+    res[0] = st->ctrl.fYp; res[1] = p0;
+    (void)@R@_Yp(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+    for (i = 0; i < N * MR; ++i) st->ctrl.fYb[i] = 0.0;
+    for (i = 0; i < N; ++i) { st->ctrl.fp0[i] = p0[i]; st->ctrl.fb0[i] = 0.0; st->ctrl.ftau[i] = 0.0; }
+  }
+  for (i = 0; i < N * MR; ++i) { x[XF + i] = st->ctrl.fYp[i]; x[XF + N * MR + i] = st->ctrl.fYb[i]; }
+  for (i = 0; i < N; ++i) {
+    x[XF + 2 * N * MR + i] = st->ctrl.fp0[i];
+    x[XF + 2 * N * MR + N + i] = st->ctrl.fb0[i];
+    x[XF + 2 * N * MR + 2 * N + i] = st->ctrl.ftau[i];
+  }"""
+
+_CT_STORE = r"""  for (i = 0; i < N * MR; ++i) { st->ctrl.fYp[i] = x[XF + i]; st->ctrl.fYb[i] = x[XF + N * MR + i]; }
+  for (i = 0; i < N; ++i) {
+    st->ctrl.fp0[i] = x[XF + 2 * N * MR + i];
+    st->ctrl.fb0[i] = x[XF + 2 * N * MR + N + i];
+    st->ctrl.ftau[i] = x[XF + 2 * N * MR + 2 * N + i];
+  }"""
+
 _CT_CLAMP = r"""      if (st->ctrl.cfg.use_bounds)
         for (i = 0; i < MR; ++i) {
           if (x[3 * N + i] > st->ctrl.cfg.a_max[i]) x[3 * N + i] = st->ctrl.cfg.a_max[i];
@@ -627,7 +688,7 @@ _CT_CLAMP = r"""      if (st->ctrl.cfg.use_bounds)
         }"""
 
 #: (law, adaptation) pairs with a continuous-time mode
-CT_LAWS = (("slotine-li", "none"), ("slotine-li", "gradient"), ("pd", "none"))
+CT_LAWS = (("slotine-li", "none"), ("slotine-li", "gradient"), ("slotine-li", "composite-cg"), ("pd", "none"))
 
 
 def loop_prefix(robot: str, law: str, adaptation: str) -> str:
@@ -646,8 +707,12 @@ def loop_sources(robot: str, law: str, adaptation: str, n: int, m: int, sizes: d
     h, c = _H, _C
     if sizes is not None and (law, adaptation) in CT_LAWS:
         h = h.replace("\n#endif", _CT_H + "\n#endif")
-        law_c = _CT_LAW[law].replace("@CT_ADAPT@", _CT_ADAPT[adaptation])
-        c = c + _CT_C.replace("@CT_LAW@", law_c).replace("@CT_CLAMP@", _CT_CLAMP if adaptation != "none" else "")
+        pred = adaptation == "composite-cg"
+        adapt = _CT_ADAPT["none" if adaptation == "none" else "gradient"].replace("@CT_PRED@", _CT_PRED if pred else "")
+        c = c + (_CT_C.replace("@CT_LAW@", _CT_LAW[law]).replace("@CT_ADAPT@", adapt)
+                 .replace("@CT_CLAMP@", _CT_CLAMP if adaptation != "none" else "")
+                 .replace("@CT_NX_PRED@", " + 2 * N * MR + 3 * N" if pred else "")
+                 .replace("@CT_LOAD@", _CT_LOAD if pred else "").replace("@CT_STORE@", _CT_STORE if pred else ""))
         subs.update({"@SZ_ARG@": str(sizes["arg"]), "@SZ_RES@": str(sizes["res"]), "@LAW@": law, "@ADAPT@": adaptation})
     for k, v in subs.items():
         h, c = h.replace(k, v), c.replace(k, v)

@@ -308,12 +308,17 @@ def _reference_ode(scn, model, t_eval):
     pi = plant_parameters(model, scn)
     n, m = model.n, model.m
     traj = trajectory_of(scn)
-    f = {k: model.function(k) for k in ("tau_hat", "Yts", "plant_H", "plant_bias")}
+    f = {k: model.function(k) for k in ("tau_hat", "Yts", "plant_H", "plant_bias", "Yp", "Yb")}
     w = scn.doc.plant.actuator_bandwidth
     law = scn.law
+    composite = scn.adaptation == "composite-cg"
+    lf = cfg.get("lambda_f", 0.0)
+
+    def vec(x):
+        return np.asarray(x, dtype=float).ravel()
 
     def rhs(t, x):
-        q, qd, ta, a = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+        q, qd, ta, a = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:3 * n + m]
         q_d, qd_d, qdd_d = traj(t)
         e, ed = q - q_d, qd - qd_d
         if law == "pd":
@@ -321,22 +326,40 @@ def _reference_ode(scn, model, t_eval):
         else:
             qdr, qddr = qd_d - cfg["Lambda"] @ e, qdd_d - cfg["Lambda"] @ ed
             s = qd - qdr
-            tau = np.asarray(f["tau_hat"](q, qd, qdr, qddr, a)).ravel() - cfg["Kd"] @ s
-            adot = -cfg["Gamma"] @ np.asarray(f["Yts"](q, qd, qdr, qddr, s)).ravel() \
-                if scn.adaptation == "gradient" else np.zeros(m)
+            tau = vec(f["tau_hat"](q, qd, qdr, qddr, a)) - cfg["Kd"] @ s
+            drive = vec(f["Yts"](q, qd, qdr, qddr, s)) if scn.adaptation != "none" else np.zeros(m)
+        extra = []
+        if composite:      # filters F = λ_f/(p + λ_f) of Y_p, Y_b, p0, b0 and τ as states (eq. 7-2)
+            k = 3 * n + m
+            fYp = x[k:k + n * m].reshape(n, m)
+            fYb = x[k + n * m:k + 2 * n * m].reshape(n, m)
+            fp0, fb0, ftau = x[k + 2 * n * m:k + 2 * n * m + n], x[k + 2 * n * m + n:k + 2 * n * m + 2 * n], x[-n:]
+            Yp, p0 = (np.asarray(v, dtype=float) for v in f["Yp"](q, qd))
+            Yb, b0 = (np.asarray(v, dtype=float) for v in f["Yb"](q, qd))
+            p0, b0 = p0.ravel(), b0.ravel()
+            W = lf * (Yp - fYp) + fYb
+            e = W @ a - (ftau - (lf * (p0 - fp0) + fb0))
+            drive = drive + W.T @ e
+            extra = [lf * (Yp - fYp).ravel(), lf * (Yb - fYb).ravel(), lf * (p0 - fp0), lf * (b0 - fb0),
+                     lf * (tau - ftau)]
+        adot = -cfg["Gamma"] @ drive if law != "pd" else np.zeros(m)
         applied = ta if w > 0 else tau
         H = np.asarray(f["plant_H"](q, pi))
-        qdd = np.linalg.solve(H, applied - np.asarray(f["plant_bias"](q, qd, pi)).ravel())
-        return np.concatenate([qd, qdd, w * (tau - ta) if w > 0 else np.zeros(n), adot])
+        qdd = np.linalg.solve(H, applied - vec(f["plant_bias"](q, qd, pi)))
+        return np.concatenate([qd, qdd, w * (tau - ta) if w > 0 else np.zeros(n), adot, *extra])
 
     q0, qd0, _ = traj(0.0)
     x0 = np.concatenate([q0, qd0, np.zeros(n), a0[:m]])
+    if composite:
+        Yp0, p00 = (np.asarray(v, dtype=float) for v in f["Yp"](q0, qd0))
+        x0 = np.concatenate([x0, Yp0.ravel(), np.zeros(n * m), p00.ravel(), np.zeros(2 * n)])
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=1e-11, atol=1e-12)
     assert sol.success
     return sol.y.T
 
 
-@pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml"])
+@pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml",
+                                  "s7_3_cg_0_4.yaml"])
 def test_continuous_time_against_an_adaptive_integrator(name):
     from roboadapt.runtime.compiled_loop import run_continuous
     scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
@@ -349,7 +372,7 @@ def test_continuous_time_against_an_adaptive_integrator(name):
     assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-9
     assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < 1e-8
     if m:
-        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:])) < 1e-9
+        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:3 * n + m])) < 1e-9
     # the default step (chosen by halving) is within 0.1 % of the reference on the quoted numbers
     d = run_continuous(scn, model)
     err = np.degrees(ref[:, :n] - d.log["q_d"])
