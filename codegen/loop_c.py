@@ -135,7 +135,7 @@ typedef struct {
   long k, rows;
   int status, controller_code;
   double stop_time;
-  double gnorm;
+  double gnorm, lambda_ct;
   int gnorm_ok;
   double err_peak[@N@], err_sumsq[@N@], tau_peak[@N@];
 } @L@_state;
@@ -449,7 +449,8 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log);
 _CT_C = r"""
 /* ------------------------------------------------------------------ continuous-time mode */
 #define XF (3 * N + MR)            /* offset of the prediction filters' states */
-#define NX (XF@CT_NX_PRED@)
+#define XG (XF@CT_NX_PRED@)       /* offset of the gain's information matrix Q = P⁻¹ */
+#define NX (XG@CT_NX_GAIN@)
 
 static void ct_matvec(const double *A, const double *x, double *y, int n)
 {
@@ -462,6 +463,74 @@ static void ct_matvec(const double *A, const double *x, double *y, int n)
 }
 
 static double ct_sgn(double x) { return (x > 0.0) - (x < 0.0); }
+
+/* λ_min of a symmetric MR×MR matrix by cyclic Jacobi rotations (the gain norm ‖P‖ = 1/λ_min(Q)) */
+static double ct_lambda_min(const double *Q)
+{
+  double A[MR * MR > 0 ? MR * MR : 1], lo;
+  int i, j, k, sweep;
+  memcpy(A, Q, sizeof(double) * MR * MR);
+  for (sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (i = 0; i < MR; ++i) {
+      diag += A[i * MR + i] * A[i * MR + i];
+      for (j = i + 1; j < MR; ++j) off += A[i * MR + j] * A[i * MR + j];
+    }
+    if (off <= 1e-30 * diag) break;
+    for (i = 0; i < MR; ++i)
+      for (j = i + 1; j < MR; ++j) {
+        const double apq = A[i * MR + j];
+        double th, t, cs, sn;
+        if (apq == 0.0) continue;
+        th = (A[j * MR + j] - A[i * MR + i]) / (2.0 * apq);
+        t = (th >= 0.0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1.0));
+        cs = 1.0 / sqrt(t * t + 1.0);
+        sn = t * cs;
+        for (k = 0; k < MR; ++k) {      /* A ← Jᵀ A J */
+          const double aki = A[k * MR + i], akj = A[k * MR + j];
+          A[k * MR + i] = cs * aki - sn * akj;
+          A[k * MR + j] = sn * aki + cs * akj;
+        }
+        for (k = 0; k < MR; ++k) {
+          const double aik = A[i * MR + k], ajk = A[j * MR + k];
+          A[i * MR + k] = cs * aik - sn * ajk;
+          A[j * MR + k] = sn * aik + cs * ajk;
+        }
+      }
+  }
+  lo = A[0];
+  for (i = 1; i < MR; ++i) if (A[i * MR + i] < lo) lo = A[i * MR + i];
+  return lo;
+}
+
+/* solve Q x = b for a symmetric positive definite Q (Cholesky); returns -1 if Q is not */
+static int ct_spd_solve(const double *Q, const double *b, double *x)
+{
+  double L[MR * MR > 0 ? MR * MR : 1];
+  int i, j, k;
+  for (j = 0; j < MR; ++j) {
+    double d = Q[j * MR + j];
+    for (k = 0; k < j; ++k) d -= L[j * MR + k] * L[j * MR + k];
+    if (!(d > 0.0)) return -1;
+    L[j * MR + j] = sqrt(d);
+    for (i = j + 1; i < MR; ++i) {
+      double v = Q[i * MR + j];
+      for (k = 0; k < j; ++k) v -= L[i * MR + k] * L[j * MR + k];
+      L[i * MR + j] = v / L[j * MR + j];
+    }
+  }
+  for (i = 0; i < MR; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * MR + k] * x[k];
+    x[i] = v / L[i * MR + i];
+  }
+  for (i = MR - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < MR; ++k) v -= L[k * MR + i] * x[k];
+    x[i] = v / L[i * MR + i];
+  }
+  return 0;
+}
 
 /* the continuous closed loop at (t, x): dx, and the logged signals τ, s, delivered torque.
    Slotine–Li τ = Y(q, q̇, q̇_r, q̈_r) â − K_d s (eq. 3-11/3-14), q̇_r = q̇_d − Λq̃ (eq. 3-1);
@@ -478,7 +547,7 @@ static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double 
   const double *arg[@SZ_ARG@];
   double *res[@SZ_RES@];
   int i;
-  (void)arg; (void)res; (void)a; (void)qdr; (void)qddr; (void)ct_sgn;
+  (void)arg; (void)res; (void)a; (void)qdr; (void)qddr; (void)ct_sgn; (void)ct_lambda_min; (void)ct_spd_solve;
   if (trajectory(&st->cfg, t, qdes, qddes, qdddes) != 0) return -2;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - qdes[i];
@@ -543,10 +612,10 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
       put(log->s, r, N, s);
       put(log->e, r, N, e);
       if (log->gain_norm) {
-        if (!st->gnorm_ok) { st->gnorm = @P@_gain_norm(&st->ctrl); st->gnorm_ok = 1; }
+@CT_GNORM@
         log->gain_norm[r] = st->gnorm;
       }
-      if (log->forgetting) log->forgetting[r] = 0.0;
+      if (log->forgetting) log->forgetting[r] = @CT_LAMBDA_LOG@;
       st->rows = r + 1;
     }
     for (j = 0; j < nct && st->status == 0; ++j) {
@@ -610,12 +679,13 @@ _CT_ADAPT = {
     "none": "  for (i = 0; i < MR; ++i) dx[3 * N + i] = 0.0;",
     "gradient": r"""  {
     double sd[N], drive[MR > 0 ? MR : 1], g[MR > 0 ? MR : 1];
+@CT_WDECL@
     for (i = 0; i < N; ++i) sd[i] = (fabs(s[i]) < c->deadzone[i]) ? 0.0 : s[i];
     arg[4] = sd;
     res[0] = drive;
     (void)@R@_Yts(arg, res, st->ctrl.iw, st->ctrl.w, 0);
 @CT_PRED@
-    ct_matvec(c->Gamma, drive, g, MR);
+@CT_PTIMES@
     for (i = 0; i < MR; ++i) {
       double r = -g[i];
       if (c->use_bounds && ((a[i] >= c->a_max[i] && r > 0.0) || (a[i] <= c->a_min[i] && r < 0.0))) r = 0.0;
@@ -628,7 +698,7 @@ _CT_ADAPT = {
 #: y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]), e = Wâ − y (eq. 7-2), the filters F = λ_f/(p + λ_f) as
 #: states: d/dt F[u] = λ_f(u − F[u])
 _CT_PRED = r"""    {
-      double Yp[N * MR], p0[N], Yb[N * MR], b0[N], W[N * MR];
+      double Yp[N * MR], p0[N], Yb[N * MR], b0[N];
       const double *fYp = x + XF, *fYb = fYp + N * MR, *fp0 = fYb + N * MR, *fb0 = fp0 + N, *ftau = fb0 + N;
       double *dfYp = dx + XF, *dfYb = dfYp + N * MR, *dfp0 = dfYb + N * MR, *dfb0 = dfp0 + N, *dftau = dfb0 + N;
       const double lf = c->lambda_f;
@@ -674,6 +744,46 @@ _CT_LOAD = r"""  if (st->k == 0) {
     x[XF + 2 * N * MR + 2 * N + i] = st->ctrl.ftau[i];
   }"""
 
+#: the gain P of BGF (eq. 6-26, 7-4/7-5) and CF (eq. 6-33, 7-6, 6-36/6-37) in information form
+#: Q = P⁻¹ as states: BGF Q̇ = −λQ + WᵀW, λ = λ₀(1 − ‖P‖/k₀) ≥ 0; CF d/dt(Q − K(t)⁻¹) =
+#: −λ₀(Q − K(t)⁻¹) + WᵀW with K(t) = k(t)K₀, k(t) = k_end + (1 − k_end)e^{−t/k_tau}; â̇ = −P·drive
+_CT_GAIN = {
+    "constant": ("    ct_matvec(c->Gamma, drive, g, MR);", ""),
+    "bgf": (r"""    {
+      const double *Qx = x + XG;
+      double *dQ = dx + XG, lam = c->lambda0 * (1.0 - 1.0 / (ct_lambda_min(Qx) * c->k0));
+      int j, k;
+      if (lam < 0.0) lam = 0.0;
+      if (ct_spd_solve(Qx, drive, g) != 0) return -1;
+      for (i = 0; i < MR; ++i)
+        for (j = 0; j < MR; ++j) {
+          double ww = 0.0;
+          for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
+          dQ[i * MR + j] = -lam * Qx[i * MR + j] + ww;
+        }
+      st->lambda_ct = lam;
+    }""", ""),
+    "cf": (r"""    {
+      const double *Qx = x + XG;
+      double *dQ = dx + XG, kt = 1.0, dinvk = 0.0;
+      int j, k;
+      if (c->k_end != 1.0) {
+        const double ex = exp(-t / c->k_tau);
+        kt = c->k_end + (1.0 - c->k_end) * ex;
+        dinvk = (1.0 - c->k_end) * ex / c->k_tau / (kt * kt);   /* d/dt 1/k(t) */
+      }
+      if (ct_spd_solve(Qx, drive, g) != 0) return -1;
+      for (i = 0; i < MR; ++i)
+        for (j = 0; j < MR; ++j) {
+          double ww = 0.0;
+          for (k = 0; k < N; ++k) ww += W[k + N * i] * W[k + N * j];
+          dQ[i * MR + j] = -c->lambda0 * (Qx[i * MR + j] - st->ctrl.K0inv[i * MR + j] / kt) + ww
+                           + dinvk * st->ctrl.K0inv[i * MR + j];
+        }
+      st->lambda_ct = c->lambda0;
+    }""", ""),
+}
+
 _CT_STORE = r"""  for (i = 0; i < N * MR; ++i) { st->ctrl.fYp[i] = x[XF + i]; st->ctrl.fYb[i] = x[XF + N * MR + i]; }
   for (i = 0; i < N; ++i) {
     st->ctrl.fp0[i] = x[XF + 2 * N * MR + i];
@@ -688,7 +798,8 @@ _CT_CLAMP = r"""      if (st->ctrl.cfg.use_bounds)
         }"""
 
 #: (law, adaptation) pairs with a continuous-time mode
-CT_LAWS = (("slotine-li", "none"), ("slotine-li", "gradient"), ("slotine-li", "composite-cg"), ("pd", "none"))
+CT_LAWS = (("slotine-li", "none"), ("slotine-li", "gradient"), ("slotine-li", "composite-cg"),
+           ("slotine-li", "composite-bgf"), ("slotine-li", "composite-cf"), ("pd", "none"))
 
 
 def loop_prefix(robot: str, law: str, adaptation: str) -> str:
@@ -707,12 +818,25 @@ def loop_sources(robot: str, law: str, adaptation: str, n: int, m: int, sizes: d
     h, c = _H, _C
     if sizes is not None and (law, adaptation) in CT_LAWS:
         h = h.replace("\n#endif", _CT_H + "\n#endif")
-        pred = adaptation == "composite-cg"
-        adapt = _CT_ADAPT["none" if adaptation == "none" else "gradient"].replace("@CT_PRED@", _CT_PRED if pred else "")
+        pred = ADAPTATIONS[adaptation].prediction
+        gain = ADAPTATIONS[adaptation].gain
+        ls = gain in ("bgf", "cf")
+        adapt = (_CT_ADAPT["none" if adaptation == "none" else "gradient"].replace("@CT_PRED@", _CT_PRED if pred else "")
+                 .replace("@CT_WDECL@", "    double W[N * MR];" if pred else "")
+                 .replace("@CT_PTIMES@", _CT_GAIN[gain][0]))
+        gnorm = ("        st->gnorm = 1.0 / ct_lambda_min(x + XG);" if ls else
+                 "        if (!st->gnorm_ok) { st->gnorm = @P@_gain_norm(&st->ctrl); st->gnorm_ok = 1; }")
+        load = (_CT_LOAD if pred else "") + (
+            "\n  for (i = 0; i < MR * MR; ++i) x[XG + i] = st->ctrl.Q[i];" if ls else "")
+        store = (_CT_STORE if pred else "") + (
+            "\n  for (i = 0; i < MR * MR; ++i) st->ctrl.Q[i] = x[XG + i];" if ls else "")
         c = c + (_CT_C.replace("@CT_LAW@", _CT_LAW[law]).replace("@CT_ADAPT@", adapt)
                  .replace("@CT_CLAMP@", _CT_CLAMP if adaptation != "none" else "")
                  .replace("@CT_NX_PRED@", " + 2 * N * MR + 3 * N" if pred else "")
-                 .replace("@CT_LOAD@", _CT_LOAD if pred else "").replace("@CT_STORE@", _CT_STORE if pred else ""))
+                 .replace("@CT_NX_GAIN@", " + MR * MR" if ls else "")
+                 .replace("@CT_GNORM@", gnorm)
+                 .replace("@CT_LAMBDA_LOG@", "st->lambda_ct" if ls else "0.0")
+                 .replace("@CT_LOAD@", load).replace("@CT_STORE@", store))
         subs.update({"@SZ_ARG@": str(sizes["arg"]), "@SZ_RES@": str(sizes["res"]), "@LAW@": law, "@ADAPT@": adaptation})
     for k, v in subs.items():
         h, c = h.replace(k, v), c.replace(k, v)

@@ -311,7 +311,8 @@ def _reference_ode(scn, model, t_eval):
     f = {k: model.function(k) for k in ("tau_hat", "Yts", "plant_H", "plant_bias", "Yp", "Yb")}
     w = scn.doc.plant.actuator_bandwidth
     law = scn.law
-    composite = scn.adaptation == "composite-cg"
+    composite = scn.adaptation.startswith("composite")
+    gain = scn.adaptation.split("-")[-1]          # cg, bgf or cf
     lf = cfg.get("lambda_f", 0.0)
 
     def vec(x):
@@ -333,7 +334,8 @@ def _reference_ode(scn, model, t_eval):
             k = 3 * n + m
             fYp = x[k:k + n * m].reshape(n, m)
             fYb = x[k + n * m:k + 2 * n * m].reshape(n, m)
-            fp0, fb0, ftau = x[k + 2 * n * m:k + 2 * n * m + n], x[k + 2 * n * m + n:k + 2 * n * m + 2 * n], x[-n:]
+            fp0, fb0 = x[k + 2 * n * m:k + 2 * n * m + n], x[k + 2 * n * m + n:k + 2 * n * m + 2 * n]
+            ftau = x[k + 2 * n * m + 2 * n:k + 2 * n * m + 3 * n]
             Yp, p0 = (np.asarray(v, dtype=float) for v in f["Yp"](q, qd))
             Yb, b0 = (np.asarray(v, dtype=float) for v in f["Yb"](q, qd))
             p0, b0 = p0.ravel(), b0.ravel()
@@ -342,7 +344,22 @@ def _reference_ode(scn, model, t_eval):
             drive = drive + W.T @ e
             extra = [lf * (Yp - fYp).ravel(), lf * (Yb - fYb).ravel(), lf * (p0 - fp0), lf * (b0 - fb0),
                      lf * (tau - ftau)]
-        adot = -cfg["Gamma"] @ drive if law != "pd" else np.zeros(m)
+        if composite and gain in ("bgf", "cf"):   # Q = P⁻¹ as a state (eq. 6-26, 6-33)
+            Q = x[3 * n + m + 2 * n * m + 3 * n:].reshape(m, m)
+            WW = W.T @ W
+            if gain == "bgf":
+                lam = max(0.0, cfg["lambda0"] * (1 - 1 / (np.linalg.eigvalsh(Q).min() * cfg["k0"])))
+                dQ = -lam * Q + WW
+            else:
+                k_end, k_tau = cfg.get("k_end", 1.0), cfg.get("k_tau", 1.0)
+                kt = k_end + (1 - k_end) * np.exp(-t / k_tau)
+                dkt = -(1 - k_end) / k_tau * np.exp(-t / k_tau)
+                K0inv = np.linalg.inv(cfg["K0"])
+                dQ = -cfg["lambda0"] * (Q - K0inv / kt) + WW - dkt / kt ** 2 * K0inv
+            extra.append(dQ.ravel())
+            adot = -np.linalg.solve(Q, drive)
+        else:
+            adot = -cfg["Gamma"] @ drive if law != "pd" else np.zeros(m)
         applied = ta if w > 0 else tau
         H = np.asarray(f["plant_H"](q, pi))
         qdd = np.linalg.solve(H, applied - vec(f["plant_bias"](q, qd, pi)))
@@ -353,13 +370,15 @@ def _reference_ode(scn, model, t_eval):
     if composite:
         Yp0, p00 = (np.asarray(v, dtype=float) for v in f["Yp"](q0, qd0))
         x0 = np.concatenate([x0, Yp0.ravel(), np.zeros(n * m), p00.ravel(), np.zeros(2 * n)])
+        if gain in ("bgf", "cf"):
+            x0 = np.concatenate([x0, np.linalg.inv(cfg["Gamma"]).ravel()])
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=1e-11, atol=1e-12)
     assert sol.success
     return sol.y.T
 
 
 @pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml",
-                                  "s7_3_cg_0_4.yaml"])
+                                  "s7_3_cg_0_4.yaml", "s7_3_bgf_0_4.yaml", "s7_3_cf_0_4.yaml"])
 def test_continuous_time_against_an_adaptive_integrator(name):
     from roboadapt.runtime.compiled_loop import run_continuous
     scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
