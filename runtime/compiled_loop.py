@@ -351,7 +351,8 @@ def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: fl
     controller rate).  The step is chosen by halving: runs at ``step`` (rounded so that a whole
     number of steps fits a log interval) and at half of it; while the quoted numbers
     (peak and RMS errors per joint, final ‖â − a‖) change by more than ``tolerance`` (0.5 %),
-    halve again.  The finer run is returned; ``metrics["continuous"]`` records the step, the
+    halve again (a run that diverges converges when the divergence time changes by less than
+    ``tolerance``).  The finer run is returned; ``metrics["continuous"]`` records the step, the
     steps per log interval, the change of the last halving and the coarse run's numbers."""
     problems = ct_problems(scn)
     if not (step > 0 and tolerance > 0):
@@ -366,8 +367,13 @@ def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: fl
     history = []
     for _ in range(max_halvings + 1):
         fine = run_compiled(scn, model, lib=lib, decimate=decimate, _ct_steps=2 * nct)
-        diverged = fine.metrics["diverged_at"] is not None or coarse.metrics["diverged_at"] is not None
-        change = float("inf") if diverged else ct_change(fine.metrics, coarse.metrics)
+        tf, tc = fine.metrics["diverged_at"], coarse.metrics["diverged_at"]
+        if tf is None and tc is None:
+            change = ct_change(fine.metrics, coarse.metrics)
+        elif tf is not None and tc is not None:      # both diverge: the divergence time must agree
+            change = abs(tf - tc) / tf
+        else:
+            change = float("inf")
         history.append({"steps_per_sample": 2 * nct, "step": dt / (2 * nct), "change": change})
         if change <= tolerance:
             break
