@@ -158,7 +158,7 @@ def _ptr(a):
 
 def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int = 1,
                  generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS,
-                 probe: dict | None = None, _ct_steps: int | None = None) -> Result:
+                 probe: dict | None = None, progress: bool = False, _ct_steps: int | None = None) -> Result:
     """Run ``scn`` in one C call (one per ``noise_block`` noise values with velocity noise).
 
     Same arguments and result as :func:`roboadapt.runtime.simulate.run`; ``lib`` is a library
@@ -167,7 +167,8 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     metrics and always kept).  ``probe`` (for bench/bench_loop.py): a dict; its ``"init"`` entry,
     if any, is called as ``probe["init"](api, state)`` right after the C init, and
     ``probe["run_seconds"]`` and ``["run_cpu_seconds"]`` receive the wall and CPU time of the
-    C run calls."""
+    C run calls.  ``progress`` is accepted for the signature of simulate.run and ignored (one
+    call has no progress to show)."""
     if not (isinstance(decimate, int) and decimate >= 1):
         raise DescriptionError([("decimate", "must be an integer >= 1")])
     model = model or build_model(scn.robot)

@@ -330,6 +330,8 @@ def _reference_ode(scn, model, t_eval):
             tau = vec(f["tau_hat"](q, qd, qdr, qddr, a)) - cfg["Kd"] @ s
             drive = vec(f["Yts"](q, qd, qdr, qddr, s)) if scn.adaptation != "none" else np.zeros(m)
         extra = []
+        applied = ta if w > 0 else tau
+        fed = applied if scn.doc.plant.prediction_torque == "delivered" else tau
         if composite:      # filters F = λ_f/(p + λ_f) of Y_p, Y_b, p0, b0 and τ as states (eq. 7-2)
             k = 3 * n + m
             fYp = x[k:k + n * m].reshape(n, m)
@@ -343,7 +345,7 @@ def _reference_ode(scn, model, t_eval):
             e = W @ a - (ftau - (lf * (p0 - fp0) + fb0))
             drive = drive + W.T @ e
             extra = [lf * (Yp - fYp).ravel(), lf * (Yb - fYb).ravel(), lf * (p0 - fp0), lf * (b0 - fb0),
-                     lf * (tau - ftau)]
+                     lf * (fed - ftau)]
         if composite and gain in ("bgf", "cf"):   # Q = P⁻¹ as a state (eq. 6-26, 6-33)
             Q = x[3 * n + m + 2 * n * m + 3 * n:].reshape(m, m)
             WW = W.T @ W
@@ -360,7 +362,6 @@ def _reference_ode(scn, model, t_eval):
             adot = -np.linalg.solve(Q, drive)
         else:
             adot = -cfg["Gamma"] @ drive if law != "pd" else np.zeros(m)
-        applied = ta if w > 0 else tau
         H = np.asarray(f["plant_H"](q, pi))
         qdd = np.linalg.solve(H, applied - vec(f["plant_bias"](q, qd, pi)))
         return np.concatenate([qd, qdd, w * (tau - ta) if w > 0 else np.zeros(n), adot, *extra])
@@ -426,3 +427,22 @@ def test_continuous_time_rejects_what_it_does_not_model(tmp_path):
         with pytest.raises(DescriptionError) as err:
             run_continuous(scn, model_of(scn))
         assert err.value.problems[0][0] == where, upd
+
+
+def test_continuous_time_cf_time_varying_bound_and_decimation(tmp_path):
+    """CF with the time-varying bound k(t) of eq. 6-36/6-37 against the DOP853 reference, and a
+    decimated continuous-time log: every 5th row of the full one, full-rate peaks."""
+    from roboadapt.runtime.compiled_loop import run_continuous
+    scn = scenario_file(tmp_path, variant(adaptation="composite-cf", gains={
+        "Kd": 3, "Lambda": 10, "lambda_f": 30, "Gamma": 0.4, "K0": 0.4, "lambda0": 4, "k_end": 0.3, "k_tau": 0.4},
+        plant={"actuator_bandwidth": 60, "prediction_torque": "delivered"}))
+    model = model_of(scn)
+    c = run_continuous(scn, model, step=1e-4)
+    ref = _reference_ode(scn, model, c.log["t"])
+    n, m = model.n, model.m
+    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-9
+    assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:3 * n + m])) < 1e-9
+    d = run_continuous(scn, model, step=1e-4, decimate=5)
+    for k in LOG_KEYS:
+        assert np.array_equal(d.log[k], c.log[k][::5]), k
+    assert d.metrics["peak_abs_error_deg"] == c.metrics["peak_abs_error_deg"]
