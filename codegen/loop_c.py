@@ -14,12 +14,13 @@ accessors) and the generated plant (``<robot>_plant_advance``) and adds, per sam
    updated after every plant substep and once at t = 0, starting settled);
 3. with ``delivered``, the plant's delivered torque handed to the controller
    (``<P>_set_measured_torque``, erratum 11);
-4. τ_k = ``<P>_step``(t_k, q_m, q̇_m, q_d, q̇_d, q̈_d);
+4. τ_k = ``<P>_step``(t_k, q_m, q̇_m, q_d, q̇_d, q̈_d); a negative return (a rejected sample)
+   stops the loop, a positive one (a note, e.g. â held at a bound) does not;
 5. the computation delay: a queue of ``delay_whole`` whole samples, and, with
    ``delay_late`` = f·nsub > 0, the newest torque arriving ``delay_late`` substeps into the
    sample;
-6. the log row (every ``decimate``-th sample): t, q, q̇, q_d, q̇_d, τ, the applied and the
-   delivered torque, â, s, e, ‖P‖, λ;
+6. the log row (every ``decimate``-th sample, the last sample, and the sample at which the loop
+   diverges): t, q, q̇, q_d, q̇_d, τ, the applied and the delivered torque, â, s, e, ‖P‖, λ;
 7. ``nsub`` plant substeps of h (saturation and actuator dynamics are the plant's), each
    followed by a tachometer update;
 8. the divergence test of the Python loop: q not finite, max |q̇| > 1e4 (a NaN q̇ does not
@@ -71,7 +72,8 @@ LOOP_CONFIG_FIELDS = [
     ("double", "cycle", None, "legs × (move_time + rest_time)"),
     ("double", "duration", None, "cycle × repeat"),
     ("fn", "expr", None, "expression trajectory: int f(double t, double *q, double *qd, double *qdd)"),
-    ("int", "decimate", None, "log every decimate-th sample (>= 1)"),
+    ("int", "decimate", None, "log every decimate-th sample (>= 1), and always the last one"),
+    ("long", "last_sample", None, "index of the run's last sample (always logged)"),
     ("int", "gain_varies", None, "0: P is constant, ‖P‖ is computed once"),
 ]
 
@@ -103,7 +105,7 @@ _H = r"""/* @L@.h — the closed loop of controller @P@ against the @R@ plant, N
  *       of each buffer; NULL buffers are not written).  Returns the samples run; stops early
  *       when the loop diverges (see _status).
  *   @L@_status(&st)     0 running, 1 plant state diverged, 2 H lost positive definiteness,
- *                       3 the controller step returned a nonzero code (_controller_code)
+ *                       3 the controller step returned a negative code (_controller_code)
  *   @L@_stop_time(&st)  t of the divergence (t_k + Δ), as the Python loop reports it
  *   @L@_samples(&st), @L@_rows(&st)   samples run and log rows written so far
  *   @L@_stats(&st, out) full-rate statistics over every sample, also when decimating:
@@ -348,13 +350,43 @@ static void put(double *dst, long row, int k, const double *src)
   if (dst) memcpy(dst + row * k, src, sizeof(double) * (size_t)k);
 }
 
+/* one log row: the plant's q, q̇ and delivered torque before the sample's substeps, the
+   trajectory, the commanded and applied torques, and the controller's signals after its step */
+static void log_row(@L@_state *st, const @L@_log *log, double t, const double *q, const double *qd,
+                    const double *q_d, const double *qd_d, const double *tau, const double *tau_app,
+                    const double *tau_deliv)
+{
+  const long r = st->rows;
+  if (log->t) log->t[r] = t;
+  put(log->q, r, N, q);
+  put(log->qd, r, N, qd);
+  put(log->q_d, r, N, q_d);
+  put(log->qd_d, r, N, qd_d);
+  put(log->tau, r, N, tau);
+  put(log->tau_applied, r, N, tau_app);
+  put(log->tau_delivered, r, N, tau_deliv);
+  put(log->a_hat, r, MR, @P@_estimates(&st->ctrl));
+  put(log->s, r, N, @P@_s(&st->ctrl));
+  put(log->e, r, N, @P@_prediction_error(&st->ctrl));
+  if (log->gain_norm) {
+    if (st->cfg.gain_varies || !st->gnorm_ok) {
+      st->gnorm = @P@_gain_norm(&st->ctrl);
+      st->gnorm_ok = 1;
+    }
+    log->gain_norm[r] = st->gnorm;
+  }
+  if (log->forgetting) log->forgetting[r] = @P@_forgetting(&st->ctrl);
+  st->rows = r + 1;
+}
+
 long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log)
 {
   const @L@_config *c = &st->cfg;
   const int nsub = c->nsub, late = c->delay_late, cap = st->ring_len + 1;
   long done;
   double qd_des[N], qdd_des[N], qddd_des[N], q_m[N], qd_m[N], tau[N];
-  int i, j;
+  double q_prev[N], qd_prev[N], ta_prev[N], app_prev[N];
+  int i, j, logged = 0;
   for (done = 0; done < nsteps && st->status == 0; ++done) {
     const double t = (double)st->k * c->dt;
     const double *tach_out = st->tach + (c->tach_poles > 0 ? c->tach_poles - 1 : 0) * N;
@@ -372,7 +404,7 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
     }
     if (c->delivered) @P@_set_measured_torque(&st->ctrl, st->plant.tau_a);
     rc = @P@_step(&st->ctrl, t, q_m, qd_m, qd_des, qdd_des, qddd_des, tau);
-    if (rc != 0) {
+    if (rc < 0) {                /* a rejected sample; positive codes (e.g. at a bound) are notes */
       st->status = 3;
       st->controller_code = rc;
       st->stop_time = t;
@@ -389,28 +421,14 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
       st->err_sumsq[i] += err * err;
       if (fabs(tau[i]) > st->tau_peak[i]) st->tau_peak[i] = fabs(tau[i]);
     }
-    if (st->k % c->decimate == 0) {
-      const long r = st->rows;
-      if (log->t) log->t[r] = t;
-      put(log->q, r, N, st->plant.q);
-      put(log->qd, r, N, st->plant.qd);
-      put(log->q_d, r, N, qd_des);
-      put(log->qd_d, r, N, qdd_des);
-      put(log->tau, r, N, tau);
-      put(log->tau_applied, r, N, tau_app);
-      put(log->tau_delivered, r, N, st->plant.tau_a);
-      put(log->a_hat, r, MR, @P@_estimates(&st->ctrl));
-      put(log->s, r, N, @P@_s(&st->ctrl));
-      put(log->e, r, N, @P@_prediction_error(&st->ctrl));
-      if (log->gain_norm) {
-        if (c->gain_varies || !st->gnorm_ok) {
-          st->gnorm = @P@_gain_norm(&st->ctrl);
-          st->gnorm_ok = 1;
-        }
-        log->gain_norm[r] = st->gnorm;
-      }
-      if (log->forgetting) log->forgetting[r] = @P@_forgetting(&st->ctrl);
-      st->rows = r + 1;
+    logged = st->k % c->decimate == 0 || st->k == c->last_sample;
+    if (logged) {
+      log_row(st, log, t, st->plant.q, st->plant.qd, qd_des, qdd_des, tau, tau_app, st->plant.tau_a);
+    } else if (c->decimate > 1) {   /* kept for a row at a divergence */
+      memcpy(q_prev, st->plant.q, sizeof(q_prev));
+      memcpy(qd_prev, st->plant.qd, sizeof(qd_prev));
+      memcpy(ta_prev, st->plant.tau_a, sizeof(ta_prev));
+      memcpy(app_prev, tau_app, sizeof(app_prev));
     }
     for (j = 0; j < nsub; ++j) {
       const double *u = (j < late || !late) ? tau_app : tau_next;
@@ -430,7 +448,11 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
       }
       if (!finite || (!nan_qd && vmax > 1e4)) st->status = 1;
     }
-    if (st->status != 0) st->stop_time = t + c->dt;
+    if (st->status != 0) {
+      st->stop_time = t + c->dt;
+      /* the log always ends with the last sample run */
+      if (!logged) log_row(st, log, t, q_prev, qd_prev, qd_des, qdd_des, tau, app_prev, ta_prev);
+    }
     st->k += 1;
   }
   return done;
@@ -598,7 +620,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
       st->err_sumsq[i] += err * err;
       if (fabs(tau[i]) > st->tau_peak[i]) st->tau_peak[i] = fabs(tau[i]);
     }
-    if (st->k % c->decimate == 0) {
+    if (st->k % c->decimate == 0 || st->k == c->last_sample) {
       const long r = st->rows;
       if (log->t) log->t[r] = t0;
       put(log->q, r, N, x);

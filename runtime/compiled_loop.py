@@ -19,7 +19,8 @@ Decisions (docs/compiled-loop.md):
 * The velocity noise is numpy's ``Generator.normal`` for the scenario's seed (the Python loop's
   sequence), handed to C in blocks of at most ``noise_block`` values; without noise the whole run
   is one C call.
-* ``decimate = k`` keeps every k-th log row; the peak, RMS and peak-torque metrics are then taken
+* ``decimate = k`` keeps every k-th log row and the last sample's (and, at a divergence, the
+  diverging sample's); the peak, RMS and peak-torque metrics are then taken
   from full-rate statistics the C loop accumulates at every sample (RMS to rounding of the sum's
   order), the others from the kept rows.
 """
@@ -116,7 +117,8 @@ class _Api:
         self.lib, self.L, self.n = lib, prefix, n
         fields = []
         for ctype, name, length, _ in LOOP_CONFIG_FIELDS:
-            base = {"double": ctypes.c_double, "int": ctypes.c_int, "const double *": ctypes.c_void_p,
+            base = {"double": ctypes.c_double, "int": ctypes.c_int, "long": ctypes.c_long,
+                    "const double *": ctypes.c_void_p,
                     "fn": ctypes.c_void_p}[ctype]
             fields.append((name, base if length is None else base * n))
         self.Config = type(f"LoopConfig_{n}", (ctypes.Structure,), {"_fields_": fields})
@@ -220,6 +222,7 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     lc.tach_a = float(np.exp(-(2 * np.pi * doc.sensors.tachometer_cutoff_hz) * h))   # sensors.Tachometer
     lc.noise = int(noise > 0)
     lc.decimate = decimate
+    lc.last_sample = steps - 1
     lc.gain_varies = int(ADAPTATIONS[scn.adaptation].gain != "constant")
     keep_alive = []
     if isinstance(traj, Sinusoid):
@@ -249,7 +252,7 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     if rc != 0:
         raise ValueError(f"controller init rejected the configuration (code {rc})")
 
-    rows = (steps + decimate - 1) // decimate
+    rows = (steps + decimate - 1) // decimate + 1       # + the last sample
     need = {"t", "q", "q_d", "tau", "a_hat"}
     widths = {"t": 0, "gain_norm": 0, "forgetting": 0, "a_hat": m}
     bufs = {}

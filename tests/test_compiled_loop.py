@@ -168,6 +168,21 @@ def test_divergence_inertia_loses_definiteness(tmp_path):
     assert c.metrics == py.metrics
 
 
+def test_decimated_divergence_logs_the_last_sample(tmp_path):
+    """A decimated log ends with the sample at which the loop diverged (its pre-substep state)."""
+    scn = scenario_file(tmp_path, variant(gains={"Kd": 400, "Lambda": 10, "Gamma": 0.03}, duration=3.0))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    py = run(scn, model, lib=lib)
+    c = run_compiled(scn, model, lib=lib, decimate=2)
+    last = len(py.log["t"]) - 1
+    assert last % 2 == 1                      # the diverging sample is not a decimation row
+    rows = sorted(set(range(0, last + 1, 2)) | {last})
+    for k in LOG_KEYS:
+        assert np.array_equal(c.log[k], np.asarray(py.log[k])[rows]), k
+    assert c.metrics["diverged_at"] == py.metrics["diverged_at"]
+
+
 def test_divergence_state(tmp_path):
     """The one-link arm's H is constant (it cannot fail); an unstable sampled PD drives q̇ past
     1e4 rad/s: 'plant state diverged' at the same sample in both engines."""
@@ -184,15 +199,17 @@ def test_divergence_state(tmp_path):
 
 
 def test_decimation(tmp_path):
-    """decimate = k keeps rows 0, k, 2k, … of the full log; peak errors and torques are the
-    full-rate ones (the C loop accumulates them at every sample), the RMS equal to rounding."""
+    """decimate = k keeps rows 0, k, 2k, … and the last of the full log; peak errors and torques
+    are the full-rate ones (the C loop accumulates them at every sample), the RMS equal to
+    rounding."""
     scn = scenario_file(tmp_path, variant(**FEATURES["half_sample_delay_everything_on"]))
     model = model_of(scn)
     lib = loop_library(model, scn.law, scn.adaptation)
     py = run(scn, model, lib=lib)
     c = run_compiled(scn, model, lib=lib, decimate=7)
+    rows = list(range(0, 200, 7)) + [199]
     for k in LOG_KEYS:
-        assert np.array_equal(c.log[k], np.asarray(py.log[k])[::7]), k
+        assert np.array_equal(c.log[k], np.asarray(py.log[k])[rows]), k
     for k in ("peak_error_deg", "peak_abs_error_deg", "peak_torque"):
         assert c.metrics[k] == py.metrics[k], k
     assert np.allclose(c.metrics["rms_error_deg"], py.metrics["rms_error_deg"], rtol=1e-12, atol=0)
@@ -443,6 +460,7 @@ def test_continuous_time_cf_time_varying_bound_and_decimation(tmp_path):
     assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-9
     assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:3 * n + m])) < 1e-9
     d = run_continuous(scn, model, step=1e-4, decimate=5)
+    rows = list(range(0, len(c.log["t"]), 5)) + [len(c.log["t"]) - 1]
     for k in LOG_KEYS:
-        assert np.array_equal(d.log[k], c.log[k][::5]), k
+        assert np.array_equal(d.log[k], c.log[k][rows]), k
     assert d.metrics["peak_abs_error_deg"] == c.metrics["peak_abs_error_deg"]
