@@ -12,7 +12,6 @@ purpose-made scenarios.
 import copy
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
