@@ -49,7 +49,7 @@ from roboadapt.symbolic.model import Model, build_model
 from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
 from .scenario import Scenario
-from .simulate import Result, controller_config, metrics, plant_parameters, trajectory_of
+from .simulate import Result, _Accumulator, controller_config, log_metadata, metrics, plant_parameters, trajectory_of
 from .trajectories import Expression, PointToPoint, Sinusoid
 
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -158,7 +158,7 @@ def _ptr(a):
     return None if a is None else a.ctypes.data_as(_DP)
 
 
-def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int = 1,
+def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: int | None = None,
                  generated: Path | None = None, noise_block: int = 1 << 19, keep=LOG_KEYS,
                  probe: dict | None = None, progress: bool = False, _ct_steps: int | None = None) -> Result:
     """Run ``scn`` in one C call (one per ``noise_block`` noise values with velocity noise).
@@ -171,8 +171,13 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     ``probe["run_seconds"]`` and ``["run_cpu_seconds"]`` receive the wall and CPU time of the
     C run calls.  ``progress`` is accepted for the signature of simulate.run and ignored (one
     call has no progress to show)."""
+    if decimate is None:
+        decimate = max(1, int(scn.log_every))          # the scenario's log decimation, as simulate.run
     if not (isinstance(decimate, int) and decimate >= 1):
         raise DescriptionError([("decimate", "must be an integer >= 1")])
+    if scn.doc.plant.engine != "generated":
+        raise DescriptionError([("plant.engine", f"{scn.doc.plant.engine}: the compiled loop runs the generated "
+                                                 "plant only (the Python loop, runtime.simulate.run, runs MuJoCo)")])
     model = model or build_model(scn.robot)
     doc, n, m = scn.doc, model.n, model.m
     if isinstance(doc.initial_estimates, dict):          # §5.5 second run: the first run's final â
@@ -189,9 +194,11 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
 
     traj = trajectory_of(scn)
     q0, qd0, _ = traj(0.0)
-    if doc.initial_state:
-        q0 = np.asarray(doc.initial_state.get("q", q0), dtype=float)
-        qd0 = np.asarray(doc.initial_state.get("qd", qd0), dtype=float)
+    if doc.initial_state is not None:      # as simulate.run
+        if doc.initial_state.q is not None:
+            q0 = np.asarray(doc.initial_state.q, dtype=float)
+        if doc.initial_state.qd is not None:
+            qd0 = np.asarray(doc.initial_state.qd, dtype=float)
     q0, qd0 = np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(qd0, dtype=float)
     sat = doc.plant.saturation
     tau_max = (np.array([c.torque_limit or 0.0 for c in scn.robot.coordinates]) if sat is True
@@ -239,8 +246,9 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         tlib, addr = expression_function(list(doc.trajectory.q), n)
         keep_alive.append(tlib)
         lc.expr = addr
-    else:  # pragma: no cover - trajectory_of knows three types
-        raise DescriptionError([("trajectory.type", f"not supported by the compiled loop: {type(traj).__name__}")])
+    else:   # the designed Fourier trajectories (roboadapt excite) are not in the C loop yet
+        raise DescriptionError([("trajectory.type", f"{doc.trajectory.type}: not supported by the compiled loop "
+                                                    "yet (the Python loop, runtime.simulate.run, runs it)")])
 
     rng = np.random.default_rng(doc.seed)
     tach_work = np.zeros(max(poles, 1) * n)
@@ -294,17 +302,20 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         out[k] = v[:nrows] if v is not None else np.zeros((0,) if k in ("t", "gain_norm", "forgetting") else (0, n))
     a_true = model.base.K_array() @ pi_true[model.base.unknown] if m else np.zeros(0)
     out["a_true"] = a_true
-    met = metrics(out, model, scn, a_true)
-    samples = api.f("samples")(state)
-    if decimate > 1:
+    acc = None
+    if decimate > 1:    # the error and torque metrics cover every sample (accumulated in C), as simulate.run's
+        samples = api.f("samples")(state)
         st = np.zeros(3 * n)
         api.f("stats")(state, _ptr(st))
-        peak, sumsq, tpeak = np.degrees(st[:n]), st[n:2 * n], st[2 * n:]
-        met["peak_error_deg"] = peak.tolist()
-        met["peak_abs_error_deg"] = np.abs(peak).tolist()
-        met["rms_error_deg"] = np.degrees(np.sqrt(sumsq / samples)).tolist()
-        met["peak_torque"] = tpeak.tolist()
-        met["decimate"] = decimate
+        pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
+        scale = np.where(pris, 1.0, 180.0 / np.pi)
+        acc = _Accumulator(n, pris)
+        acc.count = samples
+        acc.peak_signed = st[:n] * scale
+        acc.peak_abs = np.abs(acc.peak_signed)
+        acc.sq = st[n:2 * n] * scale ** 2
+        acc.peak_tau = st[2 * n:].copy()
+    met = metrics(out, model, scn, a_true, acc)
     met["diverged_at"] = None
     if status != 0:
         met["diverged_at"] = api.f("stop_time")(state)
@@ -313,6 +324,9 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
             status, f"controller step returned code {api.f('controller_code')(state)}")
         if status == STATUS_CONTROLLER and api.f("controller_code")(state) == -100:
             met["diverged_reason"] = "expression trajectory could not be evaluated"
+    met["plant_engine"] = "generated"
+    met["log_every"] = decimate
+    out.update(log_metadata(model, decimate))
     del keep_alive
     return Result(out, met)
 
@@ -347,7 +361,7 @@ def ct_change(fine: dict, coarse: dict) -> float:
 
 
 def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: float = 1e-3,
-                   tolerance: float = 0.005, max_halvings: int = 6, decimate: int = 1) -> Result:
+                   tolerance: float = 0.005, max_halvings: int = 6, decimate: int | None = None) -> Result:
     """The continuous-time closed loop (issue 11 item 2): the law evaluated continuously, the
     plant, the actuators and â integrated together as one ODE by classical RK4 (``<P>_loop_ct_run``).
 

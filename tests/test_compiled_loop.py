@@ -45,11 +45,14 @@ def model_of(scn):
 def differences(py, c, rtol=0.0):
     """Signals whose logs differ (shape, or any value beyond rtol·max(1, |x|))."""
     bad = []
-    assert set(py.log) == set(c.log) == set(LOG_KEYS) | {"a_true"}
+    assert set(py.log) == set(c.log) and set(LOG_KEYS) | {"a_true"} <= set(py.log)
     for k in py.log:
         a, b = np.asarray(py.log[k]), np.asarray(c.log[k])
         if a.shape != b.shape or a.dtype != b.dtype:
             bad.append(f"{k}: shape {a.shape} vs {b.shape}")
+        elif a.dtype.kind in "US":            # names and units carried by the log
+            if not np.array_equal(a, b):
+                bad.append(f"{k}: {a} vs {b}")
         elif rtol == 0.0:
             if not np.array_equal(a, b, equal_nan=True):
                 bad.append(f"{k}: max diff {np.nanmax(np.abs(a - b)):.3g}")
@@ -74,6 +77,10 @@ def variant(**upd):
 def test_bundled_scenarios_bit_identical(path):
     """Both engines on the same library: every signal of every sample is the same double."""
     scn = scenario.load(path)
+    if scn.doc.trajectory.type == "fourier":
+        with pytest.raises(DescriptionError, match="not supported by the compiled loop"):
+            run_compiled(scn)
+        pytest.skip("type: fourier trajectories run in the Python loop only (not in the C loop yet)")
     if not FULL:
         scn.doc.duration = min(scn.doc.duration, 0.3)
     model = model_of(scn)
@@ -212,7 +219,7 @@ def test_decimation(tmp_path):
     for k in ("peak_error_deg", "peak_abs_error_deg", "peak_torque"):
         assert c.metrics[k] == py.metrics[k], k
     assert np.allclose(c.metrics["rms_error_deg"], py.metrics["rms_error_deg"], rtol=1e-12, atol=0)
-    assert c.metrics["decimate"] == 7
+    assert c.metrics["log_every"] == 7
 
 
 def test_second_run_starts_from_the_first(tmp_path):
