@@ -307,7 +307,14 @@ def _simulate(args) -> int:
     from roboadapt.runtime.simulate import run
 
     say(f"running {scn.name} ({scn.doc.duration:g} s simulated; generating and compiling first if needed)")
-    res = run(scn, progress=sys.stderr.isatty() and not args.quiet, lib=lib)
+    if args.engine == "c":     # the whole closed loop in one C call (runtime/compiled_loop.py)
+        from roboadapt.runtime.compiled_loop import run_compiled
+        res = run_compiled(scn, generated=Path(args.generated) if args.generated else None)
+    elif args.engine == "continuous":
+        from roboadapt.runtime.compiled_loop import run_continuous
+        res = run_continuous(scn)
+    else:
+        res = run(scn, progress=sys.stderr.isatty() and not args.quiet, lib=lib)
     m = res.metrics
     if outputs["--json"]:
         import json
@@ -471,6 +478,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="write a figure (PNG) here")
     s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder; "
                                        "refused if generated from another description or generator")
+    s.add_argument("--engine", choices=("python", "c", "continuous"), default="python",
+                   help="python: the loop driven sample by sample from Python (default); c: the whole loop in "
+                        "one C call (same log, bit for bit); continuous: the continuous-time closed loop as one "
+                        "ODE (TEB, composite and PD laws)")
     s.add_argument("--allow-long", action="store_true",
                    help="lift the scenario's limits (max_samples, max_substeps, max_delay_samples)")
     s.set_defaults(func=_simulate)

@@ -470,3 +470,16 @@ def test_continuous_time_cf_time_varying_bound_and_decimation(tmp_path):
     for k in LOG_KEYS:
         assert np.array_equal(d.log[k], c.log[k][rows]), k
     assert d.metrics["peak_abs_error_deg"] == c.metrics["peak_abs_error_deg"]
+
+
+def test_simulate_engine_flag(tmp_path):
+    """`roboadapt simulate --engine c` writes the same metrics as the Python loop."""
+    import json
+    from roboadapt.runtime.cli import main
+    scn = ROOT / "robots" / "scenarios" / "fourbar_slotine_li.yaml"
+    out = {}
+    for engine in ("python", "c"):
+        f = tmp_path / f"{engine}.json"
+        assert main(["--quiet", "simulate", str(scn), "--engine", engine, "--json", str(f)]) == 0
+        out[engine] = json.loads(f.read_text())
+    assert out["c"] == out["python"]
