@@ -357,16 +357,19 @@ _MODELS: dict = {}     # per worker process: symbolic models by robot file
 _ROBOTS: dict = {}     # per worker process: loaded descriptions by robot file
 
 
-def _runner(engine: str):
-    if engine in ("auto", "c"):
-        try:
-            from roboadapt.runtime.compiled_loop import run_compiled
-            return run_compiled
-        except ImportError:
-            if engine == "c":
-                raise
+def _run(scn, model, engine: str):
+    """One point: the whole loop in C (``engine`` c, or auto when the compiled loop supports the
+    scenario), else the Python-driven loop."""
     from roboadapt.runtime.simulate import run
-    return run
+    if engine == "python":
+        return run(scn, model=model)
+    from roboadapt.runtime.compiled_loop import run_compiled
+    try:
+        return run_compiled(scn, model=model)
+    except DescriptionError:
+        if engine == "c":
+            raise
+        return run(scn, model=model)      # e.g. a fourier trajectory or the MuJoCo plant
 
 
 def run_point(base_path: str, doc: dict, metrics: tuple, engine: str = "auto") -> dict:
@@ -382,7 +385,7 @@ def run_point(base_path: str, doc: dict, metrics: tuple, engine: str = "auto") -
         model = _MODELS.get(key)
         if model is None:
             model = _MODELS[key] = build_model(scn.robot)
-        res = _runner(engine)(scn, model=model)
+        res = _run(scn, model, engine)
         m = res.metrics
         if m.get("diverged_at") is not None:
             row.update(status="diverged", reason=m.get("diverged_reason"), diverged_at=m["diverged_at"])
