@@ -246,7 +246,10 @@ class IntegratedModel:
             k = self.mech.constraints[co.constraint]
             g = k.grips[0] if k.kind == "crank" else k.grip
             i = g.robot
-            p, _ = grip_functions(self.mech, g)(q[offs[i]:offs[i + 1]])
+            key = ("grip", i, g.body, repr(g.point))
+            if key not in self._fcache:     # the forward kinematics, built once (it is called every sample)
+                self._fcache[key] = grip_functions(self.mech, g)
+            p, _ = self._fcache[key](q[offs[i]:offs[i + 1]])
             guess = (0.5 * (co.range[0] + co.range[1]) if theta_guess is None
                      else float(np.atleast_1d(theta_guess)[j]))
             if k.kind == "crank":

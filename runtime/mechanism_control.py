@@ -1,0 +1,200 @@
+"""Python reference controllers of an integrated mechanism in its coordinates θ (thesis §8.2, §8.3.1).
+
+Every quantity is evaluated from the CasADi functions of
+:mod:`roboadapt.symbolic.integrated` (M, C_θ, g_θ, F_θ, Z, Y); nothing here re-derives the
+dynamics.  A controller step is:
+
+1. **Measurement → θ** (§8.2: θ and θ̇ follow from the joint encoders by inverting eq. 8-1 and
+   8-2): θ = ``theta_of_q(q)`` (the crank angle of the first robot's grip point about the pivot,
+   unwrapped towards the previous sample), Z = Z(q, θ) by the implicit-function theorem, and
+   θ̇ = Z⁺q̇, the least-squares solution of Zθ̇ = q̇ (exact when q̇ is consistent; with the
+   soft constraint of a real or simulated plant, the joints' small disagreement is averaged).
+2. **Motion input F** by one of the laws below.
+3. **Input resolution** τ = Q⁻¹Z[ZᵀQ⁻¹Z]⁻¹F (eq. 8-12), Q = diag(1/cᵢ²) from the actuators'
+   torque limits cᵢ.
+
+Discretization (as for the free-motion laws): the torque of sample k uses the estimate â_k;
+then â_{k+1} = â_k + T·â̇_k (forward Euler at the controller period T); with bounds, a component
+at a bound whose derivative points outward is frozen, and the result is clipped to the bounds.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from roboadapt.symbolic.integrated import IntegratedModel
+
+
+def torque_weights(im: IntegratedModel) -> np.ndarray:
+    """The actuators' torque limits cᵢ of every robot, stacked like q (eq. 8-12's weights).
+    Raises ValueError naming the first joint without a ``torque_limit``."""
+    out = []
+    for pr in im.mech.robots:
+        for j, c in enumerate(pr.robot.coordinates):
+            if c.torque_limit is None:
+                raise ValueError(f"robots[{pr.index}] ({pr.name}) coordinates[{j}].torque_limit: needed for the "
+                                 "torque-minimizing resolution (eq. 8-12); give it, or pass the weights c")
+            out.append(float(c.torque_limit))
+    return np.array(out)
+
+
+def resolve_torque(Z, F, c) -> np.ndarray:
+    """Weighted minimum-norm joint torques (eq. 8-12): τ = Q⁻¹Z[ZᵀQ⁻¹Z]⁻¹F, Q = diag(1/cᵢ²).
+
+    τ minimizes Σ(τᵢ/cᵢ)² = τᵀQτ subject to Zᵀτ = F (eq. 8-5).  Z is n × n₁ (for two robots on
+    one crank, both robots' Z stacked), F has n₁ entries, c the n torque limits."""
+    Z = np.asarray(Z, float).reshape(len(c), -1)
+    F = np.atleast_1d(np.asarray(F, float))
+    W = np.asarray(c, float) ** 2                       # Q⁻¹ = diag(cᵢ²)
+    WZ = W[:, None] * Z
+    return WZ @ np.linalg.solve(Z.T @ WZ, F)
+
+
+def min_norm_certificate(Z, F, tau, c, trials: int = 64, rng=None) -> dict:
+    """Evidence that τ is the weighted minimum-norm solution of Zᵀτ = F (eq. 8-12).
+
+    * ``residual``: ‖Zᵀτ − F‖∞ (τ solves eq. 8-5);
+    * ``kkt``: ‖NᵀQτ‖∞ / ‖τ‖ with N an orthonormal basis of the null space of Zᵀ.  Every other
+      solution is τ + Nw and its cost is τᵀQτ + 2wᵀNᵀQτ + wᵀNᵀQNw; with NᵀQτ = 0 the increase
+      wᵀNᵀQNw is positive for every w ≠ 0 (Q ≻ 0), which *proves* optimality up to rounding;
+    * ``min_increase``: the smallest relative cost increase over ``trials`` random null-space
+      perturbations τ + Nw (the sampled illustration of the same fact, must be > 0)."""
+    Z = np.asarray(Z, float).reshape(len(c), -1)
+    tau = np.asarray(tau, float)
+    Q = 1.0 / np.asarray(c, float) ** 2
+    U, S, Vt = np.linalg.svd(Z)
+    N = U[:, len(S):] if Z.shape[1] else U
+    cost = float(tau @ (Q * tau))
+    rng = np.random.default_rng(0) if rng is None else rng
+    inc = np.inf
+    scale = max(np.linalg.norm(tau), 1e-9)
+    for _ in range(trials if N.shape[1] else 0):
+        w = rng.normal(size=N.shape[1]) * scale * 10 ** rng.uniform(-3, 0)
+        t2 = tau + N @ w
+        inc = min(inc, (float(t2 @ (Q * t2)) - cost) / max(cost, 1e-300))
+    return {"residual": float(np.abs(Z.T @ tau - np.atleast_1d(F)).max()),
+            "kkt": float(np.abs(N.T @ (Q * tau)).max() / scale) if N.shape[1] else 0.0,
+            "min_increase": float(inc), "null_dim": int(N.shape[1])}
+
+
+class ThetaModel:
+    """The controller's view of a mechanism: the CasADi functions of the integrated model, evaluated."""
+
+    def __init__(self, im: IntegratedModel):
+        self.im = im
+        self.n = sum(t.model.n for t in im.terms)
+        self.n1 = im.n1
+        self.f = {k: im.function(k) for k in ("M", "C", "g", "Ffr", "Z", "Zdot", "Y")}
+
+    def Z(self, q, th):
+        return np.array(self.f["Z"](q, th)).reshape(self.n, self.n1)
+
+    def measure(self, q, qd, theta_prev=None):
+        """(θ, θ̇, Z) from the joint measurements (inverse of eq. 8-1 and 8-2): θ = theta_of_q(q),
+        θ̇ = Z⁺q̇ (least squares)."""
+        th = self.im.theta_of_q(q, theta_prev)
+        Z = self.Z(q, th)
+        thd = np.linalg.lstsq(Z, np.asarray(qd, float), rcond=None)[0]
+        return th, thd, Z
+
+    def dynamics(self, q, th, thd, pi):
+        """(M, C_θ, g_θ, F_θ) at (q, θ, θ̇) for the parameters π (eq. 8-3, 8-4)."""
+        n1 = self.n1
+        M = np.array(self.f["M"](q, th, pi)).reshape(n1, n1)
+        C = np.array(self.f["C"](q, th, thd, pi)).reshape(n1, n1)
+        g = np.array(self.f["g"](q, th, pi)).ravel()
+        Ff = np.array(self.f["Ffr"](q, th, thd, pi)).ravel()
+        return M, C, g, Ff
+
+    def regressor(self, q, th, thd, thdr, thddr):
+        """(Y, τ₀) with M θ̈_r + C_θ θ̇_r + g_θ + F_θ = Y a + τ₀ (a: the base parameters)."""
+        Y, t0 = self.f["Y"](q, th, thd, thdr, thddr)
+        return np.array(Y).reshape(self.n1, -1), np.array(t0).ravel()
+
+    def accel(self, q, th, thd, tau, pi):
+        """θ̈ = M⁻¹(Zᵀτ − C_θθ̇ − g_θ − F_θ) of the reduced model (eq. 8-4)."""
+        M, C, g, Ff = self.dynamics(q, th, thd, pi)
+        return np.linalg.solve(M, self.Z(q, th).T @ np.asarray(tau, float) - C @ thd - g - Ff)
+
+
+class ComputedTorqueTheta:
+    """Computed torque in θ (eq. 8-7; for one crank coordinate eq. 8-17, where C_θ = ½Ṁ):
+    F = M u + C_θθ̇ + g_θ + F_θ,  u = θ̈_d − K₁θ̃̇ − K₂θ̃, with the model parameters ``pi``
+    (stacked standard parameters in ``im.param_names`` order)."""
+
+    name = "computed-torque"
+
+    def __init__(self, tm: ThetaModel, K1, K2, pi):
+        self.tm, self.pi = tm, np.asarray(pi, float)
+        self.K1 = np.atleast_2d(np.asarray(K1, float)) * np.eye(tm.n1)
+        self.K2 = np.atleast_2d(np.asarray(K2, float)) * np.eye(tm.n1)
+        self.a = np.zeros(0)
+
+    def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):
+        """F of eq. 8-7."""
+        M, C, g, Ff = self.tm.dynamics(q, th, thd, self.pi)
+        u = thdd_d - self.K1 @ (thd - thd_d) - self.K2 @ (th - th_d)
+        return M @ u + C @ thd + g + Ff
+
+
+class AdaptiveTheta:
+    """Adaptive control in θ (eq. 8-8 to 8-10):
+
+        s = θ̃̇ + Λθ̃ (eq. 8-8),  θ̇_r = θ̇_d − Λθ̃,  θ̈_r = θ̈_d − Λθ̃̇,
+        F = Y(θ, θ̇, θ̇_r, θ̈_r) â + τ₀ − K_d s (eq. 8-9),   â̇ = −Γ Yᵀ s (eq. 8-10),
+
+    â the base parameters of the integrated model (``im.base``: for a crank with a known arm,
+    a = (I_c)); τ₀ the known parameters' part of Y a.  Forward Euler at the controller period
+    (module docstring); optional bounds ``a_min``/``a_max``."""
+
+    name = "adaptive"
+
+    def __init__(self, tm: ThetaModel, Lambda, Kd, Gamma, a0=None, a_min=None, a_max=None):
+        self.tm = tm
+        n1 = tm.n1
+        m = tm.im.base["rank"]
+        self.Lam = np.atleast_2d(np.asarray(Lambda, float)) * np.eye(n1)
+        self.Kd = np.atleast_2d(np.asarray(Kd, float)) * np.eye(n1)
+        self.Gamma = np.atleast_2d(np.asarray(Gamma, float)) * np.eye(m)
+        self.a = np.array(tm.im.base["nominal"] if a0 is None else a0, float).reshape(m)
+        self.a_min = None if a_min is None else np.asarray(a_min, float)
+        self.a_max = None if a_max is None else np.asarray(a_max, float)
+        self.s = np.zeros(n1)
+
+    def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):
+        """F of eq. 8-9 with â_k, then â_{k+1} = â_k − T Γ Yᵀ s (eq. 8-10, forward Euler)."""
+        tt, ttd = th - th_d, thd - thd_d
+        thdr = thd_d - self.Lam @ tt
+        thddr = thdd_d - self.Lam @ ttd
+        s = ttd + self.Lam @ tt
+        self.s = s
+        Y, t0 = self.tm.regressor(q, th, thd, thdr, thddr)
+        F = Y @ self.a + t0 - self.Kd @ s
+        adot = -self.Gamma @ (Y.T @ s)
+        if self.a_min is not None or self.a_max is not None:
+            lo = -np.inf if self.a_min is None else self.a_min
+            hi = np.inf if self.a_max is None else self.a_max
+            adot = np.where(((self.a >= hi) & (adot > 0)) | ((self.a <= lo) & (adot < 0)), 0.0, adot)
+            self.a = np.clip(self.a + dt * adot, lo, hi)
+        else:
+            self.a = self.a + dt * adot
+        return F
+
+
+class MechanismController:
+    """One sample of the θ-space controller: measure (θ, θ̇, Z), motion input F, resolution τ (eq. 8-12).
+
+    ``c``: the torque-limit weights (default: the robots' ``torque_limit`` values)."""
+
+    def __init__(self, tm: ThetaModel, law, dt: float, c=None):
+        self.tm, self.law, self.dt = tm, law, float(dt)
+        self.c = torque_weights(tm.im) if c is None else np.asarray(c, float)
+        self.theta = None
+        self.F = self.Z = self.thd = None
+
+    def step(self, q, qd, th_d, thd_d, thdd_d):
+        th, thd, Z = self.tm.measure(q, qd, self.theta)
+        self.theta, self.thd, self.Z = th, thd, Z
+        F = self.law.motion_input(np.asarray(q, float), th, thd, np.atleast_1d(thd_d), np.atleast_1d(thdd_d),
+                                  np.atleast_1d(th_d), self.dt)
+        self.F = F
+        return resolve_torque(Z, F, self.c)
