@@ -77,7 +77,7 @@ class MechanismRun:
 def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, duration: float = 10.0,
                   rate: float = 500.0, substeps: int | None = None, theta0=None, thetad0=None,
                   pi_controller=None, env_true: dict | None = None, c=None, tail: float = 1.0,
-                  certify_every: int = 10) -> MechanismRun:
+                  certify_every: int = 10, plant_options: dict | None = None) -> MechanismRun:
     """Closed loop of the θ-space ``law`` against MuJoCo (module docstring).
 
     ``law``: "adaptive" (gains Lambda, Kd, Gamma, optional a0, a_min, a_max; eq. 8-8–8-10) or
@@ -87,6 +87,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
     ``env_true``: other true crank parameters.  The plant starts at θ0 (default θ_d(0)) with
     velocity θ̇0 (default θ̇_d(0)), on the constraint.  ``substeps``: MuJoCo steps per sample
     (default: the fewest that keep the step at most half the constraints' 1 ms time constant).
+    ``plant_options``: passed to :class:`MujocoMechanism` (e.g. ``solimp``).
 
     Metrics (``run.metrics``): θ̃ peak / RMS / final and max |θ̃| over the last ``tail`` seconds,
     the final estimate Î_c, the peak |τᵢ| per joint and peak |τᵢ|/cᵢ, the max handle force, the
@@ -109,7 +110,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
     th_d0, thd_d0, _ = theta_d(0.0)
     th0 = np.atleast_1d(th_d0 if theta0 is None else theta0).astype(float)
     thd0 = np.atleast_1d(thd_d0 if thetad0 is None else thetad0).astype(float)
-    plant = MujocoMechanism(im, theta0=th0, thetad0=thd0, env=env)
+    plant = MujocoMechanism(im, theta0=th0, thetad0=thd0, env=env, **(plant_options or {}))
     if law == "adaptive":
         ctl_law = AdaptiveTheta(tm, gains["Lambda"], gains["Kd"], gains["Gamma"], gains.get("a0"),
                                 gains.get("a_min"), gains.get("a_max"))

@@ -86,11 +86,12 @@ class MujocoMechanism:
 
     ``pi``: the plant's stacked standard parameters in ``im.param_names`` order (default: the
     document's nominal values), ``env``: overrides of the crank's parameters (e.g. the true I_c).
-    ``tau_max``: per stacked joint, a saturation (≤ 0 or None: none).
+    ``tau_max``: per stacked joint, a saturation (≤ 0 or None: none).  ``solimp``: override of
+    every equality's impedance (grips and the robots' loops; default LOOP_SOLIMP).
     """
 
     def __init__(self, im: IntegratedModel, theta0=None, thetad0=None, pi=None, env: dict | None = None,
-                 tau_max=None, timestep: float = 5e-4):
+                 tau_max=None, timestep: float = 5e-4, solimp=None):
         import mujoco
 
         self.mj, self.im = mujoco, im
@@ -181,6 +182,9 @@ class MujocoMechanism:
             ET.SubElement(node, "site", name=s_robot, pos=_fmt(local))
             ET.SubElement(eq, "connect", name=eq_name, site1=s_robot, site2=s_handle, solref=_fmt(LOOP_SOLREF),
                           solimp=_fmt(LOOP_SOLIMP))
+        if solimp is not None:      # a different impedance for every equality (to show the softness's effect)
+            for e in eq:
+                e.set("solimp", _fmt(solimp))
         ET.indent(root)
         self.xml = ET.tostring(root, encoding="unicode")
         self.model = mujoco.MjModel.from_xml_string(self.xml)
