@@ -91,7 +91,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
 
     Metrics (``run.metrics``): θ̃ peak / RMS / final and max |θ̃| over the last ``tail`` seconds,
     the final estimate Î_c, the peak |τᵢ| per joint and peak |τᵢ|/cᵢ, the max handle force, the
-    max grip violation, and over every ``certify_every``-th sample the minimum-norm certificate
+    max grip violation (every MuJoCo step) and the robots' own loop residual (every sample), and over every ``certify_every``-th sample the minimum-norm certificate
     (max ‖Zᵀτ − F‖, max KKT residual, min cost increase of random null-space perturbations).
     """
     im = integrated(mech_path)
@@ -120,7 +120,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
         raise ValueError(f"law: {law!r} is not one of 'adaptive', 'computed-torque'")
     ctl = MechanismController(tm, ctl_law, T, c)
     steps = int(round(duration * rate))
-    rec = {k: [] for k in ("t", "theta", "theta_plant", "theta_d", "tau", "F", "a", "hf", "qdd", "q", "qd", "viol")}
+    rec = {k: [] for k in ("t", "theta", "theta_plant", "theta_d", "tau", "F", "a", "hf", "qdd", "q", "qd", "viol", "loop")}
     certs = []
     for k in range(steps + 1):
         t = k * T
@@ -140,6 +140,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
         rec["q"].append(q)
         rec["qd"].append(qd)
         rec["viol"].append(plant.grip_violation())
+        rec["loop"].append(plant.loop_violation())
         if k % certify_every == 0:
             certs.append(min_norm_certificate(ctl.Z, ctl.F, tau, ctl.c, trials=8, rng=np.random.default_rng(k)))
         if k < steps:
@@ -155,6 +156,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
          "tau_peak_over_limit": (np.abs(run.tau).max(axis=0) / ctl.c).tolist(),
          "handle_force_max": float(np.linalg.norm(run.handle_force, axis=2).max()),
          "violation_max": float(max(plant.max_violation, run.violation.max())),
+         "loop_violation_max": float(A["loop"].max()),
          "min_norm_residual_max": max(c_["residual"] for c_ in certs),
          "min_norm_kkt_max": max(c_["kkt"] for c_ in certs),
          "min_norm_increase_min": min(c_["min_increase"] for c_ in certs),

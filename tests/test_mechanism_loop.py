@@ -266,3 +266,48 @@ def test_handle_force_agrees_with_the_arm_dynamics(im, adaptive_run):
             for k in range(5, len(r.t), 7)]
     assert max(errs) < 1e-3 * fmax
     assert np.abs(r.handle_force[:, 0, 2]).max() < 1e-9 * fmax      # planar: no out-of-plane force
+
+
+# ----------------------------------------------------------------------------- the law's form, two arms
+
+
+def test_crank_adaptation_is_the_thesis_explicit_law(im):
+    """§8.4.1: with the arm known, a = (I_c) and Y = θ̈_r (I_c enters M additively, eq. 8-3), so
+    eq. 8-10 is the thesis's İ_c = −γ θ̈_r s; one controller step changes Î_c by exactly that."""
+    tm = ThetaModel(im)
+    rng = np.random.default_rng(5)
+    for th in rng.uniform(-np.pi, np.pi, 4):
+        q = im.solve_q([th])
+        thd, thdr, thddr = rng.normal(size=3)
+        Y, _ = tm.regressor(q, [th], [thd], [thdr], [thddr])
+        assert Y.shape == (1, 1) and Y[0, 0] == pytest.approx(thddr, rel=1e-12, abs=1e-14)
+    law = AdaptiveTheta(tm, 10.0, 1.0, 2.0)
+    q = im.solve_q([0.3])
+    a0 = law.a.copy()
+    th_d, thd_d, thdd_d = np.array([0.25]), np.array([0.4]), np.array([-1.0])
+    thd = np.array([0.1])
+    law.motion_input(q, np.array([0.3]), thd, thd_d, thdd_d, th_d, 0.002)
+    s = (thd - thd_d) + 10.0 * (0.3 - th_d)
+    thddr = thdd_d - 10.0 * (thd - thd_d)
+    assert law.a[0] - a0[0] == pytest.approx(-0.002 * 2.0 * thddr[0] * s[0], rel=1e-12)
+
+
+def test_two_arms_on_one_crank_loop():
+    """§8.4.2 through the same code (Z stacks both arms, 4 × 1): the adaptive loop tracks and learns
+    I_c (true 0.4, nominal 0.2) against MuJoCo with two grips (measured at 500 Hz over 4 s: last
+    second |θ̃| 2.2e-4 rad, Î_c within 0.6 % over the last 2 s); each grip reports its own force;
+    lowering the right arm's torque limits tenfold moves the load to the left arm (eq. 8-12)."""
+    td = sinusoid(0.5, 1.0, 2.0)
+    gains = {"Lambda": 10.0, "Kd": 5.0, "Gamma": 5.0}
+    r = run_mechanism(TWO_ARMS, "adaptive", gains, td, I_c_true=0.4, duration=4.0, theta0=[0.6], c=[50] * 4)
+    m = r.metrics
+    assert m["theta_err_tail_max"] < 1e-3
+    last = r.t >= r.t[-1] - 2.0
+    assert np.abs(r.a_hat[last, 0] - 0.4).max() < 0.02 * 0.4
+    assert r.handle_force.shape[1] == 2 and np.linalg.norm(r.handle_force, axis=2).min(axis=0).max() > 0
+    assert m["min_norm_residual_max"] < 1e-12 and m["min_norm_kkt_max"] < 1e-12 and m["min_norm_increase_min"] > 0
+    weak = run_mechanism(TWO_ARMS, "adaptive", gains, td, I_c_true=0.4, duration=1.0, theta0=[0.6],
+                         c=[50, 50, 5, 5])
+    k = r.t <= 1.0
+    assert np.abs(weak.tau[:, 2:]).max() < 0.2 * np.abs(r.tau[k, 2:]).max()
+    assert np.abs(weak.tau[:, :2]).max() > np.abs(r.tau[k, :2]).max()
