@@ -315,3 +315,14 @@ def test_two_arms_on_one_crank_loop():
     k = r.t <= 1.0
     assert np.abs(weak.tau[:, 2:]).max() < 0.2 * np.abs(r.tau[k, 2:]).max()
     assert np.abs(weak.tau[:, :2]).max() > np.abs(r.tau[k, :2]).max()
+
+
+def test_plant_saturates_at_tau_max(im):
+    """``tau_max`` (also through run_mechanism's ``plant_options``) clips the delivered torque: a
+    command beyond the limits moves the crank exactly as the clipped command does."""
+    sat = MujocoMechanism(im, theta0=[0.2], tau_max=[1.0, 1.0])
+    ref = MujocoMechanism(im, theta0=[0.2])
+    sat.forward([5.0, -3.0])
+    ref.forward([1.0, -1.0])
+    assert sat.thetadd[0] == pytest.approx(ref.thetadd[0], rel=1e-12)
+    assert np.allclose(sat.data.actuator_force, [1.0, -1.0])
