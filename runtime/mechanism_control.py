@@ -76,6 +76,18 @@ def min_norm_certificate(Z, F, tau, c, trials: int = 64, rng=None) -> dict:
             "min_increase": float(inc), "null_dim": int(N.shape[1])}
 
 
+def _gain(value, n: int, path: str) -> np.ndarray:
+    """A gain as an n × n matrix: a scalar (times I), a vector (its diagonal) or a full matrix."""
+    v = np.asarray(value, float)
+    if v.ndim == 0:
+        return float(v) * np.eye(n)
+    if v.shape == (n,):
+        return np.diag(v)
+    if v.shape == (n, n):
+        return v
+    raise ValueError(f"gains.{path}: expected a scalar, {n} values or a {n}×{n} matrix, got shape {v.shape}")
+
+
 class ThetaModel:
     """The controller's view of a mechanism: the CasADi functions of the integrated model, evaluated."""
 
@@ -125,8 +137,7 @@ class ComputedTorqueTheta:
 
     def __init__(self, tm: ThetaModel, K1, K2, pi):
         self.tm, self.pi = tm, np.asarray(pi, float)
-        self.K1 = np.atleast_2d(np.asarray(K1, float)) * np.eye(tm.n1)
-        self.K2 = np.atleast_2d(np.asarray(K2, float)) * np.eye(tm.n1)
+        self.K1, self.K2 = _gain(K1, tm.n1, "K1"), _gain(K2, tm.n1, "K2")
         self.a = np.zeros(0)
 
     def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):
@@ -152,9 +163,8 @@ class AdaptiveTheta:
         self.tm = tm
         n1 = tm.n1
         m = tm.im.base["rank"]
-        self.Lam = np.atleast_2d(np.asarray(Lambda, float)) * np.eye(n1)
-        self.Kd = np.atleast_2d(np.asarray(Kd, float)) * np.eye(n1)
-        self.Gamma = np.atleast_2d(np.asarray(Gamma, float)) * np.eye(m)
+        self.Lam, self.Kd = _gain(Lambda, n1, "Lambda"), _gain(Kd, n1, "Kd")
+        self.Gamma = _gain(Gamma, m, "Gamma")
         self.a = np.array(tm.im.base["nominal"] if a0 is None else a0, float).reshape(m)
         self.a_min = None if a_min is None else np.asarray(a_min, float)
         self.a_max = None if a_max is None else np.asarray(a_max, float)

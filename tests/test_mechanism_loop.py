@@ -202,6 +202,8 @@ def test_bad_arguments_are_named(im):
     pl = MujocoMechanism(im, theta0=[0.0])
     with pytest.raises(ValueError, match="tau"):
         pl.forward(np.zeros(3))
+    with pytest.raises(ValueError, match=r"gains\.Lambda"):
+        AdaptiveTheta(ThetaModel(im), np.eye(2), 1.0, 1.0)
     with pytest.raises(ValueError, match="substeps"):
         pl.advance(np.zeros(2), 0.002, 1)
     with pytest.raises(ValueError, match=r"constraints: .*cranks only"):
