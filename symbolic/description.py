@@ -39,7 +39,6 @@ Decisions written down here:
 """
 from __future__ import annotations
 
-import keyword
 import math
 import re
 from dataclasses import dataclass, field
@@ -52,16 +51,14 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from . import expressions as ex
+from . import limits as _lim
+from . import names as _names
+from .errors import DescriptionError
+from .urdf import import_urdf
+
+__all__ = ["DescriptionError", "Robot", "load", "load_yaml", "validate", "read_text", "float_value"]
 
 # ----------------------------------------------------------------------------- errors
-
-
-class DescriptionError(ValueError):
-    """A description that cannot be accepted; ``problems`` is a list of (path, reason)."""
-
-    def __init__(self, problems: list[tuple[str, str]]):
-        self.problems = problems
-        super().__init__("\n".join(f"{p}: {r}" if p else r for p, r in problems))
 
 
 def _path(loc) -> str:
@@ -77,9 +74,14 @@ def _path(loc) -> str:
 # ----------------------------------------------------------------------------- YAML
 
 
-MAX_YAML_BYTES = 4_000_000      # a robot or scenario description is a few kB
+#: A robot or scenario description is a few kB.  The reader reads at most this many bytes (+1,
+#: to tell "exactly the limit" from "more"), so /dev/zero or a huge file is refused at once.
+MAX_YAML_BYTES = 1_000_000
 MAX_YAML_ALIASES = 1000         # aliases let a small text expand exponentially ("billion laughs")
-MAX_YAML_NODES = 1_000_000      # ... so the document's size with every alias expanded is bounded too
+#: Nodes (scalars, sequences, mappings) a document may have, counted while it is composed (so a
+#: huge flat list is refused after this many nodes, in well under a second, not after the whole
+#: parse) and again with every alias expanded.  The Tiago description has ~2,000.
+MAX_YAML_NODES = 50_000
 
 
 def _expanded_size(node, memo: dict) -> int:
@@ -102,15 +104,26 @@ def _expanded_size(node, memo: dict) -> int:
 
 
 class _StrictSafeLoader(yaml.SafeLoader):
-    """Safe loader that refuses duplicate mapping keys and limits aliases."""
+    """Safe loader that refuses duplicate mapping keys and limits aliases and nodes.
+
+    Both limits are enforced in the composer, node by node, so the parse stops as soon as one is
+    exceeded (the count is not taken after the whole document has been built)."""
+
+    _aliases = 0
+    _nodes = 0
 
     def compose_node(self, parent, index):
+        event = self.peek_event()
         if self.check_event(yaml.AliasEvent):
-            self._aliases = getattr(self, "_aliases", 0) + 1
+            self._aliases += 1
             if self._aliases > MAX_YAML_ALIASES:
-                event = self.peek_event()
                 raise yaml.composer.ComposerError(None, None, f"more than {MAX_YAML_ALIASES} aliases",
                                                   event.start_mark)
+        else:
+            self._nodes += 1
+            if self._nodes > MAX_YAML_NODES:
+                raise yaml.composer.ComposerError(None, None, f"more than {MAX_YAML_NODES} nodes "
+                                                  "(a description has a few thousand)", event.start_mark)
         return super().compose_node(parent, index)
 
 
@@ -138,6 +151,8 @@ def load_yaml(text: str, what: str = "document") -> Any:
     """Parse YAML safely (no Python tags, no duplicate keys, a bounded size and number of aliases)."""
     if len(text) > MAX_YAML_BYTES:
         raise DescriptionError([(f"<{what}>", f"document larger than {MAX_YAML_BYTES} characters")])
+    if "\x00" in text:   # PyYAML refuses NUL anyway, but only after scanning up to it
+        raise DescriptionError([(f"<{what}>", "document contains a NUL character (not a text file)")])
     try:
         loader = _StrictSafeLoader(text)       # a SafeLoader subclass: no Python tags
         try:
@@ -163,14 +178,9 @@ def load_yaml(text: str, what: str = "document") -> Any:
 
 Scalar = Union[float, str]
 Vec3 = list[Scalar]
-_C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_C_KEYWORDS = {
-    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
-    "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
-    "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
-    "volatile", "while", "_Bool", "_Complex", "_Imaginary",
-}
-RESERVED = set(ex.FUNCTIONS) | set(ex.BUILTIN_CONSTANTS) | {"base", "t"}
+_C_IDENT = _names.C_IDENT
+_C_KEYWORDS = _names.C_KEYWORDS
+RESERVED = _names.RESERVED
 
 
 _ELEMENT = "\x00"  # separates the element index inside a validator message (moved into the path)
@@ -351,6 +361,9 @@ class Robot:
     loops: list[LoopData] = field(default_factory=list)
     reference: dict[str, tuple] = field(default_factory=dict)  # name -> AST (optional published set)
     source: str = ""
+    #: things the user should know that do not make the description invalid ("path: message"),
+    #: e.g. links cut off by a URDF ``tip``; the CLI prints them to stderr
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -382,6 +395,14 @@ class _Collector:
             self.add(path, f"not a finite number ({v})")
             return None
         return v
+
+    def ranged(self, path, value, limit: float, unit: str = ""):
+        """Add a problem if a finite ``value`` exceeds ``limit`` in magnitude (see :mod:`.limits`)."""
+        if value is not None and abs(value) > limit:
+            self.add(path, f"{value:g}{unit} is outside the physical range accepted "
+                           f"(|value| <= {limit:g}{unit}; see docs/descriptions.md)")
+            return None
+        return value
 
     def parse(self, path, text, names):
         try:
@@ -428,13 +449,11 @@ def float_value(node, env) -> float:
     return float(ex.evaluate(node, {"pi": math.pi, **env}, _FLOAT_FUNCS, float))
 
 
-def _check_name(c: _Collector, path: str, name: str, seen: dict):
-    if not _C_IDENT.match(name):  # anchored: \\Z, no trailing newline
-        c.add(path, f"{name!r} is not a valid C identifier")
-    elif name in _C_KEYWORDS or keyword.iskeyword(name):
-        c.add(path, f"{name!r} is a reserved word")
-    elif name in RESERVED:
-        c.add(path, f"{name!r} is reserved (built-in name)")
+def _check_name(c: _Collector, path: str, name: str, seen: dict, robot: bool = False):
+    """The rules of :mod:`roboadapt.symbolic.names`, and no duplicates (``seen``: name -> path)."""
+    why = _names.problem(name, robot=robot)
+    if why is not None:
+        c.add(path, why)
     elif name in seen:
         c.add(path, f"duplicate name {name!r} (already used at {seen[name]})")
     else:
@@ -472,11 +491,13 @@ def _inertia_matrix(c: _Collector, path: str, raw, planar: bool, names) -> Optio
     return m
 
 
-def _vec3(c, path, raw, names):
-    if len(raw) == 2:
+def _vec3(c, path, raw, names, planar: bool = True):
+    """Three ASTs from a list; a planar robot may give 2 components (z = 0)."""
+    if len(raw) == 2 and planar:
         raw = list(raw) + [0]
     if len(raw) != 3:
-        c.add(path, f"expected 3 components, got {len(raw)}")
+        c.add(path, f"expected 3 components, got {len(raw)}"
+              + (" (2 components are accepted only for a planar robot)" if len(raw) == 2 else ""))
         return None
     out = tuple(c.parse(f"{path}[{i}]", v, names) for i, v in enumerate(raw))
     return None if any(x is None for x in out) else out
@@ -514,7 +535,7 @@ def validate(doc: Any, source: str = "") -> Robot:
 
     c = _Collector()
     names: dict[str, str] = {}
-    _check_name(c, "name", d.name, {})
+    _check_name(c, "name", d.name, {}, robot=True)
     for i, q in enumerate(d.coordinates):
         _check_name(c, f"coordinates[{i}].name", q.name, names)
     coord_names = [q.name for q in d.coordinates]
@@ -527,7 +548,8 @@ def validate(doc: Any, source: str = "") -> Robot:
         _check_name(c, f"constants.{k}", k, names)
         node = c.parse(f"constants.{k}", v, list(constants))
         if node is not None:
-            val = c.value(f"constants.{k}", node, constant_values)
+            val = c.ranged(f"constants.{k}", c.value(f"constants.{k}", node, constant_values),
+                           _lim.MAX_MAGNITUDE)
             if val is not None:
                 constants[k] = node
                 constant_values[k] = val
@@ -538,6 +560,8 @@ def validate(doc: Any, source: str = "") -> Robot:
             c.add(f"parameters.{k}", "lower bound exceeds upper bound")
         if (p.lower is not None and p.nominal < p.lower) or (p.upper is not None and p.nominal > p.upper):
             c.add(f"parameters.{k}.nominal", "outside [lower, upper]")
+        for side in ("nominal", "lower", "upper"):
+            c.ranged(f"parameters.{k}.{side}", getattr(p, side), _lim.MAX_MAGNITUDE)
         params[k] = p
     nominal_env = {**constant_values, **{k: p.nominal for k, p in params.items()}}
     const_names = list(constants)
@@ -556,18 +580,24 @@ def validate(doc: Any, source: str = "") -> Robot:
                 lo_hi = [c.parse(f"{base}.limits[{j}]", v, const_names) for j, v in enumerate(q.limits)]
                 if None not in lo_hi:
                     lim = tuple(c.value(f"{base}.limits[{j}]", v, constant_values) for j, v in enumerate(lo_hi))
+                    lim = tuple(c.ranged(f"{base}.limits[{j}]", v, _lim.MAX_JOINT_LIMIT)
+                                for j, v in enumerate(lim))
                     if None in lim:
                         lim = None
                     elif lim[0] >= lim[1]:
                         c.add(f"{base}.limits", "lower limit must be below upper limit")
         if q.torque_limit is not None and q.torque_limit <= 0:
             c.add(f"{base}.torque_limit", "must be positive")
+        elif q.torque_limit is not None:
+            c.ranged(f"{base}.torque_limit", q.torque_limit, _lim.MAX_TORQUE_LIMIT)
         fv = c.parse(f"{base}.friction.viscous", q.friction.viscous, inertial_names)
         fc = c.parse(f"{base}.friction.coulomb", q.friction.coulomb, inertial_names)
         for nm, node in (("viscous", fv), ("coulomb", fc)):
             val = c.value(f"{base}.friction.{nm}", node, nominal_env) if node is not None else None
             if val is not None and val < 0:
                 c.add(f"{base}.friction.{nm}", "must be non-negative")
+            else:
+                c.ranged(f"{base}.friction.{nm}", val, _lim.MAX_FRICTION)
         coords.append(CoordinateData(q.name, q.type, lim, q.torque_limit, fv, fc))
 
     # bodies and payloads
@@ -582,12 +612,15 @@ def validate(doc: Any, source: str = "") -> Robot:
 
     def inertial(path, b: Inertial):
         mass = c.parse(f"{path}.mass", b.mass, inertial_names)
-        com = _vec3(c, f"{path}.com", b.com, inertial_names)
+        com = _vec3(c, f"{path}.com", b.com, inertial_names, d.planar)
         inert = _inertia_matrix(c, f"{path}.inertia", b.inertia, d.planar, inertial_names)
         if mass is not None:
             mv = c.value(f"{path}.mass", mass, nominal_env)
             if mv is not None and mv <= 0:
                 c.add(f"{path}.mass", "must be positive")
+            elif mv is not None and not _lim.MIN_MASS <= mv <= _lim.MAX_MASS:
+                c.add(f"{path}.mass", f"{mv:g} kg is outside the physical range accepted "
+                                      f"([{_lim.MIN_MASS:g}, {_lim.MAX_MASS:g}] kg; see docs/descriptions.md)")
             elif mv is not None:
                 corner = _negative_within_bounds(mass, params, nominal_env)
                 if corner:
@@ -595,10 +628,13 @@ def validate(doc: Any, source: str = "") -> Robot:
                                           + ", ".join(f"{k} = {v:g}" for k, v in corner.items()) + ")")
         if com is not None:
             for i, x in enumerate(com):
-                c.value(f"{path}.com[{i}]", x, nominal_env)
+                c.ranged(f"{path}.com[{i}]", c.value(f"{path}.com[{i}]", x, nominal_env), _lim.MAX_LENGTH, " m")
         if inert is not None:
             vals = [[c.value(f"{path}.inertia", x, nominal_env) for x in r] for r in inert]
-            if all(v is not None for r in vals for v in r):
+            big = [v for r in vals for v in r if v is not None and abs(v) > _lim.MAX_INERTIA]
+            if big:
+                c.ranged(f"{path}.inertia", big[0], _lim.MAX_INERTIA, " kg m^2")
+            elif all(v is not None for r in vals for v in r):
                 _check_inertia(c, f"{path}.inertia", np.array(vals), d.planar)
         return mass, com, inert
 
@@ -609,9 +645,10 @@ def validate(doc: Any, source: str = "") -> Robot:
             return out
         if b.joint is not None:
             j = b.joint
-            xyz = _vec3(c, f"{path}.joint.origin.xyz", j.origin.xyz, const_names)
-            rpy = _vec3(c, f"{path}.joint.origin.rpy", j.origin.rpy, const_names)
+            xyz = _vec3(c, f"{path}.joint.origin.xyz", j.origin.xyz, const_names, d.planar)
+            rpy = _vec3(c, f"{path}.joint.origin.rpy", j.origin.rpy, const_names, d.planar)
             if xyz:
+                lengths(f"{path}.joint.origin.xyz", xyz)
                 out.append(Transform("xyz", xyz))
             if rpy:
                 out.append(Transform("rpy", rpy))
@@ -626,12 +663,19 @@ def validate(doc: Any, source: str = "") -> Robot:
             if axis.shape != (3,) or np.linalg.norm(axis) == 0:
                 c.add(f"{path}.joint.axis", "expected a non-zero 3-vector")
                 return out
-            axis = axis / np.linalg.norm(axis)
+            norm = float(np.linalg.norm(axis))
+            if abs(norm - 1) > AXIS_TOLERANCE:
+                unit = ", ".join(f"{v:.6g}" for v in axis / norm)
+                c.add(f"{path}.joint.axis", f"not a unit vector (norm {norm:.6g}): write the unit vector "
+                                            f"[{unit}] (a transmission ratio belongs in 'position')")
+            axis = axis / norm      # within the tolerance only rounding is removed
             if j.position is None:
                 c.add(f"{path}.joint.position", "missing required field (an expression in the coordinates)")
                 return out
             pos = c.parse(f"{path}.joint.position", j.position, kin_names)
             if pos is None:
+                return out
+            if not kinematic(f"{path}.joint.position", pos):
                 return out
             if not (ex.symbols_of(pos) & set(coord_names)):
                 c.add(f"{path}.joint.position", "does not depend on any coordinate (use type: fixed)")
@@ -649,6 +693,11 @@ def validate(doc: Any, source: str = "") -> Robot:
             vals[k] = c.parse(f"{path}.dh.{k}", getattr(h, k), allowed)
         if any(v is None for v in vals.values()):
             return out
+        if not all([kinematic(f"{path}.dh.{k}", vals[k]) for k in ("d", "theta")]):
+            return out
+        for k in ("a", "d"):
+            if not (ex.symbols_of(vals[k]) & set(coord_names)):
+                lengths(f"{path}.dh.{k}", (vals[k],), single=True)
         if not ((ex.symbols_of(vals["d"]) | ex.symbols_of(vals["theta"])) & set(coord_names)):
             c.add(f"{path}.dh", "neither theta nor d depends on a coordinate")
         alpha = c.value(f"{path}.dh.alpha", vals["alpha"], constant_values)
@@ -661,6 +710,17 @@ def validate(doc: Any, source: str = "") -> Robot:
         out.extend([rz, tz, tx, rx] if h.convention == "standard" else [rx, tx, rz, tz])
         return out
 
+    def lengths(path, nodes, single=False):
+        for i, x in enumerate(nodes):
+            where = path if single else f"{path}[{i}]"
+            c.ranged(where, c.value(where, x, constant_values), _lim.MAX_LENGTH, " m")
+
+    def kinematic(path, node) -> bool:
+        why = _kinematic_problem(node, set(coord_names))
+        if why is not None:
+            c.add(path, why)
+        return why is None
+
     for i, b in enumerate(d.bodies):
         path = f"bodies[{i}]"
         if b.parent != "base" and b.parent not in body_names:
@@ -672,8 +732,10 @@ def validate(doc: Any, source: str = "") -> Robot:
         path = f"payloads[{i}]"
         if p.body not in [b.name for b in d.bodies]:
             c.add(f"{path}.body", f"unknown body {p.body!r}")
-        xyz = _vec3(c, f"{path}.origin.xyz", p.origin.xyz, const_names)
-        rpy = _vec3(c, f"{path}.origin.rpy", p.origin.rpy, const_names)
+        xyz = _vec3(c, f"{path}.origin.xyz", p.origin.xyz, const_names, d.planar)
+        rpy = _vec3(c, f"{path}.origin.rpy", p.origin.rpy, const_names, d.planar)
+        if xyz:
+            lengths(f"{path}.origin.xyz", xyz)
         trs = [Transform("xyz", xyz), Transform("rpy", rpy)] if xyz and rpy else []
         mass, com, inert = inertial(path, p)
         bodies.append(BodyData(p.name, p.body, trs, mass, com, inert, p.unknown, True, path))
@@ -713,6 +775,10 @@ def validate(doc: Any, source: str = "") -> Robot:
             c.add("gravity", "expected a 3-vector (m/s^2)")
         else:
             gravity = np.array(list(d.gravity) + [0.0] * (3 - len(d.gravity)), dtype=float)
+            if len(d.gravity) == 2 and not d.planar:
+                c.add("gravity", "expected 3 components, got 2 (2 components are accepted only for a planar robot)")
+            for i, v in enumerate(d.gravity):
+                c.ranged(f"gravity[{i}]", v, _lim.MAX_GRAVITY, " m/s^2")
 
     loops = []
     for i, k in enumerate(d.constraints):
@@ -731,7 +797,9 @@ def validate(doc: Any, source: str = "") -> Robot:
         for side, pob in (("a", k.a), ("b", k.b)):
             if pob.body != "base" and pob.body not in by_name:
                 c.add(f"{path}.{side}.body", f"unknown body {pob.body!r}")
-            pts.append(_vec3(c, f"{path}.{side}.point", pob.point, const_names))
+            pts.append(_vec3(c, f"{path}.{side}.point", pob.point, const_names, d.planar))
+            if pts[-1] is not None:
+                lengths(f"{path}.{side}.point", pts[-1])
         if None not in pts:
             loops.append(LoopData(k.name, k.a.body, pts[0], k.b.body, pts[1]))
 
@@ -740,6 +808,30 @@ def validate(doc: Any, source: str = "") -> Robot:
         "m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
     std_names = [f"{k}_{b.name}" for b in bodies for k in kinds] + [
         f"{k}_{q}" for q in coord_names for k in ("fv", "fc")]
+    # a declared name may not be a generated standard-parameter name: the plant's parameter table
+    # and reference_parameters address both by name, so m_link2 as link 1's mass would be ambiguous
+    std_owner = {f"{k}_{b.name}": f"{k} of body {b.name!r}" for b in bodies for k in kinds}
+    std_owner.update({f"{k}_{q}": f"{k} of coordinate {q!r}" for q in coord_names for k in ("fv", "fc")})
+    # (allowed: the one case where both names denote the same quantity -- a parameter m_load that
+    # *is* the whole mass of body 'load' (or fv_q1 the whole viscous friction of q1) and is used
+    # nowhere else)
+    fields = [(f"m_{b.name}", b.mass) for b in bodies] + [
+        (f"{k}_{q.name}", node) for q in coords for k, node in (("fv", q.viscous), ("fc", q.coulomb))]
+    uses: dict[str, int] = {}
+    for b in bodies:
+        for node in (b.mass, *(b.com or ()), *(x for r in (b.inertia or ()) for x in r)):
+            for sym in (ex.symbols_of(node) if node is not None else ()):
+                uses[sym] = uses.get(sym, 0) + 1
+    for q in coords:
+        for node in (q.viscous, q.coulomb):
+            for sym in (ex.symbols_of(node) if node is not None else ()):
+                uses[sym] = uses.get(sym, 0) + 1
+    same = {std for std, node in fields if node == ("sym", std) and uses.get(std) == 1}
+    for section in ("constants", "parameters"):
+        for k in getattr(d, section):
+            if k in std_owner and not (section == "parameters" and k in same):
+                c.add(f"{section}.{k}", f"{k!r} is the name of a generated standard parameter "
+                                        f"({std_owner[k]}) but is not exactly that quantity; choose another name")
     reference = {}
     for k, v in d.reference_parameters.items():
         if not _C_IDENT.match(k):
@@ -752,6 +844,73 @@ def validate(doc: Any, source: str = "") -> Robot:
         raise DescriptionError(c.problems)
     return Robot(d.name, d.title, d.planar, gravity, coords, constants, constant_values,
                  params, order, loops, reference, source)
+
+
+#: a joint axis must be a unit vector to this tolerance (rounding in written-out decimals)
+AXIS_TOLERANCE = 1e-6
+#: highest polynomial degree in the coordinates of a joint position (a transmission is affine)
+MAX_POSITION_DEGREE = 4
+#: functions a joint position may apply to an expression in the coordinates: defined, finite
+#: and smooth for every configuration
+_SMOOTH_EVERYWHERE = {"sin", "cos", "atan"}
+
+
+def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
+    """Why an expression in the coordinates cannot be a joint position (None if it can).
+
+    A joint position (and a DH theta or d) must be defined, finite and smooth for *every*
+    configuration: the dynamics are derived and checked for all q, and the controller runs
+    wherever the arm goes.  So, on sub-expressions that depend on a coordinate, only + - *,
+    a division *by* a coordinate-free expression, a literal non-negative integer power and
+    sin/cos/atan are allowed, with a total polynomial degree of at most
+    :data:`MAX_POSITION_DEGREE`.  sqrt(q1), log(q1), tan(q1), 1/q1 or q1^q2 are rejected here, by
+    the validator, with the reason (the grammar itself stays general: inertial formulas in
+    constants and parameters may use every function)."""
+    def deg(nd) -> int:
+        kind = nd[0]
+        if kind == "num":
+            return 0
+        if kind == "sym":
+            return 1 if nd[1] in coords else 0
+        if not (ex.symbols_of(nd) & coords):
+            return 0
+        if kind == "neg":
+            return deg(nd[1])
+        if kind in ("add", "sub"):
+            return max(deg(nd[1]), deg(nd[2]))
+        if kind == "mul":
+            return deg(nd[1]) + deg(nd[2])
+        if kind == "div":
+            if ex.symbols_of(nd[2]) & coords:
+                raise _Reject(f"divides by {ex.to_text(nd[2])}, an expression in the coordinates "
+                              "(undefined where it vanishes)")
+            return deg(nd[1])
+        if kind == "pow":
+            e = nd[2]
+            if ex.symbols_of(e) & coords:
+                raise _Reject(f"a coordinate in the exponent of {ex.to_text(nd)} (not defined for every configuration)")
+            if not (e[0] == "num" and e[1].denominator == 1 and e[1] >= 0):
+                raise _Reject(f"{ex.to_text(nd)}: only literal non-negative integer powers of an expression "
+                              "in the coordinates are allowed (others are undefined for some configurations)")
+            return deg(nd[1]) * int(e[1])
+        if kind == "call":
+            if nd[1] not in _SMOOTH_EVERYWHERE:
+                raise _Reject(f"{nd[1]}() of an expression in the coordinates is not defined, finite and smooth "
+                              f"for every configuration (allowed: {', '.join(sorted(_SMOOTH_EVERYWHERE))})")
+            return max(deg(a) for a in nd[2])
+        raise _Reject(f"unsupported operation {kind!r}")  # pragma: no cover - the parser builds no other
+
+    try:
+        d = deg(node)
+    except _Reject as why:
+        return str(why)
+    if d > MAX_POSITION_DEGREE:
+        return f"polynomial degree {d} in the coordinates (at most {MAX_POSITION_DEGREE} is accepted)"
+    return None
+
+
+class _Reject(Exception):
+    pass
 
 
 def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):
@@ -773,11 +932,20 @@ def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):
 
 
 def read_text(p: Path) -> str:
-    """A description file's text (UTF-8), or a DescriptionError saying why it cannot be read."""
+    """A description file's text (UTF-8), or a DescriptionError saying why it cannot be read.
+
+    At most :data:`MAX_YAML_BYTES` + 1 bytes are read: a larger file (or a device such as
+    ``/dev/zero``) is refused without reading the rest."""
     try:
-        return p.read_text(encoding="utf-8")
+        with open(p, "rb") as f:
+            data = f.read(MAX_YAML_BYTES + 1)
     except OSError as err:
         raise DescriptionError([("<file>", f"cannot read {p}: {err.strerror}")]) from None
+    if len(data) > MAX_YAML_BYTES:
+        raise DescriptionError([("<file>", f"{p} is larger than {MAX_YAML_BYTES} bytes "
+                                           "(a description is a few kB)")])
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise DescriptionError([("<file>", f"{p} is not UTF-8 text (byte {err.start}: {err.reason})")]) from None
 
@@ -787,7 +955,10 @@ def load(path: str | Path) -> Robot:
     p = Path(path)
     text = read_text(p)
     doc = load_yaml(text, p.name)
+    warnings: list[str] = []
     if isinstance(doc, dict) and "urdf" in doc:
-        from .urdf import expand_urdf
-        doc = expand_urdf(doc, p.parent)
-    return validate(doc, str(p))
+        imp = import_urdf(doc, p.parent)
+        doc, warnings = imp.description, list(imp.warnings)
+    robot = validate(doc, str(p))
+    robot.warnings[:0] = warnings
+    return robot

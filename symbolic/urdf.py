@@ -31,9 +31,15 @@ every kept URDF link ended up (for forward kinematics of merged frames).
 
 Decisions
 ---------
-* **Parsing.**  The file must be well-formed XML with a ``<robot>`` root
-  (checked strictly first); yourdfpy then reads it with no scene graph and no
-  meshes, so ``package://`` mesh references (or missing meshes) never matter.  Joint types
+* **Parsing.**  The file is parsed once, strictly, by libxml2 (lxml with
+  ``recover=False``, no network, external entities not loaded): anything it
+  refuses (malformed XML, an entity expansion beyond libxml2's amplification
+  limit, an external entity) is an error -- never a fallback to a recovering
+  parser, which silently drops what follows the problem.  yourdfpy then reads
+  the strictly parsed document (no scene graph, no meshes: ``package://`` mesh
+  references or missing meshes never matter, and trimesh's mesh loaders are
+  never imported), and the numbers of links and joints it reports are checked
+  against the document.  Joint types
   ``floating`` and ``planar`` are rejected inside the imported tree (choose a
   ``root`` below them, or cut them off with ``tip``).
 * **Package look-up.**  ``package`` is a distribution name, found with
@@ -55,12 +61,17 @@ Decisions
   ``torque_limit``, ``<dynamics damping friction>`` -> ``friction {viscous,
   coulomb}`` (only when non-zero).  ``coordinates_extra`` overrides
   ``friction``, ``torque_limit`` and ``limits``.
-* **Names.**  Every character outside ``[A-Za-z0-9_]`` becomes ``_``; a name
-  starting with a digit gets a leading ``_``; a reserved word (C or Python
-  keyword, ``base``, ``t``, ``pi``, a function name) gets a trailing ``_``.
-  Clashes (with each other or with names the user declares) get ``_2``,
-  ``_3``, ...; coordinates are named first, then bodies.  Bodies are named
-  after their links, coordinates after their joints.
+* **Names.**  Generated names always satisfy the description's name rules
+  (:mod:`roboadapt.symbolic.names`: start with a letter, no ``__``, at most 64
+  characters, not reserved; the robot name does not end with ``_``), so the
+  import never produces a name that validation would then reject.  Every
+  character outside ``[A-Za-z0-9_]`` becomes ``_``, runs of ``_`` collapse and
+  leading/trailing ``_`` are dropped; a name that does not start with a letter
+  gets the kind in front (``1st`` -> ``joint_1st``), a reserved word gets it
+  behind (``int`` -> ``int_joint``, ``base`` -> ``base_link``, robot ``int`` ->
+  ``int_robot``).  Clashes (with each other or with names the user declares)
+  get ``_2``, ``_3``, ...; coordinates are named first, then bodies.  Bodies are
+  named after their links, coordinates after their joints.
 * **Bodies and merging.**  A link moved by a coordinate (or by a mimic joint)
   becomes a body whose joint origin is the URDF joint origin composed with any
   fixed transforms between it and the nearest body (or the base) above it, and
@@ -89,13 +100,23 @@ Decisions
   a body whose joint ``position`` is ``k*<coordinate of M> + o`` (no coordinate
   of its own; a mimic of a mimic is composed).  If M is locked, or k = 0, the
   mimic joint is fixed at k*value + o and merged.  Locking a mimic joint
-  explicitly fixes it at the given value.
+  explicitly fixes it at the given value.  The mimic joint's own
+  ``<dynamics damping friction>`` is honoured: by virtual work its friction
+  torque d·q̇_j + f·sgn(q̇_j), with q̇_j = k·q̇, acts on the driving coordinate
+  as k²·d·q̇ + |k|·f·sgn(q̇), which is added to that coordinate's friction
+  (a warning says so when ``coordinates_extra`` overrides the coordinate's
+  friction and the mimic's share is therefore not applied).
+* **Warnings** (``UrdfImport.warnings``, copied to ``Robot.warnings`` and printed by
+  the CLI): links with mass that ``tip`` cuts off although they are rigidly
+  attached (fixed or locked joints only) to a kept link -- their total mass is
+  lost from the model (list them in ``tip`` to keep them).
 * **Lock.**  ``lock`` maps joint names to numbers; only revolute, continuous
   and prismatic joints can be locked.  Joints outside the kept tree may be
   listed (they are dropped anyway).
 * **User additions.**  ``payloads[].body`` and ``unknown_bodies`` name a body,
   or the URDF link (raw or sanitised name) that was merged into a body; a
-  payload's numeric origin is then composed with the link's transform.
+  payload's numeric origin is then composed with the link's transform.  A
+  payload or unknown body on a link that ``tip`` cut off is an error that says so.
   ``coordinates`` and ``bodies`` may not be given together with ``urdf``.
   Other top-level keys are passed through to validation unchanged.
 * **Numbers** are written as Python floats (their ``repr`` is exact); angles
@@ -109,7 +130,6 @@ from __future__ import annotations
 
 import copy
 import importlib.metadata as metadata
-import keyword
 import math
 import re
 from dataclasses import dataclass, field
@@ -118,7 +138,9 @@ from typing import Any, Optional
 
 import numpy as np
 
-from . import description as _desc
+from . import limits as _lim
+from . import names as _names
+from .errors import DescriptionError
 
 __all__ = ["expand_urdf", "import_urdf", "UrdfImport", "DEFAULT_GRAVITY"]
 
@@ -131,7 +153,7 @@ _MOVING = ("revolute", "continuous", "prismatic")
 
 
 def _error(path: str, reason: str):
-    return _desc.DescriptionError([(path, reason)])
+    return DescriptionError([(path, reason)])
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -198,18 +220,8 @@ def _floats(v) -> list[float]:
 # ----------------------------------------------------------------------------- names
 
 
-def _sanitise(raw: str, taken: set[str]) -> str:
-    name = re.sub(r"[^A-Za-z0-9_]", "_", raw) or "_"
-    if name[0].isdigit():
-        name = "_" + name
-    if name in _desc._C_KEYWORDS or keyword.iskeyword(name) or name in _desc.RESERVED:
-        name += "_"
-    out, k = name, 2
-    while out in taken:
-        out = f"{name}_{k}"
-        k += 1
-    taken.add(out)
-    return out
+def _sanitise(raw: str, taken: set[str], kind: str) -> str:
+    return _names.sanitise(raw, taken, kind)
 
 
 # ----------------------------------------------------------------------------- the urdf: mapping
@@ -268,26 +280,64 @@ def _resolve_file(spec: dict, base_dir: Path) -> Path:
     return p
 
 
+#: a URDF is at most a few MB (Tiago's, with every link: ~0.2 MB); the reader reads no more
+MAX_URDF_BYTES = 20_000_000
+
+
+def _strict_tree(path: Path):
+    """The URDF's root element, parsed strictly by libxml2 (no recovery, no network, no external
+    entities, libxml2's entity amplification limits in force)."""
+    from lxml import etree
+
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_URDF_BYTES + 1)
+    except OSError as err:
+        raise _error("urdf.file", f"cannot read {path}: {err.strerror}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise _error("urdf.file", f"{path} is larger than {MAX_URDF_BYTES} bytes")
+    parser = etree.XMLParser(recover=False, no_network=True, resolve_entities="internal",
+                             load_dtd=False, huge_tree=False, remove_blank_text=True, remove_comments=True,
+                             remove_pis=True)
+    try:
+        root = etree.fromstring(data, parser=parser, base_url=str(path))
+    except etree.XMLSyntaxError as err:
+        raise _error("urdf.file", f"cannot parse {path}: {err}") from None
+    if root is None:  # pragma: no cover - fromstring raises for an empty document
+        raise _error("urdf.file", f"cannot parse {path}: empty document")
+    for node in root.iter():
+        if isinstance(node, etree._Entity):
+            raise _error("urdf.file", f"{path} refers to the entity &{node.name}; that is not defined "
+                                      "in the document (external entities are not loaded)")
+    if root.tag != "robot":
+        raise _error("urdf.file", f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
+    return etree, root
+
+
 def _load(path: Path):
-    import xml.etree.ElementTree as ElementTree
+    import io
 
     import yourdfpy  # imported here: only URDF imports need it
 
-    # strict well-formedness first: yourdfpy would otherwise fall back to a
-    # recovering parser that silently accepts a truncated file (and logs to stderr)
-    try:
-        root = ElementTree.parse(path).getroot()
-    except (ElementTree.ParseError, OSError) as err:
-        raise _error("urdf.file", f"cannot parse {path}: {err}") from None
-    if root.tag != "robot":
-        raise _error("urdf.file", f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
+    # Parse strictly ourselves: yourdfpy.URDF.load falls back to a *recovering* parser when
+    # libxml2 refuses a document (e.g. an entity expansion over libxml2's amplification
+    # limit), and that parser silently drops everything after the problem.
+    etree, root = _strict_tree(path)
+    text = etree.tostring(root)      # entities expanded, no DOCTYPE: nothing left to refuse
     try:
         model = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, build_collision_scene_graph=False,
-            load_meshes=False, load_collision_meshes=False, filename_handler=lambda f: f)
+            io.BytesIO(text), build_scene_graph=False, build_collision_scene_graph=False,
+            load_meshes=False, load_collision_meshes=False, filename_handler=lambda f: f,
+            mesh_dir=str(path.parent))
     except Exception as err:  # noqa: BLE001 - any parser failure is a bad input file
         what = f"missing attribute {err}" if isinstance(err, KeyError) else str(err)
         raise _error("urdf.file", f"cannot parse {path}: {what}") from None
+    # belt and braces: what yourdfpy read must be the whole document
+    for tag, got in (("link", model.robot.links), ("joint", model.robot.joints)):
+        expected = len(root.findall(tag))
+        if len(got) != expected:
+            raise _error("urdf.file", f"cannot parse {path}: the document has {expected} <{tag}> elements, "
+                                      f"the URDF reader returned {len(got)}")
     return model.robot
 
 
@@ -328,7 +378,7 @@ class UrdfImport:
     frame of ``body`` (a body name, or ``'base'``).  ``link_body`` maps each
     link that became a body to the body name; ``coordinate_joint`` maps each
     coordinate to its URDF joint; ``dropped`` lists links removed as massless
-    leaves.
+    leaves; ``warnings`` lists what the user should know ("path: message").
     """
     description: dict
     urdf_path: Path
@@ -336,6 +386,7 @@ class UrdfImport:
     link_body: dict[str, str]
     coordinate_joint: dict[str, str]
     dropped: list[str]
+    warnings: list[str] = field(default_factory=list)
 
 
 def _combine(parts: list[_Contribution]) -> tuple[float, np.ndarray, np.ndarray]:
@@ -358,10 +409,19 @@ def _link_inertial(link) -> _Contribution:
     mass = 0.0 if inr is None or inr.mass is None else float(inr.mass)
     if not math.isfinite(mass) or mass < 0:
         raise _error("urdf", f"link {link.name!r} has a negative mass ({mass})")
+    if mass > _lim.MAX_MASS:
+        raise _error("urdf", f"link {link.name!r}: mass {mass:g} kg is outside the physical range accepted "
+                             f"(<= {_lim.MAX_MASS:g} kg; see docs/descriptions.md)")
     if inr is None:
         return _Contribution(mass, np.zeros(3), np.zeros((3, 3)))
     T = np.eye(4) if inr.origin is None else np.asarray(inr.origin, dtype=float)
     I = np.zeros((3, 3)) if inr.inertia is None else np.asarray(inr.inertia, dtype=float)
+    if not np.all(np.isfinite(I)) or np.max(np.abs(I)) > _lim.MAX_INERTIA:
+        raise _error("urdf", f"link {link.name!r}: inertia outside the physical range accepted "
+                             f"(finite, |element| <= {_lim.MAX_INERTIA:g} kg m^2; see docs/descriptions.md)")
+    if not np.all(np.isfinite(T)) or np.max(np.abs(T[:3, 3])) > _lim.MAX_LENGTH:
+        raise _error("urdf", f"link {link.name!r}: inertial origin outside the physical range accepted "
+                             f"(|xyz| <= {_lim.MAX_LENGTH:g} m)")
     R = T[:3, :3]
     if not np.array_equal(R, np.eye(3)):
         I = R @ I @ R.T
@@ -441,6 +501,8 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
         order.append(ln)
         stack.extend(j.child for j in reversed(children[ln]))
     kept = set(order)
+    warnings: list[str] = []
+    tip_cut: list[str] = []       # links below the root that tip removes
     if "tip" in spec:
         tips = spec["tip"] if isinstance(spec["tip"], list) else [spec["tip"]]
         keep: set[str] = set()
@@ -456,6 +518,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
                 ln = child_joint[ln].parent
             keep.add(root)
         kept = keep
+        tip_cut = [ln for ln in order if ln not in kept]
         order = [ln for ln in order if ln in kept]
 
     # locks
@@ -470,6 +533,27 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
             raise _error(f"urdf.lock.{jn}", f"joint {jn!r} is {joints[jn].type}; only revolute, "
                                             "continuous and prismatic joints can be locked")
         locks[jn] = _number(f"urdf.lock.{jn}", v)
+
+    # tip cuts off links that are rigidly attached to a kept link (a camera, a flange): their
+    # mass silently leaves the model, so say so
+    rigid_cut = []
+    for ln in tip_cut:
+        x = ln
+        while x not in kept and (child_joint[x].type == "fixed" or child_joint[x].name in locks):
+            x = child_joint[x].parent
+        inr = links[ln].inertial
+        try:
+            m = 0.0 if inr is None or inr.mass is None else float(inr.mass)
+        except (TypeError, ValueError):
+            m = 0.0
+        if x in kept and m > 0 and math.isfinite(m):
+            rigid_cut.append((ln, m, x))
+    if rigid_cut:
+        total = sum(m for _, m, _ in rigid_cut)
+        warnings.append("urdf.tip: cuts off {} link(s) rigidly attached to kept links, total mass {:g} kg, "
+                        "which the model does not contain: {} (add them to urdf.tip to keep them)".format(
+                            len(rigid_cut), total,
+                            ", ".join(f"{ln} ({m:g} kg, on {host})" for ln, m, host in rigid_cut)))
 
     kept_joints = [child_joint[ln] for ln in order if ln != root]
     for j in kept_joints:
@@ -536,7 +620,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
     coord_of: dict[str, str] = {}
     for j in kept_joints:
         if j.type in _MOVING and drive[j.name][0] == "coord":
-            coord_of[j.name] = _sanitise(j.name, taken)
+            coord_of[j.name] = _sanitise(j.name, taken, "joint")
 
     # walk the tree: hosts, bodies, merged inertia
     host: dict[str, tuple[str, np.ndarray]] = {root: ("base", np.eye(4))}
@@ -559,7 +643,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
                 else:
                     k, o, driver = drive[j.name][1]
                     position, used = _fmt_affine(k, coord_of[driver], o), {coord_of[driver]}
-                name = _sanitise(ln, taken)
+                name = _sanitise(ln, taken, "link")
                 bodies[name] = _Body(name, ln, j.name, ph, _compose(pT, T0), axis_of(j),
                                      "prismatic" if j.type == "prismatic" else "revolute", position, used)
                 if ph != "base":
@@ -619,6 +703,30 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
         if jn in extras:
             raise _error(f"coordinates_extra.{key}", f"joint {jn!r} is given twice")
         extras[jn] = val
+    def dynamics(j) -> tuple[float, float]:
+        dyn = j.dynamics
+        if dyn is None:
+            return 0.0, 0.0
+        try:
+            fv = float(dyn.damping) if dyn.damping is not None else 0.0
+            fc = float(dyn.friction) if dyn.friction is not None else 0.0
+        except (TypeError, ValueError):
+            raise _error("urdf", f"joint {j.name!r}: <dynamics> damping/friction are not numbers") from None
+        if not (math.isfinite(fv) and math.isfinite(fc)) or fv < 0 or fc < 0:
+            raise _error("urdf", f"joint {j.name!r}: <dynamics> damping/friction must be finite and "
+                                 f"non-negative (got {fv!r}, {fc!r})")
+        return fv, fc
+
+    # a mimic joint's own friction acts on the coordinate that drives it (virtual work: the
+    # torque d*qdot_j + f*sgn(qdot_j) at qdot_j = k*qdot does power k^2*d*qdot^2 + |k|*f*|qdot|)
+    mimic_friction: dict[str, list] = {}
+    for j in kept_joints:
+        if j.type in _MOVING and drive[j.name][0] == "mimic":
+            fv, fc = dynamics(j)
+            if fv or fc:
+                k, _, driver = drive[j.name][1]
+                mimic_friction.setdefault(driver, []).append((j.name, k * k * fv, abs(k) * fc))
+
     coordinates = []
     for j in kept_joints:
         if j.name not in coord_of:
@@ -631,15 +739,16 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
             c["limits"] = [float(lim.lower), float(lim.upper)]
         if lim is not None and lim.effort is not None and float(lim.effort) > 0:
             c["torque_limit"] = float(lim.effort)
-        dyn = j.dynamics
-        if dyn is not None:
-            try:
-                fv = float(dyn.damping) if dyn.damping is not None else 0.0
-                fc = float(dyn.friction) if dyn.friction is not None else 0.0
-            except ValueError:
-                raise _error("urdf", f"joint {j.name!r}: <dynamics> damping/friction are not numbers") from None
-            if fv or fc:
-                c["friction"] = {"viscous": fv, "coulomb": fc}
+        fv, fc = dynamics(j)
+        for _, dv, dc in mimic_friction.get(j.name, []):
+            fv, fc = fv + dv, fc + dc
+        if fv or fc:
+            c["friction"] = {"viscous": fv, "coulomb": fc}
+        if mimic_friction.get(j.name) and "friction" in extras.get(j.name, {}):
+            warnings.append(f"coordinates_extra.{coord_of[j.name]}.friction: replaces the friction of joint "
+                            f"{j.name!r}, including that of the mimic joint(s) it drives "
+                            f"({', '.join(m for m, _, _ in mimic_friction[j.name])}); write their share "
+                            "(multiplier^2 * damping, |multiplier| * friction) into it if it is meant to count")
         for k, v in extras.get(j.name, {}).items():
             c[k] = copy.deepcopy(v)
         coordinates.append(c)
@@ -655,6 +764,15 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
         ln = name if name in frames else sanitised_link.get(name)
         return frames[ln] if ln is not None else None
 
+    cut_by_tip = set(tip_cut) | {re.sub(r"[^A-Za-z0-9_]", "_", ln) for ln in tip_cut}
+
+    def not_found(name) -> str:
+        if name in cut_by_tip:
+            return f"link {name!r} was cut off by urdf.tip (it is not on a path root -> tip; add it to urdf.tip)"
+        if name in dropped_set:
+            return f"{name!r}: dropped (massless)"
+        return f"{name!r}: no such body or link"
+
     unknown: set[str] = set()
     ub = doc.get("unknown_bodies", []) or []
     if not isinstance(ub, list):
@@ -662,8 +780,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
     for i, nm in enumerate(ub):
         loc = locate(nm)
         if loc is None:
-            why = "dropped (massless)" if nm in dropped_set else "no such body or link"
-            raise _error(f"unknown_bodies[{i}]", f"{nm!r}: {why}")
+            raise _error(f"unknown_bodies[{i}]", not_found(nm))
         if loc[0] == "base":
             raise _error(f"unknown_bodies[{i}]", f"{nm!r} is fixed to the base (it has no dynamics)")
         unknown.add(loc[0])
@@ -675,6 +792,8 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
                 continue
             loc = locate(p["body"])
             if loc is None:
+                if p["body"] in cut_by_tip:
+                    raise _error(f"payloads[{i}].body", not_found(p["body"]))
                 continue  # validation reports the unknown body
             if loc[0] == "base":
                 raise _error(f"payloads[{i}].body", f"link {p['body']!r} is fixed to the base")
@@ -687,7 +806,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
                     P = np.eye(4)
                     P[:3, :3] = _rpy_matrix([_number("", v) for v in rpy])
                     P[:3, 3] = [_number("", v) for v in xyz]
-                except (_desc.DescriptionError, TypeError, ValueError):
+                except (DescriptionError, TypeError, ValueError):
                     raise _error(f"payloads[{i}].origin", "must be numeric when the payload is attached "
                                                           "to a link merged into another body") from None
                 Tp = T @ P
@@ -715,7 +834,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
         body_list.append(entry)
 
     out: dict[str, Any] = {
-        "name": doc.get("name", _sanitise(robot.name or "robot", set())),
+        "name": doc.get("name", _sanitise(robot.name or "robot", set(), "robot")),
         "title": doc.get("title", f"{robot.name} (URDF {path.name})"),
         "gravity": doc.get("gravity", list(DEFAULT_GRAVITY)),
         "coordinates": coordinates,
@@ -727,7 +846,7 @@ def import_urdf(doc: dict, base_dir: Path) -> UrdfImport:
         if k not in out and k not in ("urdf", "coordinates_extra", "unknown_bodies", "payloads"):
             out[k] = copy.deepcopy(v)
     return UrdfImport(out, path, frames, {ln: n for ln, n in link_body.items() if n in bodies},
-                      {c["name"]: by_coord[c["name"]] for c in coordinates}, sorted(dropped_set))
+                      {c["name"]: by_coord[c["name"]] for c in coordinates}, sorted(dropped_set), warnings)
 
 
 def expand_urdf(doc: dict, base_dir: Path) -> dict:
