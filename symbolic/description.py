@@ -80,8 +80,9 @@ MAX_YAML_BYTES = 1_000_000
 MAX_YAML_ALIASES = 1000         # aliases let a small text expand exponentially ("billion laughs")
 #: Nodes (scalars, sequences, mappings) a document may have, counted while it is composed (so a
 #: huge flat list is refused after this many nodes, in well under a second, not after the whole
-#: parse) and again with every alias expanded.  The Tiago description has ~2,000.
-MAX_YAML_NODES = 50_000
+#: parse) and again with every alias expanded.  The largest bundled document has ~220 nodes and
+#: a 50-body plain description ~3,000.
+MAX_YAML_NODES = 20_000
 
 
 def _expanded_size(node, memo: dict) -> int:
@@ -548,8 +549,8 @@ def validate(doc: Any, source: str = "") -> Robot:
         _check_name(c, f"constants.{k}", k, names)
         node = c.parse(f"constants.{k}", v, list(constants))
         if node is not None:
-            val = c.ranged(f"constants.{k}", c.value(f"constants.{k}", node, constant_values),
-                           _lim.MAX_MAGNITUDE)
+            val = c.value(f"constants.{k}", node, constant_values)
+            c.ranged(f"constants.{k}", val, _lim.MAX_MAGNITUDE)   # reported; kept to avoid follow-up errors
             if val is not None:
                 constants[k] = node
                 constant_values[k] = val
@@ -853,6 +854,12 @@ MAX_POSITION_DEGREE = 4
 #: functions a joint position may apply to an expression in the coordinates: defined, finite
 #: and smooth for every configuration
 _SMOOTH_EVERYWHERE = {"sin", "cos", "atan"}
+_WHY_NOT = {
+    "sqrt": "undefined for negative arguments", "log": "undefined for arguments <= 0",
+    "tan": "infinite at odd multiples of pi/2", "asin": "undefined outside [-1, 1]",
+    "acos": "undefined outside [-1, 1]", "atan2": "undefined at (0, 0)",
+    "exp": "grows without bound (overflows in double precision)", "abs": "not differentiable at 0",
+}
 
 
 def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
@@ -895,8 +902,8 @@ def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
             return deg(nd[1]) * int(e[1])
         if kind == "call":
             if nd[1] not in _SMOOTH_EVERYWHERE:
-                raise _Reject(f"{nd[1]}() of an expression in the coordinates is not defined, finite and smooth "
-                              f"for every configuration (allowed: {', '.join(sorted(_SMOOTH_EVERYWHERE))})")
+                raise _Reject(f"{nd[1]}() of an expression in the coordinates: {_WHY_NOT.get(nd[1], 'not allowed')} "
+                              f"(a joint position may use {', '.join(sorted(_SMOOTH_EVERYWHERE))} of the coordinates)")
             return max(deg(a) for a in nd[2])
         raise _Reject(f"unsupported operation {kind!r}")  # pragma: no cover - the parser builds no other
 

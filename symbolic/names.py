@@ -12,8 +12,10 @@ so that a name the validator accepts works end to end (check, generate, compile)
 * not a C or Python keyword, not a built-in name of the expression grammar (``pi``, ``sin`` …),
   not ``base`` or ``t``;
 * the **robot name** may in addition not end with an underscore (it is joined to kernel names as
-  ``<robot>_<kernel>``, which would put two underscores together) and may not be one of CasADi's
-  reserved function names (``null``, ``jac``, ``hess``);
+  ``<robot>_<kernel>``, which would put two underscores together).  CasADi also refuses the
+  whole function names ``null``, ``jac`` and ``hess``; no description name is ever used alone as
+  a function name (always ``<robot>_<kernel>`` or ``loop_closure_<constraint>``), so these are
+  accepted;
 * at most :data:`MAX_NAME_LENGTH` characters (the robot name becomes part of file names such as
   ``<robot>_<law>_<adaptation>.c``; a 255-byte file-name limit is common).
 
@@ -38,7 +40,7 @@ C_KEYWORDS = {
 }
 #: names of the expression grammar and of the description format
 RESERVED = set(ex.FUNCTIONS) | set(ex.BUILTIN_CONSTANTS) | {"base", "t"}
-#: function names CasADi refuses (``casadi::Function::check_name``, CasADi 3.8)
+#: whole function names CasADi refuses (``casadi::Function::check_name``, CasADi 3.8); see above
 CASADI_RESERVED = {"null", "jac", "hess"}
 
 
@@ -59,8 +61,6 @@ def problem(name: str, robot: bool = False) -> Optional[str]:
     if robot and name.endswith("_"):
         return (f"{name!r} ends with an underscore (the robot name is joined to kernel names as "
                 "<robot>_<kernel>, which would contain two consecutive underscores)")
-    if robot and name in CASADI_RESERVED:
-        return f"{name!r} is reserved by CasADi (function names {sorted(CASADI_RESERVED)})"
     return None
 
 

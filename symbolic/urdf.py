@@ -314,31 +314,165 @@ def _strict_tree(path: Path):
     return etree, root
 
 
-def _load(path: Path):
-    import io
+@dataclass
+class _Inertial:
+    mass: float
+    origin: np.ndarray           # 4x4, inertial frame in the link frame
+    inertia: np.ndarray          # 3x3 about the com, inertial-frame axes
 
-    import yourdfpy  # imported here: only URDF imports need it
 
-    # Parse strictly ourselves: yourdfpy.URDF.load falls back to a *recovering* parser when
-    # libxml2 refuses a document (e.g. an entity expansion over libxml2's amplification
-    # limit), and that parser silently drops everything after the problem.
-    etree, root = _strict_tree(path)
-    text = etree.tostring(root)      # entities expanded, no DOCTYPE: nothing left to refuse
+@dataclass
+class _Link:
+    name: str
+    inertial: Optional[_Inertial]
+
+
+@dataclass
+class _Limit:
+    lower: Optional[float]
+    upper: Optional[float]
+    effort: Optional[float]
+
+
+@dataclass
+class _Dynamics:
+    damping: Optional[float]
+    friction: Optional[float]
+
+
+@dataclass
+class _Mimic:
+    joint: str
+    multiplier: Optional[float]
+    offset: Optional[float]
+
+
+@dataclass
+class _Joint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: Optional[np.ndarray]
+    axis: Optional[np.ndarray]
+    limit: Optional[_Limit]
+    dynamics: Optional[_Dynamics]
+    mimic: Optional[_Mimic]
+
+
+@dataclass
+class _Robot:
+    name: str
+    links: list[_Link]
+    joints: list[_Joint]
+
+
+class _Malformed(Exception):
+    pass
+
+
+def _attr(el, key: str, where: str) -> str:
+    v = el.get(key)
+    if v is None:
+        raise _Malformed(f"{where}: <{el.tag}> has no '{key}' attribute")
+    return v
+
+
+def _float(text: str, where: str) -> float:
     try:
-        model = yourdfpy.URDF.load(
-            io.BytesIO(text), build_scene_graph=False, build_collision_scene_graph=False,
-            load_meshes=False, load_collision_meshes=False, filename_handler=lambda f: f,
-            mesh_dir=str(path.parent))
-    except Exception as err:  # noqa: BLE001 - any parser failure is a bad input file
-        what = f"missing attribute {err}" if isinstance(err, KeyError) else str(err)
-        raise _error("urdf.file", f"cannot parse {path}: {what}") from None
-    # belt and braces: what yourdfpy read must be the whole document
-    for tag, got in (("link", model.robot.links), ("joint", model.robot.joints)):
-        expected = len(root.findall(tag))
-        if len(got) != expected:
-            raise _error("urdf.file", f"cannot parse {path}: the document has {expected} <{tag}> elements, "
-                                      f"the URDF reader returned {len(got)}")
-    return model.robot
+        v = float(text)
+    except (TypeError, ValueError):
+        raise _Malformed(f"{where}: {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise _Malformed(f"{where}: {text!r} is not a finite number")
+    return v
+
+
+def _floats_attr(el, key: str, n: int, where: str, default: str) -> list[float]:
+    parts = (el.get(key, default) or "").split()
+    if len(parts) != n:
+        raise _Malformed(f"{where}: <{el.tag} {key}> needs {n} numbers, got {el.get(key)!r}")
+    return [_float(x, f"{where}: <{el.tag} {key}>") for x in parts]
+
+
+def _origin(el, where: str) -> Optional[np.ndarray]:
+    """<origin xyz rpy> as a 4x4 transform (URDF: rotation R = Rz(yaw) Ry(pitch) Rx(roll) about
+    fixed axes, then the translation)."""
+    if el is None:
+        return None
+    T = np.eye(4)
+    xyz = _floats_attr(el, "xyz", 3, where, "0 0 0")
+    rpy = _floats_attr(el, "rpy", 3, where, "0 0 0")
+    T[:3, :3] = _rpy_matrix(rpy)
+    T[:3, 3] = xyz
+    return T
+
+
+def _optional_float(el, key: str, where: str) -> Optional[float]:
+    v = None if el is None else el.get(key)
+    return None if v is None else _float(v, f"{where}: <{el.tag} {key}>")
+
+
+def _read_robot(root) -> _Robot:
+    """The parts of a URDF document the import uses (links' inertials; joints' type, parent,
+    child, origin, axis, limit, dynamics, mimic), read from the strictly parsed tree.
+
+    Only what URDF requires is required: a link's ``name``; an inertial's ``<mass value>`` and
+    all six ``<inertia>`` attributes; a joint's ``name``, ``type``, ``<parent link>`` and
+    ``<child link>``.  Visual and collision geometry (meshes) are never read."""
+    links, joints = [], []
+    for el in root.findall("link"):
+        name = _attr(el, "name", "<link>")
+        where = f"link {name!r}"
+        inertial = None
+        ie = el.find("inertial")
+        if ie is not None:
+            me = ie.find("mass")
+            if me is None:
+                raise _Malformed(f"{where}: <inertial> has no <mass>")
+            mass = _float(_attr(me, "value", where), f"{where}: <mass value>")
+            Te = _origin(ie.find("origin"), where)
+            ine = ie.find("inertia")
+            if ine is None:
+                raise _Malformed(f"{where}: <inertial> has no <inertia>")
+            v = {k: _float(_attr(ine, k, where), f"{where}: <inertia {k}>")
+                 for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+            I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                          [v["ixz"], v["iyz"], v["izz"]]])
+            inertial = _Inertial(mass, np.eye(4) if Te is None else Te, I)
+        links.append(_Link(name, inertial))
+    for el in root.findall("joint"):
+        name = _attr(el, "name", "<joint>")
+        where = f"joint {name!r}"
+        kind = _attr(el, "type", where)
+        ends = []
+        for tag in ("parent", "child"):
+            e = el.find(tag)
+            if e is None:
+                raise _Malformed(f"{where}: no <{tag}>")
+            ends.append(_attr(e, "link", where))
+        ae = el.find("axis")
+        axis = None if ae is None else np.array(_floats_attr(ae, "xyz", 3, where, "1 0 0"))
+        le = el.find("limit")
+        limit = None if le is None else _Limit(*(_optional_float(le, k, where) for k in ("lower", "upper", "effort")))
+        de = el.find("dynamics")
+        dyn = None if de is None else _Dynamics(*(_optional_float(de, k, where) for k in ("damping", "friction")))
+        mi = el.find("mimic")
+        mimic = None if mi is None else _Mimic(_attr(mi, "joint", where), _optional_float(mi, "multiplier", where),
+                                               _optional_float(mi, "offset", where))
+        joints.append(_Joint(name, kind, ends[0], ends[1], _origin(el.find("origin"), where), axis, limit, dyn, mimic))
+    return _Robot(root.get("name", ""), links, joints)
+
+
+def _load(path: Path) -> _Robot:
+    """The URDF at ``path``: parsed strictly (never by a recovering parser, which silently drops
+    everything after a problem -- yourdfpy falls back to one when libxml2 refuses a document),
+    then read by :func:`_read_robot`.  No mesh library is imported."""
+    _, root = _strict_tree(path)
+    try:
+        return _read_robot(root)
+    except _Malformed as err:
+        raise _error("urdf.file", f"cannot parse {path}: {err}") from None
 
 
 # ----------------------------------------------------------------------------- import
