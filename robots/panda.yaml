@@ -1,12 +1,11 @@
-# Franka Emika Panda (7 DOF) from the URDF shipped by the example-robot-data package, fingers
+# Franka Emika Panda (7 DOF) from the URDF of the example-robot-data package (a copy ships in urdf/panda/), fingers
 # locked at 0 and the hand merged into link 7.  The arm's link parameters are known; the
 # object it carries is an unknown rigid load whose ten standard parameters are adapted
 # (thesis §3.5: "only the ten parameters of the load").  Nominal guess: 1.5 kg, 8 cm out.
 name: panda
 title: Franka Emika Panda with an unknown payload
 urdf:
-  package: example-robot-data
-  path: robots/panda_description/urdf/panda.urdf
+  file: urdf/panda/panda.urdf     # shipped copy of example-robot-data's file (licence: urdf/panda/)
   lock: {panda_finger_joint1: 0.0, panda_finger_joint2: 0.0}
 payloads:
   - name: load

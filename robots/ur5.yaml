@@ -1,10 +1,9 @@
-# Universal Robots UR5 (6 DOF) from the URDF shipped by example-robot-data, with an unknown
+# Universal Robots UR5 (6 DOF) from the URDF of example-robot-data (a copy ships in urdf/ur5/), with an unknown
 # ten-parameter payload on the tool flange (thesis §3.5).
 name: ur5
 title: UR5 with an unknown payload
 urdf:
-  package: example-robot-data
-  path: robots/ur_description/urdf/ur5_robot.urdf
+  file: urdf/ur5/ur5_robot.urdf   # shipped copy of example-robot-data's file (licence: urdf/ur5/)
 payloads:
   - name: load
     body: wrist_3_link
