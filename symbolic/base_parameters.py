@@ -193,6 +193,11 @@ def adopt_reference(robot, params, base: BaseParameters) -> BaseParameters:
     M, invertible = reference_map(robot, params, base)
     if M is None or not invertible:
         return base
+    if not all(x.is_Rational for x in M):
+        # K and M⁻¹ are kept as exact rationals (Fractions); an irrational map (e.g. a centre of
+        # mass written with atan2 of constants) cannot be stored so -- and int() would silently
+        # truncate it -- so the automatic base set is kept; `check` still reports the map
+        return base
     Minv = M.inv()
     frac = lambda x: Fraction(int(sp.fraction(x)[0]), int(sp.fraction(x)[1]))  # noqa: E731
     Kb = sp.Matrix([[sp.Rational(x.numerator, x.denominator) for x in row] for row in base.K])

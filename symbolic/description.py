@@ -381,6 +381,11 @@ class Robot:
 class _Collector:
     def __init__(self):
         self.problems: list[tuple[str, str]] = []
+        #: exact (SymPy) values of the constants and the nominal parameters, for _exact_problem;
+        #: filled by validate()
+        self.exact: dict[str, Any] = {}
+        #: constants whose exact value may differ from the float one beyond rounding
+        self.transcendental: set[str] = set()
 
     def add(self, path, reason):
         self.problems.append((path, reason))
@@ -395,7 +400,32 @@ class _Collector:
         if not math.isfinite(v):
             self.add(path, f"not a finite number ({v})")
             return None
+        why = self.exact_problem(node)
+        if why is not None:
+            self.add(path, why)
+            return None
         return v
+
+    def exact_problem(self, node, symbols: tuple = ()) -> Optional[str]:
+        """Why ``node`` has no finite real *exact* value (None if it has one, or cannot differ).
+
+        The derivation evaluates descriptions exactly (SymPy), the validator in floating point,
+        and the two disagree where a function meets a pole or an undefined point: in floating
+        point tan(pi/2) is 1.6e16, atan2(0, 0) is 0 and 0*tan(pi/2) is 0; exactly they are
+        infinite, undefined and NaN.  Only expressions that call a function, or use a constant
+        that does, can differ; ``symbols`` (coordinates) stay symbolic."""
+        if not (_has_call(node) or ex.symbols_of(node) & self.transcendental):
+            return None
+        import sympy as sp
+        env = {"pi": sp.pi, **self.exact, **{s: sp.Symbol(s) for s in symbols}}
+        try:
+            v = ex.evaluate(node, env, _sympy_funcs(), sp.Rational)
+        except (ex.ExpressionError, ArithmeticError, ValueError, TypeError, KeyError) as err:
+            return f"cannot evaluate exactly: {err}"
+        if isinstance(v, sp.Basic) and v.has(sp.nan, sp.zoo, sp.oo, -sp.oo, sp.I):
+            return (f"not a finite real number when evaluated exactly ({v}); e.g. tan(pi/2), "
+                    "atan2(0, 0) and 1/sin(pi) have no finite value")
+        return None
 
     def ranged(self, path, value, limit: float, unit: str = ""):
         """Add a problem if a finite ``value`` exceeds ``limit`` in magnitude (see :mod:`.limits`)."""
@@ -443,6 +473,23 @@ def _negative_within_bounds(node, params: dict, nominal_env: dict, max_params: i
         if not v >= 0:
             return dict(zip(used, values))
     return None
+
+
+def _has_call(node) -> bool:
+    stack = [node]
+    while stack:
+        nd = stack.pop()
+        if nd[0] == "call":
+            return True
+        if nd[0] not in ("num", "sym"):
+            stack.extend(nd[1:])
+    return False
+
+
+def _sympy_funcs() -> dict:
+    import sympy as sp
+    return {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log,
+            "asin": sp.asin, "acos": sp.acos, "atan": sp.atan, "atan2": sp.atan2, "abs": sp.Abs}
 
 
 def float_value(node, env) -> float:
@@ -554,6 +601,12 @@ def validate(doc: Any, source: str = "") -> Robot:
             if val is not None:
                 constants[k] = node
                 constant_values[k] = val
+                if _has_call(node) or ex.symbols_of(node) & (c.transcendental | {"pi"}):
+                    import sympy as sp
+                    c.transcendental.add(k)
+                    c.exact[k] = ex.evaluate(node, {"pi": sp.pi, **c.exact}, _sympy_funcs(), sp.Rational)
+                else:
+                    c.exact[k] = _exact_number(node, c.exact)
     params = {}
     for k, p in d.parameters.items():
         _check_name(c, f"parameters.{k}", k, names)
@@ -565,6 +618,8 @@ def validate(doc: Any, source: str = "") -> Robot:
             c.ranged(f"parameters.{k}.{side}", getattr(p, side), _lim.MAX_MAGNITUDE)
         params[k] = p
     nominal_env = {**constant_values, **{k: p.nominal for k, p in params.items()}}
+    for k, p in params.items():
+        c.exact[k] = Fraction(repr(float(p.nominal)))
     const_names = list(constants)
     inertial_names = const_names + list(params)
     kin_names = const_names + coord_names
@@ -594,6 +649,12 @@ def validate(doc: Any, source: str = "") -> Robot:
         fv = c.parse(f"{base}.friction.viscous", q.friction.viscous, inertial_names)
         fc = c.parse(f"{base}.friction.coulomb", q.friction.coulomb, inertial_names)
         for nm, node in (("viscous", fv), ("coulomb", fc)):
+            why = _parameter_problem(node, set(d.parameters)) if node is not None else None
+            if why is not None:
+                c.add(f"{base}.friction.{nm}", why)
+        if any(p[0].startswith(f"{base}.friction.") for p in c.problems):
+            fv = fc = None
+        for nm, node in (("viscous", fv), ("coulomb", fc)):
             val = c.value(f"{base}.friction.{nm}", node, nominal_env) if node is not None else None
             if val is not None and val < 0:
                 c.add(f"{base}.friction.{nm}", "must be non-negative")
@@ -611,10 +672,23 @@ def validate(doc: Any, source: str = "") -> Robot:
         _check_name(c, f"payloads[{i}].name", p.name, names)
         body_names[p.name] = f"payloads[{i}]"
 
+    def polynomial(path, node):
+        why = _parameter_problem(node, set(params)) if node is not None else None
+        if why is not None:
+            c.add(path, why)
+            return None
+        return node
+
     def inertial(path, b: Inertial):
-        mass = c.parse(f"{path}.mass", b.mass, inertial_names)
+        mass = polynomial(f"{path}.mass", c.parse(f"{path}.mass", b.mass, inertial_names))
         com = _vec3(c, f"{path}.com", b.com, inertial_names, d.planar)
+        if com is not None:
+            com = tuple(polynomial(f"{path}.com[{i}]", x) for i, x in enumerate(com))
+            com = None if None in com else com
         inert = _inertia_matrix(c, f"{path}.inertia", b.inertia, d.planar, inertial_names)
+        if inert is not None:
+            flat = [polynomial(f"{path}.inertia", x) for r in inert for x in r]
+            inert = None if None in flat else inert
         if mass is not None:
             mv = c.value(f"{path}.mass", mass, nominal_env)
             if mv is not None and mv <= 0:
@@ -717,7 +791,7 @@ def validate(doc: Any, source: str = "") -> Robot:
             c.ranged(where, c.value(where, x, constant_values), _lim.MAX_LENGTH, " m")
 
     def kinematic(path, node) -> bool:
-        why = _kinematic_problem(node, set(coord_names))
+        why = _kinematic_problem(node, set(coord_names)) or c.exact_problem(node, tuple(coord_names))
         if why is not None:
             c.add(path, why)
         return why is None
@@ -842,7 +916,7 @@ def validate(doc: Any, source: str = "") -> Robot:
             reference[k] = node
 
     if c.problems:
-        raise DescriptionError(c.problems)
+        raise DescriptionError(list(dict.fromkeys(c.problems)))
     return Robot(d.name, d.title, d.planar, gravity, coords, constants, constant_values,
                  params, order, loops, reference, source)
 
@@ -873,13 +947,32 @@ def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
     :data:`MAX_POSITION_DEGREE`.  sqrt(q1), log(q1), tan(q1), 1/q1 or q1^q2 are rejected here, by
     the validator, with the reason (the grammar itself stays general: inertial formulas in
     constants and parameters may use every function)."""
+    return _restricted_problem(node, coords, _SMOOTH_EVERYWHERE, MAX_POSITION_DEGREE,
+                               "the coordinates", "undefined where it vanishes", "for every configuration")
+
+
+def _parameter_problem(node: tuple, params: set[str]) -> Optional[str]:
+    """Why an inertial or friction formula is not a polynomial in the declared parameters.
+
+    The dynamics are linear in the standard parameters, and the base parameters and the
+    reference map are found by exact linear algebra on their coefficients as polynomials in the
+    declared parameters: so on sub-expressions that depend on a declared parameter only + - *,
+    a division by a parameter-free expression and literal non-negative integer powers are
+    allowed (``m_load*lc^2``, ``h2*cos(delta)`` with a constant delta; not ``abs(m1)``,
+    ``sqrt(m1)`` or ``1/m1``)."""
+    return _restricted_problem(node, params, set(), None, "the declared parameters",
+                               "the formula would not be a polynomial in them", "(a polynomial is required)")
+
+
+def _restricted_problem(node, variables: set[str], functions: set[str], max_degree: Optional[int],
+                        what: str, why_div: str, scope: str) -> Optional[str]:
     def deg(nd) -> int:
         kind = nd[0]
         if kind == "num":
             return 0
         if kind == "sym":
-            return 1 if nd[1] in coords else 0
-        if not (ex.symbols_of(nd) & coords):
+            return 1 if nd[1] in variables else 0
+        if not (ex.symbols_of(nd) & variables):
             return 0
         if kind == "neg":
             return deg(nd[1])
@@ -888,22 +981,23 @@ def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
         if kind == "mul":
             return deg(nd[1]) + deg(nd[2])
         if kind == "div":
-            if ex.symbols_of(nd[2]) & coords:
-                raise _Reject(f"divides by {ex.to_text(nd[2])}, an expression in the coordinates "
-                              "(undefined where it vanishes)")
+            if ex.symbols_of(nd[2]) & variables:
+                raise _Reject(f"divides by {ex.to_text(nd[2])}, an expression in {what} ({why_div})")
             return deg(nd[1])
         if kind == "pow":
             e = nd[2]
-            if ex.symbols_of(e) & coords:
-                raise _Reject(f"a coordinate in the exponent of {ex.to_text(nd)} (not defined for every configuration)")
+            if ex.symbols_of(e) & variables:
+                raise _Reject(f"{what} in the exponent of {ex.to_text(nd)} (not allowed {scope})")
             if not (e[0] == "num" and e[1].denominator == 1 and e[1] >= 0):
                 raise _Reject(f"{ex.to_text(nd)}: only literal non-negative integer powers of an expression "
-                              "in the coordinates are allowed (others are undefined for some configurations)")
+                              f"in {what} are allowed {scope}")
             return deg(nd[1]) * int(e[1])
         if kind == "call":
-            if nd[1] not in _SMOOTH_EVERYWHERE:
-                raise _Reject(f"{nd[1]}() of an expression in the coordinates: {_WHY_NOT.get(nd[1], 'not allowed')} "
-                              f"(a joint position may use {', '.join(sorted(_SMOOTH_EVERYWHERE))} of the coordinates)")
+            if nd[1] not in functions:
+                if not functions:
+                    raise _Reject(f"{nd[1]}() of an expression in {what} {scope}")
+                raise _Reject(f"{nd[1]}() of an expression in {what}: {_WHY_NOT.get(nd[1], 'not allowed')} "
+                              f"(allowed: {', '.join(sorted(functions))})")
             return max(deg(a) for a in nd[2])
         raise _Reject(f"unsupported operation {kind!r}")  # pragma: no cover - the parser builds no other
 
@@ -911,13 +1005,23 @@ def _kinematic_problem(node: tuple, coords: set[str]) -> Optional[str]:
         d = deg(node)
     except _Reject as why:
         return str(why)
-    if d > MAX_POSITION_DEGREE:
-        return f"polynomial degree {d} in the coordinates (at most {MAX_POSITION_DEGREE} is accepted)"
+    if max_degree is not None and d > max_degree:
+        return f"polynomial degree {d} in {what} (at most {max_degree} is accepted)"
     return None
 
 
 class _Reject(Exception):
     pass
+
+
+def _exact_number(node, exact: dict):
+    """Exact value of an arithmetic-only AST whose symbols are in ``exact`` (Fractions or SymPy
+    numbers), as a Fraction when possible (no SymPy needed)."""
+    try:
+        return ex.evaluate(node, exact, {}, Fraction)
+    except (ZeroDivisionError, ex.ExpressionError, TypeError, ValueError, OverflowError, KeyError):
+        import sympy as sp
+        return ex.evaluate(node, {"pi": sp.pi, **exact}, _sympy_funcs(), sp.Rational)
 
 
 def _check_inertia(c: _Collector, path: str, I: np.ndarray, planar: bool):

@@ -35,11 +35,11 @@ Decisions
   ``recover=False``, no network, external entities not loaded): anything it
   refuses (malformed XML, an entity expansion beyond libxml2's amplification
   limit, an external entity) is an error -- never a fallback to a recovering
-  parser, which silently drops what follows the problem.  yourdfpy then reads
-  the strictly parsed document (no scene graph, no meshes: ``package://`` mesh
-  references or missing meshes never matter, and trimesh's mesh loaders are
-  never imported), and the numbers of links and joints it reports are checked
-  against the document.  Joint types
+  parser, which silently drops what follows the problem (yourdfpy's
+  ``URDF.load`` does that).  The links, inertials and joints are then read
+  from the parsed tree here; visual and collision geometry is never read, so
+  ``package://`` mesh references or missing meshes never matter and no mesh
+  library (yourdfpy, trimesh, ...) is imported.  Joint types
   ``floating`` and ``planar`` are rejected inside the imported tree (choose a
   ``root`` below them, or cut them off with ``tip``).
 * **Package look-up.**  ``package`` is a distribution name, found with
@@ -311,7 +311,7 @@ def _strict_tree(path: Path):
                                       "in the document (external entities are not loaded)")
     if root.tag != "robot":
         raise _error("urdf.file", f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
-    return etree, root
+    return root
 
 
 @dataclass
@@ -468,7 +468,7 @@ def _load(path: Path) -> _Robot:
     """The URDF at ``path``: parsed strictly (never by a recovering parser, which silently drops
     everything after a problem -- yourdfpy falls back to one when libxml2 refuses a document),
     then read by :func:`_read_robot`.  No mesh library is imported."""
-    _, root = _strict_tree(path)
+    root = _strict_tree(path)
     try:
         return _read_robot(root)
     except _Malformed as err:

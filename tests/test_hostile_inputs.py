@@ -173,6 +173,63 @@ def test_urdf_import_does_not_import_mesh_libraries():
     assert proc.stdout.strip() == "[]"
 
 
+def _shipped_and_example_urdfs() -> list[Path]:
+    files = sorted((ROBOTS / "urdf").glob("*/*.urdf"))
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+        files += sorted(Path(dist.locate_file(str(f))) for f in dist.files or [] if str(f).endswith(".urdf"))
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    return files + [Path(__file__).resolve().parent / "data" / "urdf" / "small_arm.urdf"]
+
+
+def test_urdf_reader_agrees_with_yourdfpy():
+    """Second method: yourdfpy (when installed) reads the same numbers from every URDF it can
+    parse -- our reader replaces it so that no mesh library is imported."""
+    yourdfpy = pytest.importorskip("yourdfpy")
+    from roboadapt.symbolic.urdf import _load
+    compared = 0
+    for f in _shipped_and_example_urdfs():
+        try:
+            ref = yourdfpy.URDF.load(str(f), build_scene_graph=False, build_collision_scene_graph=False,
+                                     load_meshes=False, load_collision_meshes=False).robot
+        except Exception:  # noqa: BLE001 - yourdfpy cannot read a few of them (e.g. ur3.urdf)
+            continue
+        mine = _load(f)
+        assert [j.name for j in mine.joints] == [j.name for j in ref.joints], f
+        assert [ln.name for ln in mine.links] == [ln.name for ln in ref.links], f
+        for a, b in zip(mine.joints, ref.joints):
+            assert (a.type, a.parent, a.child) == (b.type, b.parent, b.child)
+            ta = np.eye(4) if a.origin is None else a.origin
+            tb = np.eye(4) if b.origin is None else b.origin
+            assert np.allclose(ta, tb, rtol=0, atol=1e-15), (f.name, a.name)
+            ax = np.array([1.0, 0, 0]) if a.axis is None else a.axis
+            bx = np.array([1.0, 0, 0]) if b.axis is None else b.axis
+            assert np.array_equal(ax, bx), (f.name, a.name)
+            for attr, fields in (("limit", ("lower", "upper", "effort")), ("dynamics", ("damping", "friction")),
+                                 ("mimic", ("joint", "multiplier", "offset"))):
+                x, y = getattr(a, attr), getattr(b, attr)
+                assert (x is None) == (y is None), (f.name, a.name, attr)
+                if x is None:
+                    continue
+                for k in fields:
+                    vx, vy = getattr(x, k), getattr(y, k)
+                    if vy is None:
+                        continue
+                    if vx is None:      # absent attribute: the import uses the URDF default
+                        vx = {"multiplier": 1.0, "offset": 0.0, "damping": 0.0, "friction": 0.0}[k]
+                    assert vx == (vy if k == "joint" else float(vy)), (f.name, a.name, attr, k)
+        for a, b in zip(mine.links, ref.links):
+            assert (a.inertial is None) == (b.inertial is None), (f.name, a.name)
+            if a.inertial is not None:
+                assert a.inertial.mass == b.inertial.mass
+                assert np.array_equal(a.inertial.inertia, b.inertial.inertia)
+                tb = np.eye(4) if b.inertial.origin is None else b.inertial.origin
+                assert np.allclose(a.inertial.origin, tb, rtol=0, atol=1e-15), (f.name, a.name)
+        compared += 1
+    assert compared >= 3
+
+
 def test_bundled_urdf_robots_load_without_example_robot_data(monkeypatch):
     real = importlib.metadata.distribution
 
@@ -510,3 +567,60 @@ def test_constants_in_range_keep_the_bundled_robots_valid():
         robot = load(p)
         assert robot.warnings == [], (p.name, robot.warnings)
         assert all(math.isfinite(v) for v in robot.constant_values.values())
+
+
+# ----------------------------------------------------------------------------- found by tests/test_properties.py
+
+
+@pytest.mark.parametrize("com", ["atan2(0, 0)", "0*tan(pi/2)", "1/sin(pi)*0"])
+def test_values_finite_in_floating_point_but_not_exactly_are_rejected(com):
+    # float: atan2(0, 0) = 0, tan(pi/2) = 1.6e16, sin(pi) = 1.2e-16 -- accepted, then the exact
+    # derivation met NaN / zoo and crashed (TypeError in standard_parameters)
+    doc = base("one_link")
+    doc["bodies"][0]["com"][0] = com
+    assert has(problems(doc), "bodies[0].com[0]", "not a finite real number when evaluated exactly")
+
+
+def test_a_constant_with_an_exact_zero_is_followed_into_later_fields():
+    doc = base("one_link")
+    doc["constants"] = {"z": "cos(pi/2)"}             # 6e-17 in floating point, 0 exactly
+    doc["bodies"][0]["mass"] = "1 + 0*(1/z)"
+    assert has(problems(doc), "bodies[0].mass", "not a finite real number when evaluated exactly")
+    doc = base("one_link")
+    doc["bodies"][0]["joint"]["position"] = "q + 0*tan(pi/2)"
+    assert has(problems(doc), "bodies[0].joint.position", "not a finite real number when evaluated exactly")
+
+
+@pytest.mark.parametrize("mass, reason", [("abs(m1)", "abs() of an expression in the declared parameters"),
+                                          ("sqrt(m1)", "sqrt() of an expression in the declared parameters"),
+                                          ("1/m1", "divides by m1"), ("m1^0.5", "only literal non-negative")])
+def test_inertial_formulas_must_be_polynomials_in_the_parameters(mass, reason):
+    # abs(m1) once passed validation and crashed build_model (sympy PolynomialError)
+    doc = base("two_link_gravity")
+    doc["bodies"][0]["mass"] = mass
+    assert has(problems(doc), "bodies[0].mass", reason)
+
+
+def test_irrational_reference_map_is_not_truncated_into_rationals():
+    """A com of atan2(l1, 2) makes the reference map r = M a irrational; adopting it converted M
+    with int() (a ZeroDivisionError here, a silently wrong K elsewhere).  Now the automatic base
+    set is kept, and the reference check still reports the (invertible) map."""
+    import sympy as sp
+
+    from roboadapt.symbolic.checks import _reference_check
+    from roboadapt.symbolic.model import build_model
+    doc = base("two_link_gravity")
+    doc["bodies"][0]["com"][0] = "atan2(l1, 2)"
+    model = build_model(validate(doc))
+    assert model.base.automatic is None                      # not adopted
+    assert model.base.names != list(doc["reference_parameters"])
+    res = _reference_check(model)
+    assert res.holds, res.detail
+    assert any(not sp.sympify(v).is_Rational for row in res.data["map"] for v in row)   # irrational M
+    # the map applied to the automatic set's nominal values gives the reference formulas
+    # evaluated directly at the nominal values (they still use the constant lc1 = 0.5)
+    m1, lc1, l1, m2, lc2, I1, I2 = 1.0, 0.5, 1.0, 1.0, 0.5, 0.0833333333333, 0.0833333333333
+    expected = {"a3_plus_l1sq_a1": I1 + m1 * lc1 ** 2 + l1 ** 2 * m2, "a2": m2 * lc2,
+                "a4": I2 + m2 * lc2 ** 2, "g_moment": m1 * lc1 + m2 * l1}
+    for k, v in expected.items():
+        assert res.data["reference_nominal"][k] == pytest.approx(v, rel=1e-12)

@@ -47,7 +47,7 @@ except ImportError:  # pragma: no cover
     from oracle import newton_euler as ne
 
 pin = pytest.importorskip("pinocchio")
-pytest.importorskip("yourdfpy")
+pytest.importorskip("lxml")     # the URDF import parses with libxml2 (no yourdfpy needed)
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE / "data" / "urdf"
