@@ -400,6 +400,10 @@ class _Collector:
         if not math.isfinite(v):
             self.add(path, f"not a finite number ({v})")
             return None
+        if v != 0 and abs(v) < _lim.MIN_MAGNITUDE:
+            self.add(path, f"{v:g} is below the smallest magnitude accepted ({_lim.MIN_MAGNITUDE:g}; "
+                           "write 0 if it is zero -- exact elimination would divide by it)")
+            return None
         why = self.exact_problem(node)
         if why is not None:
             self.add(path, why)

@@ -9,6 +9,7 @@ watch mechanism to a harbour crane):
 =========================  ==================================================
 quantity                   accepted
 =========================  ==================================================
+any evaluated number       0 or 1e-30 <= \\|value\\| (below any physical resolution)
 any constant / parameter   \\|value\\| <= 1e9 (nominal and bounds)
 length (origins, com,      \\|value\\| <= 1e4 m
 DH a and d, loop points)
@@ -23,6 +24,7 @@ gravity (each component)   \\|value\\| <= 1e3 m/s²
 from __future__ import annotations
 
 MAX_MAGNITUDE = 1e9
+MIN_MAGNITUDE = 1e-30
 MAX_LENGTH = 1e4
 MIN_MASS = 1e-9
 MAX_MASS = 1e6

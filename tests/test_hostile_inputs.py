@@ -624,3 +624,10 @@ def test_irrational_reference_map_is_not_truncated_into_rationals():
                 "a4": I2 + m2 * lc2 ** 2, "g_moment": m1 * lc1 + m2 * l1}
     for k, v in expected.items():
         assert res.data["reference_nominal"][k] == pytest.approx(v, rel=1e-12)
+
+
+def test_a_non_zero_number_below_physical_resolution_is_rejected():
+    # com 1e-206: accepted, then the exact elimination divided by it (nominal base parameters -inf)
+    doc = base("two_link_gravity")
+    doc["bodies"][0]["com"][0] = 1.083274746957136e-206
+    assert has(problems(doc), "bodies[0].com[0]", "below the smallest magnitude accepted")
