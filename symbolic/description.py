@@ -36,6 +36,18 @@ Decisions written down here:
   every configuration (a closed chain modelled as an open tree, e.g. the
   four-bar's coupler pin); ``roboadapt check`` proves it.  ``crank`` and
   ``contour`` (thesis ch. 8) are reserved names, rejected until implemented.
+* What the input layer refuses before any work (docs/descriptions.md has the
+  tables): the reader reads at most MAX_YAML_BYTES + 1 bytes and stops
+  composing after MAX_YAML_NODES nodes; names follow :mod:`.names` (start with
+  a letter, no ``__``, at most 64 characters, no trailing ``_`` in the robot
+  name); numbers lie in the physical ranges of :mod:`.limits` and have a finite
+  real *exact* value; joint positions are defined and smooth for every
+  configuration (:func:`_kinematic_problem`); inertial and friction formulas
+  are polynomials in the declared parameters (:func:`_parameter_problem`); a
+  declared name is not a generated standard-parameter name; 2-component
+  vectors only in planar robots.
+* A joint axis is a direction and is normalised; one further than 1e-6 from
+  unit length is accepted with an entry in ``Robot.warnings``.
 """
 from __future__ import annotations
 
@@ -586,6 +598,7 @@ def validate(doc: Any, source: str = "") -> Robot:
         raise DescriptionError(uniq) from None
 
     c = _Collector()
+    warns: list[str] = []
     names: dict[str, str] = {}
     _check_name(c, "name", d.name, {}, robot=True)
     for i, q in enumerate(d.coordinates):
@@ -656,8 +669,6 @@ def validate(doc: Any, source: str = "") -> Robot:
             why = _parameter_problem(node, set(d.parameters)) if node is not None else None
             if why is not None:
                 c.add(f"{base}.friction.{nm}", why)
-        if any(p[0].startswith(f"{base}.friction.") for p in c.problems):
-            fv = fc = None
         for nm, node in (("viscous", fv), ("coulomb", fc)):
             val = c.value(f"{base}.friction.{nm}", node, nominal_env) if node is not None else None
             if val is not None and val < 0:
@@ -679,8 +690,7 @@ def validate(doc: Any, source: str = "") -> Robot:
     def polynomial(path, node):
         why = _parameter_problem(node, set(params)) if node is not None else None
         if why is not None:
-            c.add(path, why)
-            return None
+            c.add(path, why)      # reported; evaluation goes on, to report what else is wrong
         return node
 
     def inertial(path, b: Inertial):
@@ -688,11 +698,11 @@ def validate(doc: Any, source: str = "") -> Robot:
         com = _vec3(c, f"{path}.com", b.com, inertial_names, d.planar)
         if com is not None:
             com = tuple(polynomial(f"{path}.com[{i}]", x) for i, x in enumerate(com))
-            com = None if None in com else com
         inert = _inertia_matrix(c, f"{path}.inertia", b.inertia, d.planar, inertial_names)
         if inert is not None:
-            flat = [polynomial(f"{path}.inertia", x) for r in inert for x in r]
-            inert = None if None in flat else inert
+            for r in inert:
+                for x in r:
+                    polynomial(f"{path}.inertia", x)
         if mass is not None:
             mv = c.value(f"{path}.mass", mass, nominal_env)
             if mv is not None and mv <= 0:
@@ -744,10 +754,13 @@ def validate(doc: Any, source: str = "") -> Robot:
                 return out
             norm = float(np.linalg.norm(axis))
             if abs(norm - 1) > AXIS_TOLERANCE:
+                # an axis is a direction: [0, 1, 1] is the exact way to write a 45° tilt (the
+                # derivation normalises it exactly), but a scaled axis meant as a transmission
+                # ratio would silently lose the ratio -- so it is accepted and the user is told
                 unit = ", ".join(f"{v:.6g}" for v in axis / norm)
-                c.add(f"{path}.joint.axis", f"not a unit vector (norm {norm:.6g}): write the unit vector "
-                                            f"[{unit}] (a transmission ratio belongs in 'position')")
-            axis = axis / norm      # within the tolerance only rounding is removed
+                warns.append(f"{path}.joint.axis: not a unit vector (norm {norm:.6g}); used as the direction "
+                             f"[{unit}] (a transmission ratio belongs in 'position', not in the axis)")
+            axis = axis / norm
             if j.position is None:
                 c.add(f"{path}.joint.position", "missing required field (an expression in the coordinates)")
                 return out
@@ -922,10 +935,10 @@ def validate(doc: Any, source: str = "") -> Robot:
     if c.problems:
         raise DescriptionError(list(dict.fromkeys(c.problems)))
     return Robot(d.name, d.title, d.planar, gravity, coords, constants, constant_values,
-                 params, order, loops, reference, source)
+                 params, order, loops, reference, source, warns)
 
 
-#: a joint axis must be a unit vector to this tolerance (rounding in written-out decimals)
+#: a joint axis further than this from unit length gets a warning (it is normalised either way)
 AXIS_TOLERANCE = 1e-6
 #: highest polynomial degree in the coordinates of a joint position (a transmission is affine)
 MAX_POSITION_DEGREE = 4
@@ -991,7 +1004,7 @@ def _restricted_problem(node, variables: set[str], functions: set[str], max_degr
         if kind == "pow":
             e = nd[2]
             if ex.symbols_of(e) & variables:
-                raise _Reject(f"{what} in the exponent of {ex.to_text(nd)} (not allowed {scope})")
+                raise _Reject(f"{ex.to_text(nd)}: an exponent that depends on {what} is not allowed {scope}")
             if not (e[0] == "num" and e[1].denominator == 1 and e[1] >= 0):
                 raise _Reject(f"{ex.to_text(nd)}: only literal non-negative integer powers of an expression "
                               f"in {what} are allowed {scope}")

@@ -372,7 +372,7 @@ def test_huge_constant_is_a_range_error_not_a_linalg_traceback():
 @pytest.mark.parametrize("position, reason", [
     ("sqrt(q1)", "undefined for negative arguments"),
     ("log(q1)", "undefined for arguments <= 0"),
-    ("q1^q2", "a coordinate in the exponent"),
+    ("q1^q2", "an exponent that depends on the coordinates"),
     ("q1^0.5", "only literal non-negative integer powers"),
     ("q1^-1", "only literal non-negative integer powers"),
     ("1/q1", "divides by q1"),
@@ -467,10 +467,19 @@ def test_two_component_vectors_stay_accepted_for_planar_robots():
     validate(base("two_link_gravity"))        # com: [lc1, 0]
 
 
-def test_non_unit_axis_is_rejected_with_the_unit_vector():
+def test_non_unit_axis_is_accepted_with_a_warning_naming_the_direction_used():
     doc = base("two_link_gravity")
-    doc["bodies"][0]["joint"]["axis"] = [0, 0, 2]
-    assert has(problems(doc), "bodies[0].joint.axis", "not a unit vector (norm 2): write the unit vector [0, 0, 1]")
+    doc["bodies"][0]["joint"]["axis"] = [0, 0, 2]            # once: normalised without a word
+    robot = validate(doc)
+    assert robot.warnings == ["bodies[0].joint.axis: not a unit vector (norm 2); used as the direction "
+                              "[0, 0, 1] (a transmission ratio belongs in 'position', not in the axis)"]
+    # the direction is what counts: the same dynamics as the unit axis
+    from roboadapt.symbolic.model import build_model
+    ref = build_model(validate(base("two_link_gravity")))
+    got = build_model(robot)
+    q, pi = np.array([0.3, -0.8]), np.array([p.nominal for p in ref.params])
+    assert np.allclose(np.asarray(got.function("H")(q=q, pi=pi)["H"]),
+                       np.asarray(ref.function("H")(q=q, pi=pi)["H"]), rtol=0, atol=1e-14)
 
 
 def _spatial_one_joint(axis) -> dict:
@@ -480,9 +489,10 @@ def _spatial_one_joint(axis) -> dict:
                         "mass": 1.0, "com": [0.1, 0, 0], "inertia": {"ixx": 0.01, "iyy": 0.01, "izz": 0.01}}]}
 
 
-def test_axis_rounding_is_accepted():
-    validate(_spatial_one_joint([0.7071067811865476, 0.7071067811865476, 0.0]))
-    assert has(problems(_spatial_one_joint([0.7, 0.7, 0.0])), "bodies[0].joint.axis", "norm 0.989949")
+def test_axis_rounding_gets_no_warning():
+    assert validate(_spatial_one_joint([0.7071067811865476, 0.7071067811865476, 0.0])).warnings == []
+    (w,) = validate(_spatial_one_joint([0, 1, 1])).warnings      # the exact way to write a 45° tilt
+    assert "norm 1.41421" in w and "[0, 0.707107, 0.707107]" in w
 
 
 def _camera_urdf(tmp_path, extra: str = "") -> Path:
