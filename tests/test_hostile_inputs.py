@@ -158,6 +158,19 @@ def test_external_entities_are_not_loaded(tmp_path):
     assert info.value.problems[0][0] == "urdf.file"
 
 
+def test_external_parameter_entities_are_not_loaded(tmp_path):
+    # lxml < 6.1.3 loaded external *parameter* entities even with resolve_entities="internal"
+    (tmp_path / "evil.dtd").write_text('<!ENTITY x "0.5">')
+    links = _LINK.format(n="a") + _LINK.format(n="b")
+    text = (f'<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY % p SYSTEM "file://{tmp_path / "evil.dtd"}"> %p;]>\n'
+            f'<robot name="r">{links}<joint name="j" type="continuous"><parent link="a"/><child link="b"/>'
+            f'<origin xyz="&x; 0 0"/></joint></robot>')
+    (tmp_path / "r.urdf").write_text(text)
+    with pytest.raises(DescriptionError) as info:
+        import_urdf({"urdf": {"file": "r.urdf"}}, tmp_path)
+    assert info.value.problems[0][0] == "urdf.file"
+
+
 def test_urdf_import_does_not_import_mesh_libraries():
     # yourdfpy imports all of trimesh (and scipy, networkx, PIL, shapely when present) at import
     # time, even with load_meshes=False; the import reads the strictly parsed tree itself
