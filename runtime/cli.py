@@ -84,6 +84,12 @@ def resolve_input(arg: str, what: str) -> Path:
     raise UsageError(f"{arg}: no such bundled {what} (choose from: {', '.join(choices)})")
 
 
+def _print_warnings(robot) -> None:
+    """What the description reader accepted but the user should see (``Robot.warnings``)."""
+    for w in getattr(robot, "warnings", None) or ():
+        print(f"warning: {w}", file=sys.stderr)
+
+
 def _check_output_path(arg: str | None, flag: str) -> Path | None:
     """Fail before any work if an output file cannot be written where asked (exit 2)."""
     if not arg:
@@ -177,6 +183,7 @@ def _check(args) -> int:
         return check_main(str(path), args.json)
     t0 = time.perf_counter()
     robot = load(path)
+    _print_warnings(robot)
     say(f"check {path}: deriving the dynamics of {robot.name} ({robot.n} coordinates)")
     model = build_model(robot)
     t_build = time.perf_counter() - t0
@@ -255,6 +262,7 @@ def _generate(args) -> int:
     say = _Progress(args.quiet)
     path = resolve_input(args.robot, "robot")
     robot = load(path)
+    _print_warnings(robot)
     out = Path(args.out) if args.out else Path("generated") / robot.name
     out_abs = check_out_dir(out)  # refuse before the (long) derivation
     try:
@@ -284,6 +292,7 @@ def _generate_bundled(args) -> int:
     for path in robots:
         say(f"generate --bundled: {path.name}")
         robot = load(path)
+        _print_warnings(robot)
         files = write_sources(build_model(robot), BUNDLED_LAWS, root / "generated" / robot.name,
                               progress=lambda s, r=robot.name: say(f"{r}: {s}"))
         print(f"{robot.name}: {len(files)} files")
@@ -300,6 +309,7 @@ def _simulate(args) -> int:
     outputs = {flag: _check_output_path(getattr(args, flag.lstrip("-")), flag) for flag in ("--json", "--log", "--plot")}
     path = resolve_input(args.scenario, "scenario")
     scn = scenario_mod.load(path, allow_long=args.allow_long)
+    _print_warnings(scn.robot)
     lib = None
     if args.generated:
         say(f"checking {args.generated} against {scn.robot_path.name}")

@@ -297,3 +297,14 @@ def test_untrusted_build_cache_is_a_one_line_error(tmp_path, monkeypatch, capsys
     err = capsys.readouterr().err
     assert code == 3, err
     assert err.startswith("error: build cache:") and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_description_warnings_are_printed(tmp_path, capsys):
+    """A non-unit axis is accepted with a warning (docs/descriptions.md); the CLI shows it."""
+    p = tmp_path / "tilt.yaml"
+    p.write_text("name: tilt\nplanar: false\ncoordinates:\n  - {name: q1, type: revolute, limits: [-pi, pi]}\n"
+                 "bodies:\n  - {name: l1, parent: base, joint: {type: revolute, axis: [0, 1, 1], position: q1},"
+                 " mass: 1, com: [0.1, 0, 0], inertia: {ixx: 0.01, iyy: 0.01, izz: 0.01}}\n")
+    assert main(["--quiet", "check", str(p)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: bodies[0].joint.axis: not a unit vector" in err
