@@ -244,12 +244,13 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
         H = lagrangian_mod.inertia_matrix(T, qd)
         g = lagrangian_mod.gravity_vector(G, q)
         C = christoffel.coriolis_matrix(H, q, qd)
-    else:   # from the recursive pass: H e_j, C = ∂(C q̇_r)/∂q̇_r, g
+    else:   # from the recursive pass: H = ∂(H q̈_r)/∂q̈_r, C = ∂(C q̇_r)/∂q̇_r, g
+        # (one symbolic pass and one Jacobian each, built inside CasADi: n passes written out in
+        # Python would cost O(n²) Python-level operations, an hour at 200 links)
         T = G = None
         zero = ca.SX.zeros(n, 1)
         rn = newton_euler.slotine_li_torque
-        H = ca.horzcat(*[rn(robot, steps, zero, zero, ca.DM.eye(n)[:, j], by_body, ca.SX.zeros(3, 1))
-                         for j in range(n)])
+        H = ca.jacobian(rn(robot, steps, zero, zero, qddr, by_body, ca.SX.zeros(3, 1)), qddr)
         g = rn(robot, steps, zero, zero, zero, by_body, gvec)
         C = ca.jacobian(rn(robot, steps, qd, qdr, zero, by_body, ca.SX.zeros(3, 1)), qdr)
     loops = []

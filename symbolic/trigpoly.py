@@ -24,9 +24,20 @@ cannot decide trigonometric identities, so every exact check is done here:
 Operations outside this fragment (division by a non-constant, sqrt, tan, a
 trigonometric argument that is not an integer combination of coordinates…)
 raise :class:`NotExact`; callers then fall back to a sampled check and say so.
+
+**Budgets.**  A normal form can swell far past what is worth waiting for (a joint position
+``q2 + 0.01*sin(100*q1 + 100*q3)`` expands to polynomials of degree 100 in two circles, whose
+products have billions of term pairs).  :class:`Budget` bounds the replay *inside* every
+operation, not only between instructions: products of large polynomials are formed in chunks of
+:data:`CHUNK_PAIRS` term pairs, and after each chunk the deadline, the size of the partial result
+(``max_terms``), the terms held by all live intermediate values (``max_live_terms``) and the
+process's resident memory (``max_rss_mb``, read from ``/proc/self/statm``) are checked.  Past any
+of them :class:`BudgetExceeded` (a :class:`NotExact`) is raised, naming the limit; the caller then
+falls back to a scalable or a sampled method, or reports the check as *not decided*.
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from fractions import Fraction
@@ -38,6 +49,92 @@ from sympy.polys.rings import ring
 
 class NotExact(Exception):
     """The expression leaves the exactly decidable fragment."""
+
+
+class BudgetExceeded(NotExact):
+    """A time, size or memory budget ran out before the normal form was complete.
+
+    ``limit`` names the budget ("time", "terms", "live terms", "memory", "ring size"); the
+    expression may well be in the exact fragment, so this is *not* a verdict on it."""
+
+    def __init__(self, message: str, limit: str = "time"):
+        super().__init__(message)
+        self.limit = limit
+
+    def __reduce__(self):
+        return (BudgetExceeded, (str(self), self.limit))
+
+
+def _env_float(name: str, default: float) -> float:
+    raw = os.environ.get(name)
+    if raw is None or raw.strip() == "":
+        return default
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"{name}: expected a number, got {raw!r}") from None
+    if not value > 0:
+        raise ValueError(f"{name}: must be > 0, got {raw!r}")
+    return value
+
+
+#: defaults of :class:`Budget` (each overridable by the environment variable in brackets)
+DEFAULT_MAX_TERMS = 400_000          # [ROBOADAPT_CHECK_MAX_TERMS] terms of one polynomial
+DEFAULT_MAX_LIVE_TERMS = 4_000_000   # [ROBOADAPT_CHECK_MAX_LIVE_TERMS] terms held at once
+DEFAULT_MAX_RSS_MB = 3072.0          # [ROBOADAPT_CHECK_MAX_RSS_MB] resident memory of the process
+#: term pairs per chunk of a budgeted product (between two budget tests)
+CHUNK_PAIRS = 20_000
+
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
+
+
+def rss_mb() -> float:
+    """Current resident set size of this process in MiB (Linux ``/proc/self/statm``; elsewhere the
+    peak from ``getrusage``, which is an upper bound)."""
+    try:
+        with open("/proc/self/statm", "rb") as f:
+            return int(f.read().split()[1]) * _PAGE / 2**20
+    except (OSError, IndexError, ValueError):
+        import resource
+        import sys
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / 2**20 if sys.platform == "darwin" else peak / 1024
+
+
+@dataclass
+class Budget:
+    """Limits of one exact computation.  ``deadline`` is a ``time.monotonic()`` value (None: no
+    time limit); the sizes are term counts; ``max_rss_mb`` bounds the whole process's resident
+    memory.  :meth:`from_env` fills the sizes from the environment."""
+    deadline: float | None = None
+    max_terms: int = DEFAULT_MAX_TERMS
+    max_live_terms: int = DEFAULT_MAX_LIVE_TERMS
+    max_rss_mb: float = DEFAULT_MAX_RSS_MB
+
+    @classmethod
+    def from_env(cls, deadline: float | None = None) -> "Budget":
+        return cls(deadline,
+                   int(_env_float("ROBOADAPT_CHECK_MAX_TERMS", DEFAULT_MAX_TERMS)),
+                   int(_env_float("ROBOADAPT_CHECK_MAX_LIVE_TERMS", DEFAULT_MAX_LIVE_TERMS)),
+                   _env_float("ROBOADAPT_CHECK_MAX_RSS_MB", DEFAULT_MAX_RSS_MB))
+
+    def with_deadline(self, deadline: float | None) -> "Budget":
+        return Budget(deadline, self.max_terms, self.max_live_terms, self.max_rss_mb)
+
+    def remaining(self) -> float:
+        return float("inf") if self.deadline is None else self.deadline - time.monotonic()
+
+    def check(self, terms: int = 0):
+        """Raise :class:`BudgetExceeded` past the deadline, the memory limit, or if a polynomial of
+        ``terms`` terms is larger than ``max_terms``."""
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise BudgetExceeded("the exact normal form exceeded its time budget", "time")
+        if terms > self.max_terms:
+            raise BudgetExceeded(f"a polynomial of the exact normal form grew past {self.max_terms:,} terms "
+                                 "(ROBOADAPT_CHECK_MAX_TERMS)", "terms")
+        if rss_mb() > self.max_rss_mb:
+            raise BudgetExceeded(f"the process grew past {self.max_rss_mb:.0f} MB of memory "
+                                 "(ROBOADAPT_CHECK_MAX_RSS_MB)", "memory")
 
 
 class TrigRing:
@@ -91,17 +188,62 @@ class TrigRing:
         self.R, *self.gens = ring(",".join(self.names), QQ)
         self.angle_of, self.plain_of = angle_of, plain_of
         pairs = list(angle_of.values()) + circle_pairs
+        self.pairs = pairs
         self.basis = [self.gens[s] ** 2 + self.gens[c] ** 2 - 1 for s, c in pairs]
         self.angle_s = {s for s, _ in pairs}
 
     # -- normal form -------------------------------------------------------
     def reduce(self, p):
-        """Remainder modulo {sᵢ² + cᵢ² − 1} (canonical normal form)."""
+        """Remainder modulo {sᵢ² + cᵢ² − 1} (canonical normal form).
+
+        Each term with sᵢ^e, e ≥ 2, is rewritten with sᵢ² = 1 − cᵢ² until every sᵢ has degree ≤ 1;
+        this is the division by the Gröbner basis (its leading terms sᵢ² are coprime), so the
+        result is the same remainder as ``p.rem(basis)``."""
         if not self.basis:
             return p
-        if all(m[s] < 2 for m in p.itermonoms() for s in self.angle_s):
+        high = [m for m in p.itermonoms() if any(m[s] >= 2 for s in self.angle_s)]
+        if not high:
             return p
-        return p.rem(self.basis)
+        out = p.copy()
+        zero = self.R.domain.zero
+        stack = []
+        for m in high:
+            stack.append((m, out.pop(m)))
+        while stack:
+            m, c = stack.pop()
+            for s, cc in self.pairs:
+                if m[s] >= 2:
+                    lowered = list(m)
+                    lowered[s] -= 2
+                    stack.append((tuple(lowered), c))
+                    lowered[cc] += 2
+                    stack.append((tuple(lowered), -c))
+                    break
+            else:
+                v = out.get(m, zero) + c
+                if v:
+                    out[m] = v
+                else:
+                    out.pop(m, None)
+        return out
+
+    def mul(self, a, b, budget: "Budget | None" = None):
+        """Reduced product a·b; with a ``budget``, formed in chunks of about :data:`CHUNK_PAIRS`
+        term pairs, testing the budget (time, size of the partial result, memory) after each."""
+        if budget is None or len(a) * len(b) <= CHUNK_PAIRS:
+            return self.reduce(a * b)
+        if len(a) < len(b):
+            a, b = b, a
+        budget.check(max(len(a), len(b)))
+        step = max(1, CHUNK_PAIRS // max(len(b), 1))
+        items = list(a.items())
+        acc = self.R.zero
+        for k in range(0, len(items), step):
+            chunk = self.R.zero.copy()
+            chunk.update(items[k:k + step])
+            acc = acc + self.reduce(chunk * b)
+            budget.check(len(acc))
+        return acc
 
     def const(self, value: float):
         return self.R(QQ(Fraction(value).numerator, Fraction(value).denominator))
@@ -115,7 +257,7 @@ class _Val:
     input: tuple | None = None   # (inp, el) if the node is an input element
 
 
-def _cos_sin(tr: TrigRing, lin: dict):
+def _cos_sin(tr: TrigRing, lin: dict, budget: Budget | None = None):
     """Exact (cos, sin) of Σ kᵢqᵢ for integer kᵢ on angle inputs."""
     re, im = tr.R(1), tr.R(0)
     for key, k in lin.items():
@@ -126,39 +268,53 @@ def _cos_sin(tr: TrigRing, lin: dict):
         sign = 1 if k > 0 else -1
         for _ in range(abs(k)):
             re, im = tr.reduce(re * c - im * sign * s), tr.reduce(re * sign * s + im * c)
+            if budget is not None:
+                budget.check(len(re) + len(im))
     return re, im
 
 
-def normal_forms(fn: ca.Function, tr: TrigRing, deadline: float | None = None) -> list[list]:
+def normal_forms(fn: ca.Function, tr: TrigRing, deadline: "float | Budget | None" = None) -> list[list]:
     """Replay ``fn`` over ``tr``; return, per output, the list of its nonzeros' normal forms.
 
-    ``deadline`` (a ``time.monotonic()`` value): past it, :class:`NotExact` is raised, so that a
-    caller can fall back to a sampled check instead of waiting on an expression that swells."""
+    ``deadline``: a :class:`Budget`, or a ``time.monotonic()`` value (the default sizes of
+    :meth:`Budget.from_env` then apply), or None (no limit at all).  Past the budget,
+    :class:`BudgetExceeded` is raised — also in the middle of one large product — so that a
+    caller can fall back to another method instead of waiting on an expression that swells."""
+    budget = deadline if isinstance(deadline, Budget) or deadline is None else Budget.from_env(deadline)
     work: dict[int, _Val] = {}
+    live = 0            # terms held by the work slots
     outs = [[tr.R(0)] * fn.nnz_out(i) for i in range(fn.n_out())]
+    if budget is not None:
+        budget.check()
     for k in range(fn.n_instructions()):
-        if deadline is not None and k % 16 == 0 and time.monotonic() > deadline:
-            raise NotExact("the exact normal form exceeded its time budget")
+        if budget is not None and k % 16 == 0:
+            budget.check()
+            if live > budget.max_live_terms:
+                raise BudgetExceeded(f"the intermediate polynomials grew past {budget.max_live_terms:,} terms "
+                                     "(ROBOADAPT_CHECK_MAX_LIVE_TERMS)", "live terms")
         op = fn.instruction_id(k)
         ins = fn.instruction_input(k)
         o = fn.instruction_output(k)
         if op == ca.OP_INPUT:
             key = (ins[0], ins[1])
             if key in tr.circle_gen:
-                work[o[0]] = _Val(tr.gens[tr.circle_gen[key]], None, None)
-                continue
-            if ins[0] in tr.constant_inputs:
+                res = _Val(tr.gens[tr.circle_gen[key]], None, None)
+            elif ins[0] in tr.constant_inputs:
                 v = Fraction(tr.constant_inputs[ins[0]][ins[1]])
-                work[o[0]] = _Val(tr.R(QQ(v.numerator, v.denominator)), {}, v)
-                continue
-            var = tr.gens[tr.plain_of[key]]
-            work[o[0]] = _Val(var, {key: Fraction(1)}, None, key)
+                res = _Val(tr.R(QQ(v.numerator, v.denominator)), {}, v)
+            else:
+                res = _Val(tr.gens[tr.plain_of[key]], {key: Fraction(1)}, None, key)
+            old = work.get(o[0])
+            live += 1 - (len(old.poly) if old is not None else 0)
+            work[o[0]] = res
             continue
         if op == ca.OP_OUTPUT:
             outs[o[0]][o[1]] = work[ins[0]].poly
             continue
         if op == ca.OP_CONST:
             v = Fraction(fn.instruction_constant(k))
+            old = work.get(o[0])
+            live += 1 - (len(old.poly) if old is not None else 0)
             work[o[0]] = _Val(tr.const(float(v)), {}, v)
             continue
         a = work[ins[0]]
@@ -189,9 +345,9 @@ def normal_forms(fn: ca.Function, tr: TrigRing, deadline: float | None = None) -
             elif b.const is not None and a.lin is not None:
                 lin = {key: b.const * v for key, v in a.lin.items()}
             c = a.const * b.const if a.const is not None and b.const is not None else None
-            res = _Val(tr.reduce(a.poly * b.poly), lin, c)
+            res = _Val(tr.mul(a.poly, b.poly, budget), lin, c)
         elif op == ca.OP_SQ:
-            res = _Val(tr.reduce(a.poly * a.poly), None, a.const * a.const if a.const is not None else None)
+            res = _Val(tr.mul(a.poly, a.poly, budget), None, a.const * a.const if a.const is not None else None)
         elif op == ca.OP_DIV:
             if b.const is None or b.const == 0:
                 raise NotExact("division by a non-constant expression")
@@ -210,7 +366,7 @@ def normal_forms(fn: ca.Function, tr: TrigRing, deadline: float | None = None) -
             else:
                 if a.lin is None:
                     raise NotExact("trigonometric argument is not linear in the coordinates")
-                c, s = _cos_sin(tr, a.lin)
+                c, s = _cos_sin(tr, a.lin, budget)
                 res = _Val(c if op == ca.OP_COS else s, None, None)
         elif op == ca.OP_SIGN:
             if a.input is None or tr.plain_of.get(a.input) not in tr.sign_of:
@@ -221,10 +377,102 @@ def normal_forms(fn: ca.Function, tr: TrigRing, deadline: float | None = None) -
                 raise NotExact("power with a non-integer or negative exponent")
             p = tr.R(1)
             for _ in range(int(b.const)):
-                p = tr.reduce(p * a.poly)
+                p = tr.mul(p, a.poly, budget)
+                if budget is not None:
+                    budget.check(len(p))
             res = _Val(p, None, a.const ** int(b.const) if a.const is not None else None)
         else:
             raise NotExact(f"operation {op} is outside the exact fragment")
+        old = work.get(o[0])
+        live += len(res.poly) - (len(old.poly) if old is not None else 0)
+        work[o[0]] = res
+    return outs
+
+
+def sparse_normal_forms(fn: ca.Function, budget: Budget | None = None) -> list[list[dict]]:
+    """Replay a *polynomial* ``fn`` (no trigonometric functions, no angles) over ℚ with sparse
+    monomials: a monomial is the sorted tuple of its variables' indices (with repetition), so the
+    cost grows with the terms actually present, not with the number of variables.  This is what
+    the by-construction lemmas use: they have ~n³/2 free symbols, and a dense-exponent ring
+    (:class:`TrigRing`) would hold a tuple of that length in every term.
+
+    Returns, per output, the list of its nonzeros as dicts {monomial: Fraction}; an identity holds
+    iff every dict is empty.  Anything but + − × and division by a constant raises
+    :class:`NotExact`; the ``budget`` is tested every 256 instructions and on large products."""
+    offsets, total = [], 0
+    for i in range(fn.n_in()):
+        offsets.append(total)
+        total += fn.nnz_in(i)
+    work: dict[int, dict] = {}
+    outs = [[{}] * fn.nnz_out(i) for i in range(fn.n_out())]
+    one = Fraction(1)
+
+    def mul(a: dict, b: dict) -> dict:
+        out: dict = {}
+        pairs = 0
+        for ma, ca_ in a.items():
+            for mb, cb in b.items():
+                m = tuple(sorted(ma + mb)) if ma and mb else (ma or mb)
+                v = out.get(m, 0) + ca_ * cb
+                if v:
+                    out[m] = v
+                else:
+                    out.pop(m, None)
+            pairs += len(b)
+            if budget is not None and pairs > CHUNK_PAIRS:
+                budget.check(len(out))
+                pairs = 0
+        return out
+
+    def scale(a: dict, c: Fraction) -> dict:
+        return {m: v * c for m, v in a.items()} if c else {}
+
+    def add(a: dict, b: dict, sgn: int) -> dict:
+        out = dict(a)
+        for m, v in b.items():
+            w = out.get(m, 0) + sgn * v
+            if w:
+                out[m] = w
+            else:
+                out.pop(m, None)
+        return out
+
+    for k in range(fn.n_instructions()):
+        if budget is not None and k % 256 == 0:
+            budget.check()
+        op = fn.instruction_id(k)
+        ins = fn.instruction_input(k)
+        o = fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = {(offsets[ins[0]] + ins[1],): one}
+            continue
+        if op == ca.OP_OUTPUT:
+            outs[o[0]][o[1]] = work[ins[0]]
+            continue
+        if op == ca.OP_CONST:
+            v = Fraction(fn.instruction_constant(k))
+            work[o[0]] = {(): v} if v else {}
+            continue
+        a = work[ins[0]]
+        if op == ca.OP_ASSIGN:
+            res = a
+        elif op in (ca.OP_ADD, ca.OP_SUB):
+            res = add(a, work[ins[1]], 1 if op == ca.OP_ADD else -1)
+        elif op == ca.OP_NEG:
+            res = scale(a, Fraction(-1))
+        elif op == ca.OP_TWICE:
+            res = scale(a, Fraction(2))
+        elif op == ca.OP_MUL:
+            res = mul(a, work[ins[1]])
+        elif op == ca.OP_SQ:
+            res = mul(a, a)
+        elif op == ca.OP_DIV:
+            b = work[ins[1]]
+            if set(b) - {()} or not b:
+                raise NotExact("division by a non-constant expression")
+            res = scale(a, 1 / b[()])
+        else:
+            raise NotExact(f"operation {op} is outside the polynomial fragment")
         work[o[0]] = res
     return outs
 
