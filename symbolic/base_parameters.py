@@ -27,9 +27,11 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 from sympy import QQ
 
-from .trigpoly import NotExact, TrigRing, normal_forms
+from .trigpoly import Budget, NotExact, TrigRing, _env_float, normal_forms
 
-EXACT_BUDGET = 30.0   # seconds for the exact elimination's normal forms; past it, the numeric method
+#: seconds for the exact elimination's normal forms (ROBOADAPT_CHECK_BASE_SECONDS); past it, or
+#: past the size and memory limits of :class:`~roboadapt.symbolic.trigpoly.Budget`, the numeric method
+EXACT_BUDGET = 30.0
 
 KIND_ORDER = ("Izz", "Iyy", "Ixx", "Ixy", "Ixz", "Iyz", "mx", "my", "mz", "m", "fv", "fc")
 
@@ -67,9 +69,14 @@ def selection_order(params, unknown: list[int], body_order: list[str]) -> list[i
                                           KIND_ORDER.index(params[i].kind)))
 
 
-def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs):
+def exact_budget_seconds() -> float:
+    return _env_float("ROBOADAPT_CHECK_BASE_SECONDS", EXACT_BUDGET)
+
+
+def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs, seconds: float | None = None):
     tr = TrigRing(fn, angle_inputs, constant_inputs)
-    (polys,) = normal_forms(fn, tr, time.monotonic() + EXACT_BUDGET)
+    seconds = exact_budget_seconds() if seconds is None else seconds
+    (polys,) = normal_forms(fn, tr, Budget.from_env(time.monotonic() + seconds))
     rows, cols = Ysx.sparsity().get_triplet()
     keys: dict = {}
     entries: dict = {}
@@ -82,8 +89,11 @@ def _exact_columns(fn: ca.Function, Ysx: ca.SX, angle_inputs, constant_inputs):
 
 def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca.SX],
                          input_names: list[str], angle_inputs: dict, constant_inputs: dict,
-                         sampler, exact: bool = True) -> BaseParameters:
-    """Base parameters of the columns ``Y_U`` (ordered as ``unknown``)."""
+                         sampler, exact: bool = True, seconds: float | None = None) -> BaseParameters:
+    """Base parameters of the columns ``Y_U`` (ordered as ``unknown``).
+
+    ``seconds``: time budget of the exact elimination (default ROBOADAPT_CHECK_BASE_SECONDS or
+    30 s); past it (or past the size/memory limits) the numeric method is used, marked sampled."""
     nU = len(unknown)
     fn = ca.Function("YU", inputs, [Y_U], input_names, ["Y"])
     # numeric rank at random states (cross-check)
@@ -98,7 +108,10 @@ def find_base_parameters(params, unknown: list[int], Y_U: ca.SX, inputs: list[ca
         if not exact:
             raise NotExact("exact elimination not attempted (above four coordinates, or constant angles "
                            "with irrational cosine)")
-        keys, entries = _exact_columns(fn, Y_U, angle_inputs, constant_inputs)
+        try:
+            keys, entries = _exact_columns(fn, Y_U, angle_inputs, constant_inputs, seconds)
+        except MemoryError:
+            raise NotExact("out of memory in the exact elimination") from None
         mat = [[QQ(0)] * nU for _ in range(len(keys))]
         for (k, c), v in entries.items():
             mat[k][c] = v

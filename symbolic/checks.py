@@ -160,6 +160,11 @@ class _Checker:
     def ring_budget(self) -> Budget:
         return self.budgets.ring(min(self.deadline, self.total_deadline, time.monotonic() + self.budgets.per_check))
 
+    def stage_budget(self) -> Budget:
+        """For the scalable proofs: bounded by the report's deadline and the size/memory limits
+        (not by the ring's time budget, which is what sent them here)."""
+        return self.budgets.ring(self.total_deadline)
+
     def out_of_budget(self) -> str | None:
         """Why no further stage may start (the whole report's time or memory), or None."""
         if time.monotonic() > self.total_deadline:
@@ -253,12 +258,13 @@ def check_model(model: Model, pd_boxes: int = 200_000, budgets: CheckBudgets | N
     out: list[CheckResult] = []
     scal = _Scalable(m, ck)
 
-    def timed(fn, name=None):
+    def timed(fn, name):
         t = time.perf_counter()
+        stop = ck.out_of_budget()
         try:
-            r = fn()
+            r = not_decided(name, stop) if stop else fn()
         except MemoryError:
-            r = not_decided(name or "?", "ran out of memory")
+            r = not_decided(name, "ran out of memory")
         r.seconds = time.perf_counter() - t
         out.append(r)
 
@@ -359,7 +365,7 @@ class _Scalable:
                    for _ in range(self.ck.samples))
 
     def _lemma(self, name: str, which: str, why: str) -> CheckResult:
-        ok, detail = _lemma_proof(self.m.n, which, self.ck.budgets, self.ck.ring_budget())
+        ok, detail = _lemma_proof(self.m.n, which, self.ck.budgets, self.ck.stage_budget())
         if ok is None:
             return not_decided(name, f"{why}; the scalable proof did not finish either: {detail}")
         link = self._link()
@@ -655,7 +661,7 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
     def lemma(name, which, what):
         def run():
             if symbolic:
-                ok, detail = _lemma_proof(n, which, budgets, ck.ring_budget())
+                ok, detail = _lemma_proof(n, which, budgets, ck.stage_budget())
                 if ok is not None:
                     lemma_ok[which] = ok
                     return CheckResult(name, ok and sym, "exact (by construction)",

@@ -215,11 +215,13 @@ def _pi_by_body(robot: Robot, params, pi: ca.SX):
 LAGRANGIAN_MAX_DOF = 4
 
 
-def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> Model:
+def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None,
+                base_seconds: float | None = None) -> Model:
     """Derive the full symbolic model of a validated robot description.
 
     ``lagrangian``: build T, H = ∂²T/∂q̇², C (eq. 2-4), g = ∂G/∂q (default: when n ≤
-    LAGRANGIAN_MAX_DOF, or when a joint relation is not affine).
+    LAGRANGIAN_MAX_DOF, or when a joint relation is not affine).  ``base_seconds``: the time
+    budget of the exact base-parameter elimination (default ROBOADAPT_CHECK_BASE_SECONDS, 30 s).
     """
     n = robot.n
     sym = lambda nm: ca.SX.sym(nm, n)  # noqa: E731
@@ -274,7 +276,8 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
 
     base = find_base_parameters(params, unknown, YU, [q, qd, qdr, qddr, kappa],
                                 ["q", "qd", "qdr", "qddr", "kappa"], {"q": True},
-                                {"kappa": table.exact}, sampler, exact=lagrangian and not table.circles)
+                                {"kappa": table.exact}, sampler, exact=lagrangian and not table.circles,
+                                seconds=base_seconds)
     base = adopt_reference(robot, params, base)
     h_times = None
     if rnea is not None:
