@@ -439,7 +439,9 @@ def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:
         if m.kin.constants.circles:
             raise NotExact("constant angles with irrational cosine or sine")
         tr = TrigRing(fn, {"q": True}, {"kappa": m.kin.constants.exact})
-        (polys,) = normal_forms(fn, tr, ck.ring_budget())
+        budget = ck.ring_budget()
+        (polys,) = normal_forms(fn, tr, budget)
+        pd_deadline = min(ck.total_deadline, time.monotonic() + ck.budgets.per_check)
         kinds = []
         for nm in tr.names:
             if nm.startswith("s_q"):
@@ -453,13 +455,14 @@ def _positive_definite(m: Model, ck: _Checker, max_boxes: int) -> CheckResult:
         used = 0
         for k, p in enumerate(polys):
             terms = [(mon, Fraction(int(c.numerator), int(c.denominator))) for mon, c in p.terms()]
-            verdict, boxes = prove_positive(terms, kinds, lo, hi, max_boxes)
+            verdict, boxes = prove_positive(terms, kinds, lo, hi, max_boxes, pd_deadline)
             used += boxes
             if verdict == "disproved":
                 return CheckResult("H_positive_definite", False, "exact (interval branch-and-bound)",
                                    f"leading minor {k + 1} is not positive somewhere in {domain}")
             if verdict == "undecided":
-                raise NotExact(f"branch-and-bound budget spent on minor {k + 1}")
+                raise NotExact(f"branch-and-bound budget ({max_boxes:,} boxes or {ck.budgets.per_check:g} s) "
+                               f"spent on minor {k + 1}")
         return CheckResult("H_positive_definite", True, "exact (interval branch-and-bound)",
                            f"all {n} leading principal minors > 0 on {domain}, nominal parameters; {used} boxes")
     except NotExact as err:

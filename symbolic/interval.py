@@ -9,6 +9,8 @@ budget is spent (undecided).
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 
@@ -82,8 +84,11 @@ def point_value(poly_terms, var_kinds, x):
     return tot
 
 
-def prove_positive(poly_terms, var_kinds, lo, hi, max_boxes: int = 200_000):
-    """Branch and bound: returns ("proved" | "disproved" | "undecided", boxes used)."""
+def prove_positive(poly_terms, var_kinds, lo, hi, max_boxes: int = 200_000, deadline: float | None = None):
+    """Branch and bound: returns ("proved" | "disproved" | "undecided", boxes used).
+
+    ``deadline`` (a ``time.monotonic()`` value): past it, "undecided" — tested after every
+    round of splitting, each of which bounds at most ``max_boxes`` boxes."""
     boxes_lo, boxes_hi = np.atleast_2d(lo).astype(float), np.atleast_2d(hi).astype(float)
     # split only along coordinates the polynomial depends on
     active = np.zeros(boxes_lo.shape[1], dtype=bool)
@@ -94,7 +99,7 @@ def prove_positive(poly_terms, var_kinds, lo, hi, max_boxes: int = 200_000):
     used = 0
     while boxes_lo.shape[0]:
         used += boxes_lo.shape[0]
-        if used > max_boxes:
+        if used > max_boxes or (deadline is not None and time.monotonic() > deadline):
             return "undecided", used
         blo, _ = bound(poly_terms, var_kinds, boxes_lo, boxes_hi)
         mid = 0.5 * (boxes_lo + boxes_hi)
