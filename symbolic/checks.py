@@ -611,6 +611,10 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
             except BudgetExceeded as err:
                 res = not_decided(name, str(err))
         res.seconds = time.perf_counter() - t0
+        if os.environ.get("ROBOADAPT_CHECK_TRACE"):
+            import sys
+            print(f"check: {name}: {res.verdict} [{res.method}] {res.seconds:.1f} s, RSS {rss_mb():.0f} MB",
+                  file=sys.stderr, flush=True)
         out.append(res)
         return res
 
@@ -640,11 +644,18 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
     N_m = Hdot_m - 2 * m.C
     p_T = ca.gradient(T, qd)                      # ∂T/∂q̇ = H q̇
 
+    kv = m.kappa_values
+
+    def numeric_fn(name, ins, outs):
+        """A Function of ``ins`` with the kinematic constants as a further input (given their values
+        at call time), so that shared subgraphs are not copied once per output by substitution."""
+        return ca.Function(name, list(ins) + [m.kappa], list(outs))
+
     def model_sampled(name, exprs_scale, why):
-        f = ca.Function(name, [q, qd, qdr, qddr, pi], [m.numeric(e) for e in exprs_scale])
+        f = numeric_fn(name, [q, qd, qdr, qddr, pi], exprs_scale)
         worst, used = 0.0, 0
         for x in draws(samples):
-            r, sc = (np.array(v) for v in f(*x))
+            r, sc = (np.array(v) for v in f(*x, kv))
             worst = max(worst, float(np.abs(r).max(initial=0.0) / max(1.0, np.abs(sc).max(initial=0.0))))
             used += 1
         return CheckResult(name, worst < 1e-12, "sampled",
@@ -714,13 +725,12 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
                      (ca.mtimes(m.C, qdr), Cqdr), (m.g, g)]
             how = ("against the Lagrangian definition evaluated by automatic differentiation of T and G "
                    f"({too_big}): H as H q̈_r, C as C q̇_r")
-        f = ca.Function("cmp", [q, qd, qdr, qddr, pi],
-                        [m.numeric(e) for pair in pairs for e in pair] + [m.numeric(ca.vec(N_m + N_m.T)),
-                                                                         m.numeric(ca.vec(Hdot_m))])
+        f = numeric_fn("cmp", [q, qd, qdr, qddr, pi],
+                       [e for pair in pairs for e in pair] + [ca.vec(N_m + N_m.T), ca.vec(Hdot_m)])
         worst = dict.fromkeys(("tau", "H", "C", "g", "skew"), 0.0)
         used = 0
         for x in draws(samples):
-            v = [np.array(e) for e in f(*x)]
+            v = [np.array(e) for e in f(*x, kv)]
             for k, (a, b) in zip(("tau", "H", "C", "g"), (v[0:2], v[2:4], v[4:6], v[6:8])):
                 worst[k] = max(worst[k], float(np.abs(a - b).max(initial=0.0) / max(1.0, np.abs(b).max(initial=0.0))))
             worst["skew"] = max(worst["skew"], float(np.abs(v[8]).max(initial=0.0) / max(1.0, np.abs(v[9]).max(initial=0.0))))
@@ -739,10 +749,10 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
         # every form is linear in π (above), so Y₁ = Ẏ_p + Y_b iff τ₁(π) = d/dt τ_p(π) + τ_b(π) for all π
         tp = forms["p"]
         resid = forms["1"] - ca.jtimes(tp, q, qd) - ca.jtimes(tp, qd, qdd) - forms["b"]
-        f = ca.Function("y1", [q, qd, qdd, pi], [m.numeric(resid), m.numeric(forms["1"])])
+        f = numeric_fn("y1", [q, qd, qdd, pi], [resid, forms["1"]])
         worst, used = 0.0, 0
         for x in draws(samples):
-            r, sc = (np.array(v) for v in f(x[0], x[1], x[2], x[4]))
+            r, sc = (np.array(v) for v in f(x[0], x[1], x[2], x[4], kv))
             worst = max(worst, float(np.abs(r).max(initial=0.0) / max(1.0, np.abs(sc).max(initial=0.0))))
             used += 1
         return CheckResult("Y1_equals_dYp_dt_plus_Yb", worst < 1e-12, "sampled",
@@ -752,7 +762,12 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
     stage("Y1_equals_dYp_dt_plus_Yb", y1)
 
     def positive():
-        Hf = m.function("plant_H")
+        if symbolic or m.h_times is None:
+            Hf = m.function("plant_H")
+        else:   # H column by column from the recursive pass H q̈_r (no symbolic n × n matrix)
+            hf = numeric_fn("h", [q, qddr, pi], [m.h_times]).map(n)
+            eye = np.eye(n)
+            Hf = lambda qq, pp: hf(qq, eye, pp, kv)  # noqa: E731
         lo = np.array([c.limits[0] if c.limits else -np.pi for c in m.robot.coordinates])
         hi = np.array([c.limits[1] if c.limits else np.pi for c in m.robot.coordinates])
         end = min(time.monotonic() + budgets.per_check, ck.total_deadline)

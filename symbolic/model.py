@@ -266,8 +266,8 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None,
     lhs = rnea if rnea is not None else regressors.slotine_li_torque(H, C, g, F, qdr, qddr)
     unknown = selection_order(params, [i for i, p in enumerate(params) if p.unknown],
                               [b.name for b in robot.bodies])
-    Ystd = regressors.regressor(lhs, pi)
-    YU = Ystd[:, unknown] if unknown else ca.SX.zeros(n, 0)
+    # only the unknown columns (the full n × |π| Jacobian is quadratic in n for a chain)
+    YU = regressors.regressor(lhs, pi[unknown]) if unknown else ca.SX.zeros(n, 0)
     rng = np.random.default_rng(seed)
     kv = table.values
 
