@@ -65,6 +65,10 @@ class BudgetExceeded(NotExact):
         return (BudgetExceeded, (str(self), self.limit))
 
 
+class BudgetConfigError(ValueError):
+    """A budget environment variable is not a positive number (the message names it)."""
+
+
 def _env_float(name: str, default: float) -> float:
     raw = os.environ.get(name)
     if raw is None or raw.strip() == "":
@@ -72,9 +76,9 @@ def _env_float(name: str, default: float) -> float:
     try:
         value = float(raw)
     except ValueError:
-        raise ValueError(f"{name}: expected a number, got {raw!r}") from None
-    if not value > 0:
-        raise ValueError(f"{name}: must be > 0, got {raw!r}")
+        raise BudgetConfigError(f"{name}: expected a positive number, got {raw!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise BudgetConfigError(f"{name}: must be a finite number > 0, got {raw!r}")
     return value
 
 

@@ -224,9 +224,11 @@ def test_budgets_from_environment(monkeypatch):
     monkeypatch.setenv("ROBOADAPT_CHECK_MAX_TERMS", "1234")
     b = CheckBudgets.from_env()
     assert b.per_check == 3.5 and b.max_terms == 1234 and isinstance(b.max_terms, int)
-    monkeypatch.setenv("ROBOADAPT_CHECK_MAX_RSS_MB", "lots")
-    with pytest.raises(ValueError, match="ROBOADAPT_CHECK_MAX_RSS_MB"):
-        CheckBudgets.from_env()
+    from roboadapt.symbolic.trigpoly import BudgetConfigError
+    for bad in ("lots", "0", "-1", "nan", "inf"):
+        monkeypatch.setenv("ROBOADAPT_CHECK_MAX_RSS_MB", bad)
+        with pytest.raises(BudgetConfigError, match="ROBOADAPT_CHECK_MAX_RSS_MB"):
+            CheckBudgets.from_env()
 
 
 # ----------------------------------------------------------------------------- generated chains
