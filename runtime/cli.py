@@ -217,7 +217,7 @@ def _check(args) -> int:
     print()
     width = max(len(r.name) for r in results)
     for r in results:
-        state = {True: "holds", False: "FAILS"}.get(_holds(r), "UNDECIDED")
+        state = {True: "holds", False: "FAILS"}.get(_holds(r), "NOT DECIDED")
         print(f"  {state}  {r.name:<{width}}  [{r.method}]  {r.detail}")
     print()
     b = model.base
@@ -529,6 +529,9 @@ def _error_lines(err: BaseException) -> tuple[int, list[str]]:
         return 2, [str(err)]
     if isinstance(err, ResourceError):
         return 3, [f"exhausted resource: {err}"]
+    trig = sys.modules.get("roboadapt.symbolic.trigpoly")
+    if trig is not None and isinstance(err, getattr(trig, "BudgetConfigError", ())):   # a bad ROBOADAPT_CHECK_*
+        return 2, [str(err)]
     build = sys.modules.get("roboadapt.runtime.build")
     if build is not None and isinstance(err, build.BuildError):   # the compiler, or an untrusted cache
         return 3, [f"{'build cache' if isinstance(err, build.CacheError) else 'build'}: "

@@ -215,11 +215,13 @@ def _pi_by_body(robot: Robot, params, pi: ca.SX):
 LAGRANGIAN_MAX_DOF = 4
 
 
-def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> Model:
+def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None,
+                base_seconds: float | None = None) -> Model:
     """Derive the full symbolic model of a validated robot description.
 
     ``lagrangian``: build T, H = ∂²T/∂q̇², C (eq. 2-4), g = ∂G/∂q (default: when n ≤
-    LAGRANGIAN_MAX_DOF, or when a joint relation is not affine).
+    LAGRANGIAN_MAX_DOF, or when a joint relation is not affine).  ``base_seconds``: the time
+    budget of the exact base-parameter elimination (default ROBOADAPT_CHECK_BASE_SECONDS, 30 s).
     """
     n = robot.n
     sym = lambda nm: ca.SX.sym(nm, n)  # noqa: E731
@@ -244,12 +246,13 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
         H = lagrangian_mod.inertia_matrix(T, qd)
         g = lagrangian_mod.gravity_vector(G, q)
         C = christoffel.coriolis_matrix(H, q, qd)
-    else:   # from the recursive pass: H e_j, C = ∂(C q̇_r)/∂q̇_r, g
+    else:   # from the recursive pass: H = ∂(H q̈_r)/∂q̈_r, C = ∂(C q̇_r)/∂q̇_r, g
+        # (one symbolic pass and one Jacobian each, built inside CasADi: n passes written out in
+        # Python would cost O(n²) Python-level operations, an hour at 200 links)
         T = G = None
         zero = ca.SX.zeros(n, 1)
         rn = newton_euler.slotine_li_torque
-        H = ca.horzcat(*[rn(robot, steps, zero, zero, ca.DM.eye(n)[:, j], by_body, ca.SX.zeros(3, 1))
-                         for j in range(n)])
+        H = ca.jacobian(rn(robot, steps, zero, zero, qddr, by_body, ca.SX.zeros(3, 1)), qddr)
         g = rn(robot, steps, zero, zero, zero, by_body, gvec)
         C = ca.jacobian(rn(robot, steps, qd, qdr, zero, by_body, ca.SX.zeros(3, 1)), qdr)
     loops = []
@@ -263,8 +266,8 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
     lhs = rnea if rnea is not None else regressors.slotine_li_torque(H, C, g, F, qdr, qddr)
     unknown = selection_order(params, [i for i, p in enumerate(params) if p.unknown],
                               [b.name for b in robot.bodies])
-    Ystd = regressors.regressor(lhs, pi)
-    YU = Ystd[:, unknown] if unknown else ca.SX.zeros(n, 0)
+    # only the unknown columns (the full n × |π| Jacobian is quadratic in n for a chain)
+    YU = regressors.regressor(lhs, pi[unknown]) if unknown else ca.SX.zeros(n, 0)
     rng = np.random.default_rng(seed)
     kv = table.values
 
@@ -273,7 +276,8 @@ def build_model(robot: Robot, seed: int = 0, lagrangian: bool | None = None) -> 
 
     base = find_base_parameters(params, unknown, YU, [q, qd, qdr, qddr, kappa],
                                 ["q", "qd", "qdr", "qddr", "kappa"], {"q": True},
-                                {"kappa": table.exact}, sampler, exact=lagrangian and not table.circles)
+                                {"kappa": table.exact}, sampler, exact=lagrangian and not table.circles,
+                                seconds=base_seconds)
     base = adopt_reference(robot, params, base)
     h_times = None
     if rnea is not None:
