@@ -46,7 +46,7 @@ def chain_yaml(n: int, name: str | None = None) -> str:
 
 
 URDF_CUTS = {
-    # 4-DOF arms cut from the example-robot-data URDFs with `tip:` (the issue's "real 4-DOF arms")
+    # 4-DOF arms cut from the example-robot-data URDFs with `tip:` (real 4-DOF arms)
     "ur5_4dof": """name: ur5_4dof
 urdf:
   package: example-robot-data

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the generated controllers (issue 3, item 7).
+"""Benchmark of the generated controllers.
 
 For every bundled robot (``robots/*.yaml``) and every law in
 ``codegen.generate.BUNDLED_LAWS`` this measures, in one run and on the same

@@ -1,4 +1,4 @@
-"""Benchmark of the compiled closed loop (issue 11, item 1).
+"""Benchmark of the compiled closed loop.
 
     python bench/bench_loop.py                  # a few minutes on 2 cores
     python bench/bench_loop.py --quick          # under a minute

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the generated Slotine–Li controllers against Pinocchio (issue 5, item 6).
+"""Benchmark of the generated Slotine–Li controllers against Pinocchio.
 
 For the URDF arms ``robots/panda.yaml`` (7 DOF) and ``robots/ur5.yaml`` (6 DOF), each in two
 variants — the description as it is (an unknown ten-parameter payload) and "all links
@@ -647,7 +647,7 @@ def render(head, rows) -> str:
 
 
 def acceptance(records: list[dict]) -> tuple[str, list[dict]]:
-    """The targets of issue 5: law/rnea <= 0.5 and (adaptive step, all links unknown)/rnea <= 1 on
+    """The targets: law/rnea <= 0.5 and (adaptive step, all links unknown)/rnea <= 1 on
     the 7-DOF arm; derivation + generation + make < 20 s for every robot.  A miss says by how
     much and what the time is spent on (the parts timed alone)."""
     lines, items = [], []
@@ -814,7 +814,7 @@ def main(argv=None) -> int:
     print("where the generated step's time goes (each part timed alone, same harness and inputs):")
     print(breakdown(records))
     print()
-    print("acceptance (issue 5):")
+    print("acceptance:")
     print(acc_text)
     if problems:
         print("\nPROBLEMS:\n" + "\n".join("  " + p for p in problems))

@@ -1,1 +1,1 @@
-"""roboadapt code generation (C emitter for the control and adaptation laws): not implemented yet (issue 3)."""
+"""roboadapt code generation: the C emitter for the control and adaptation laws, the plant, the closed loop and the deployment kit."""

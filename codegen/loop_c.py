@@ -461,7 +461,7 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
 
 
 _CT_H = r"""
-/* continuous-time mode (issue 11 item 2; law @LAW@, adaptation @ADAPT@): the closed loop
+/* continuous-time mode (law @LAW@, adaptation @ADAPT@): the closed loop
    x = (q, q̇, τ_a, â) integrated as one ODE by classical RK4 with nct steps per log interval
    Δ = lcfg.dt, the law evaluated continuously (no sampling, no hold).  Uses the trajectory,
    decimate and log of the loop config; sensors, delay and noise must be off. */

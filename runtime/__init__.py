@@ -1,1 +1,1 @@
-"""roboadapt runtime: the command line (and, next, compiling and simulating the generated C)."""
+"""roboadapt runtime: compiling and loading the generated C, scenarios, the closed loop (Python-driven, in C, continuous-time, on MuJoCo), sweeps, excitation, the thesis studies and the command line."""

@@ -362,7 +362,7 @@ def ct_change(fine: dict, coarse: dict) -> float:
 
 def run_continuous(scn: Scenario, model: Model | None = None, lib=None, step: float = 1e-3,
                    tolerance: float = 0.005, max_halvings: int = 6, decimate: int | None = None) -> Result:
-    """The continuous-time closed loop (issue 11 item 2): the law evaluated continuously, the
+    """The continuous-time closed loop: the law evaluated continuously, the
     plant, the actuators and â integrated together as one ODE by classical RK4 (``<P>_loop_ct_run``).
 
     The log keeps the sample grid of ``rates.controller_hz`` (the log rate here, not a

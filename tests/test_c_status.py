@@ -59,7 +59,7 @@ def _c_code(kit, law, adaptation, cfg, a0=None):
 
 
 def _bad_configs(n, m, law, adaptation):
-    """(label, config changes, expected code): every refusal the issue reproduces, per law."""
+    """(label, config changes, expected code): every refusal reproduced from the hardening report, per law."""
     a = ADAPTATIONS[adaptation]
     asym = np.eye(m)
     asym[0, 1] = 0.5            # lower triangle = I (a one-triangle Cholesky accepts it)

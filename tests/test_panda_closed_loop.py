@@ -1,4 +1,4 @@
-"""Issue 5 acceptance: the 7-DOF Panda carrying an unknown 4 kg payload (offset centre of mass,
+"""The 7-DOF Panda carrying an unknown 4 kg payload (offset centre of mass,
 nominal guess 1.5 kg) tracks a smooth trajectory with the payload's ten parameters adapted,
 and beats PD and non-adaptive computed torque on peak error (3 s of the 10 s scenarios)."""
 from pathlib import Path

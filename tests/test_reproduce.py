@@ -85,7 +85,7 @@ def test_reproduce_writes_report_and_figures(tmp_path):
 
 def test_every_difference_is_explained(runs):
     """The report gives a reason for every quoted number that does not match and for every claim
-    that does not hold (issue: 'differs, and why')."""
+    that does not hold ('differs, and why')."""
     from roboadapt.runtime.reproduce import _text
     from roboadapt.runtime.verdicts import quote_verdict
     missing = []

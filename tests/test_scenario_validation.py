@@ -1,4 +1,4 @@
-"""Every scenario value is validated before any work (issue: values checked only at run time, or
+"""Every scenario value is validated before any work (values used to be checked only at run time, or
 not at all); bounded work; from_scenario cycles; the ctypes layer asserts lengths."""
 import copy
 import os

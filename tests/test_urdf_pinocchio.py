@@ -1,4 +1,4 @@
-"""URDF arms against Pinocchio (issue 5 item 5): H, C (Pinocchio's computeCoriolisMatrix is the
+"""URDF arms against Pinocchio: H, C (Pinocchio's computeCoriolisMatrix is the
 Christoffel C), g, the regressor at q̇_r = q̇, the Slotine–Li torque — and the generated C.
 
 The bundled Panda and UR5 (with their unknown payloads appended to the Pinocchio model at the
