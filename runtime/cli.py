@@ -388,7 +388,7 @@ def _reproduce(args) -> int:
     say(f"reproduce{' ' + args.only if args.only else ''}: running the studies' simulations "
         f"({args.workers or os.cpu_count() or 1} workers), then the figures and the report")
     try:
-        summary = reproduce(Path(args.out), args.only, workers=args.workers)
+        summary = reproduce(Path(args.out), args.only, workers=args.workers, progress=say)
     except ValueError as err:
         if type(err) is ValueError:
             raise UsageError(str(err)) from None

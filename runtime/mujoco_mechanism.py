@@ -52,7 +52,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from roboadapt.runtime.mujoco_plant import LOOP_SOLIMP, LOOP_SOLREF, _fmt, mjcf
+from roboadapt.runtime.mujoco_plant import LOOP_SOLIMP, LOOP_SOLREF, _fmt, mjcf, mjcf_root
 from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.integrated import IntegratedModel
 from roboadapt.symbolic.mechanism import grip_functions
@@ -105,13 +105,7 @@ class MujocoMechanism:
         self.n = sum(t.model.n for t in im.terms)
         tau_max = np.zeros(self.n) if tau_max is None else np.asarray(tau_max, float)
         self.tau_max = tau_max
-        root = ET.Element("mujoco", model=mech.name)
-        ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-        ET.SubElement(root, "option", timestep=repr(float(timestep)), integrator="RK4",
-                      gravity=_fmt(mech.gravity))
-        default = ET.SubElement(root, "default")
-        ET.SubElement(default, "geom", contype="0", conaffinity="0")
-        world = ET.SubElement(root, "worldbody")
+        root, world = mjcf_root(mech.name, mech.gravity, timestep)
         eq = ET.SubElement(root, "equality")
         act = ET.SubElement(root, "actuator")
         self._robot_joints = []     # per robot: (prefixed joint name, coeffs, offset)

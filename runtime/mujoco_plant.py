@@ -90,6 +90,17 @@ def _fmt(v) -> str:
     return " ".join(repr(float(x)) for x in np.ravel(v))
 
 
+def mjcf_root(name: str, gravity, timestep: float):
+    """The MJCF document every roboadapt plant starts from: radians, MuJoCo's RK4 at ``timestep``,
+    ``gravity``, and no collisions (geoms never collide). Returns (root, worldbody)."""
+    root = ET.Element("mujoco", model=name)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(root, "option", timestep=repr(float(timestep)), integrator="RK4", gravity=_fmt(gravity))
+    default = ET.SubElement(root, "default")
+    ET.SubElement(default, "geom", contype="0", conaffinity="0")
+    return root, ET.SubElement(root, "worldbody")
+
+
 class _Joint:
     """One MJCF joint: its position as φ = Σ coeffs[i] q_i + offset."""
 
@@ -131,13 +142,7 @@ def mjcf(robot: Robot, pi, names, tau_max=None, actuator_bandwidth: float = 0.0,
     def num(node):
         return float(ex.evaluate(node, env, SYMPY_FUNCS, sp.Rational))
 
-    root = ET.Element("mujoco", model=robot.name)
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=repr(float(timestep)), integrator="RK4",
-                  gravity=_fmt(robot.gravity))
-    default = ET.SubElement(root, "default")
-    ET.SubElement(default, "geom", contype="0", conaffinity="0")
-    world = ET.SubElement(root, "worldbody")
+    root, world = mjcf_root(robot.name, robot.gravity, timestep)
     elem = {"base": world}
     suffix = {"base": np.eye(4)}       # roboadapt body frame = MJCF body frame · suffix
     joints: list[_Joint] = []

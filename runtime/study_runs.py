@@ -85,14 +85,21 @@ def _run_one(args):
     return name, res.metrics, {k: res.log[k] for k in keep}
 
 
-def run_all(names, overrides=None, workers=None) -> dict[str, Run]:
+def run_all(names, overrides=None, workers=None, progress=None) -> dict[str, Run]:
+    """Run the named study scenarios (in parallel); ``progress(line)`` is told of each finished run."""
     overrides = overrides or {}
     jobs = [(n, overrides.get(n, overrides.get("*", {}))) for n in names]
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    say = progress or (lambda line: None)
+    out = []
     if workers == 1:
-        out = [_run_one(j) for j in jobs]
+        for j in jobs:
+            out.append(_run_one(j))
+            say(f"run {len(out)}/{len(jobs)}: {out[-1][0]}")
     else:
         with ProcessPoolExecutor(max_workers=workers) as ex:
-            out = list(ex.map(_run_one, jobs))
+            for r in ex.map(_run_one, jobs):
+                out.append(r)
+                say(f"run {len(out)}/{len(jobs)}: {r[0]}")
     return {n: Run(n, m, log) for n, m, log in out}
 
