@@ -268,7 +268,8 @@ def test_examples_copy(tmp_path, capsys):
     dest = tmp_path / "ex"
     assert main(["--quiet", "examples", "--copy", str(dest)]) == 0
     bundled = sorted(p.relative_to(ROOT / "robots").as_posix() for p in (ROOT / "robots").rglob("*")
-                     if p.is_file() and p.suffix in (".yaml", ".urdf"))
+                     if p.is_file() and p.name != "__init__.py" and "__pycache__" not in p.parts)
+    assert "urdf/panda/LICENSE" in bundled          # the shipped URDFs travel with their licences
     copied = sorted(p.relative_to(dest).as_posix() for p in dest.rglob("*") if p.is_file())
     assert copied == bundled
     proc = _run("--quiet", "check", "ex/one_link.yaml", cwd=tmp_path)
