@@ -174,6 +174,8 @@ def _resolve(path: str | Path) -> Path:
         rel = text[len("bundled:"):]
         if not rel.endswith(".yaml"):
             rel += ".yaml"
+        if Path(rel).is_absolute() or ".." in Path(rel).parts:
+            raise ValueError(f"{text}: a bundled name stays inside the bundled robots (no '..', no absolute path)")
         return Path(str(files("roboadapt.robots").joinpath(rel)))
     return Path(text)
 
@@ -191,10 +193,19 @@ def load(path: str | Path) -> Robot:
 
 def simulate(scenario: str | Path, engine: str = "python"):
     """Run a closed-loop scenario with the generated C controller and plant (as ``roboadapt
-    simulate``); returns a result with ``metrics`` (dict) and ``log`` (dict of arrays)."""
+    simulate --engine``): ``python`` drives the loop sample by sample, ``c`` runs it in one C call
+    (the same log), ``continuous`` integrates the continuous-time loop. Returns a result with
+    ``metrics`` (dict) and ``log`` (dict of arrays)."""
     from roboadapt.runtime import scenario as scenario_mod
-    from roboadapt.runtime.simulate import run
 
-    if engine != "python":
-        raise ValueError(f"engine: unknown engine {engine!r}")
-    return run(scenario_mod.load(_resolve(scenario)))
+    scn = scenario_mod.load(_resolve(scenario))
+    if engine == "python":
+        from roboadapt.runtime.simulate import run
+        return run(scn)
+    if engine == "c":
+        from roboadapt.runtime.compiled_loop import run_compiled
+        return run_compiled(scn)
+    if engine == "continuous":
+        from roboadapt.runtime.compiled_loop import run_continuous
+        return run_continuous(scn)
+    raise ValueError(f"engine: unknown engine {engine!r} (python, c or continuous)")

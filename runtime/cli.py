@@ -562,12 +562,15 @@ _DELEGATED_HELP = {
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in _DELEGATED:
+    lead = 0                                   # global options may stand before the subcommand
+    while lead < len(argv) and argv[lead] in ("--quiet", "--debug"):
+        lead += 1
+    if lead < len(argv) and argv[lead] in _DELEGATED:
         import importlib
 
-        modname, fname = _DELEGATED[argv[0]]
-        rest = argv[1:]
-        debug = "--debug" in rest
+        modname, fname = _DELEGATED[argv[lead]]
+        rest = argv[lead + 1:] + (["--quiet"] if "--quiet" in argv[:lead] and argv[lead] == "sweep" else [])
+        debug = "--debug" in rest or "--debug" in argv[:lead]
         try:
             return getattr(importlib.import_module(modname), fname)([a for a in rest if a != "--debug"])
         except BaseException as err:  # noqa: BLE001 — the same exit codes as the other commands

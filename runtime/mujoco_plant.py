@@ -77,12 +77,24 @@ def _h(R=None, p=None) -> np.ndarray:
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    w = math.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
-    q = np.array([w, x, y, z])
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method: divide by the
+    largest of the four squared components, which is never small, so 180° turns are exact)."""
+    t = np.trace(R)
+    cand = [t, R[0, 0], R[1, 1], R[2, 2]]
+    k = int(np.argmax(cand))
+    if k == 0:
+        w = math.sqrt(1 + t) / 2
+        q = [w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)]
+    elif k == 1:
+        x = math.sqrt(1 + 2 * R[0, 0] - t) / 2
+        q = [(R[2, 1] - R[1, 2]) / (4 * x), x, (R[0, 1] + R[1, 0]) / (4 * x), (R[0, 2] + R[2, 0]) / (4 * x)]
+    elif k == 2:
+        y = math.sqrt(1 + 2 * R[1, 1] - t) / 2
+        q = [(R[0, 2] - R[2, 0]) / (4 * y), (R[0, 1] + R[1, 0]) / (4 * y), y, (R[1, 2] + R[2, 1]) / (4 * y)]
+    else:
+        z = math.sqrt(1 + 2 * R[2, 2] - t) / 2
+        q = [(R[1, 0] - R[0, 1]) / (4 * z), (R[0, 2] + R[2, 0]) / (4 * z), (R[1, 2] + R[2, 1]) / (4 * z), z]
+    q = np.array(q)
     return q / np.linalg.norm(q)
 
 
@@ -335,8 +347,15 @@ class MujocoPlant:
         sat = np.where(self.tau_max > 0, np.clip(tau, -self.tau_max, self.tau_max), tau)
         self.data.ctrl[:] = tau
         self._tau = sat
+        bad = [self.mj.mjtWarning.mjWARN_BADQPOS, self.mj.mjtWarning.mjWARN_BADQVEL,
+               self.mj.mjtWarning.mjWARN_BADQACC, self.mj.mjtWarning.mjWARN_BADCTRL]
+        for w in bad:
+            self.data.warning[int(w)].number = 0
         for _ in range(nsub):
             self.mj.mj_step(self.model, self.data)
+        hit = [w.name for w in bad if self.data.warning[int(w)].number > 0]
+        if hit:    # MuJoCo resets the state (or drops the control) on these: a divergence, not a run
+            raise RuntimeError(f"plant (mujoco): {', '.join(hit)} (MuJoCo reset the state or the control)")
         if self.robot.loops:
             self.constraint_violation = max(self.constraint_violation, self.loop_residual())
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
@@ -352,20 +371,17 @@ class MujocoPlant:
         return r
 
     def accel(self, q, qd, tau):
-        """q̈ of the coordinates at (q, q̇) under torque τ (no saturation, no actuator lag)."""
-        self.set_state(q, qd)
-        self.data.qfrc_applied[:] = 0.0
-        ctrl = self.data.ctrl.copy()
-        self.data.ctrl[:] = 0.0
+        """q̈ of the coordinates at (q, q̇) under torque τ (no saturation, no actuator lag),
+        evaluated on a scratch copy: the plant's own state is untouched."""
+        d = self.mj.MjData(self.model)
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        for j, qa, va in zip(self._joints, self._qadr, self._vadr):
+            d.qpos[qa] = j.coeffs @ q + j.offset
+            d.qvel[va] = j.coeffs @ qd
         for i, k in enumerate(self._act):
-            self.data.qfrc_applied[self._vadr[k]] = tau[i]
-        if self.bandwidth > 0:
-            self.data.act[:] = 0.0
-        self.mj.mj_forward(self.model, self.data)
-        out = np.array([self.data.qacc[self._vadr[k]] for k in self._act])
-        self.data.qfrc_applied[:] = 0.0
-        self.data.ctrl[:] = ctrl
-        return out
+            d.qfrc_applied[self._vadr[k]] = tau[i]
+        self.mj.mj_forward(self.model, d)
+        return np.array([d.qacc[self._vadr[k]] for k in self._act])
 
     def mass_matrix(self):
         """MuJoCo's mass matrix reduced to the coordinates, Aᵀ M_φ A with φ = A q + c (the MJCF

@@ -64,6 +64,10 @@ import numpy as np
 
 from roboadapt.symbolic.description import DescriptionError, load_yaml, read_text
 
+#: the metrics a row can keep (runtime.simulate.metrics; *_m for prismatic coordinates)
+KNOWN_METRICS = {f"{k}_{u}" for k in ("peak_error", "peak_abs_error", "rms_error", "final_error",
+                                      "final_window_max_abs_error") for u in ("deg", "m")} | {
+    "peak_torque", "final_param_error_norm", "final_a_hat", "a_true"}
 DEFAULT_METRICS = ("peak_error_deg", "rms_error_deg", "final_error_deg", "final_param_error_norm")
 RANDOM_KINDS = ("uniform", "loguniform", "normal", "choice")
 GRID_KINDS = ("values", "linspace", "logspace")
@@ -163,11 +167,11 @@ def load_sweep(path: str | Path) -> Sweep:
             problems.append((where, f"needs exactly one of {', '.join(GRID_KINDS + RANDOM_KINDS)}"))
             continue
         kind, spec = kinds[0], a[kinds[0]]
-        label = a.get("path") or a.get("name")
+        label = a.get("path") if "path" in a else a.get("name")
         if not isinstance(label, str):
             problems.append((where, "needs a path (or, for values that set several paths, a name)"))
             continue
-        if "path" in a and not _PATH_RE.match(a["path"]):
+        if "path" in a and not (isinstance(a["path"], str) and _PATH_RE.match(a["path"])):
             problems.append((f"{where}.path", f"not a dotted path: {a['path']!r}"))
         if "name" in a and not (isinstance(a["name"], str) and re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", a["name"])):
             problems.append((f"{where}.name", "an identifier"))
@@ -224,6 +228,9 @@ def load_sweep(path: str | Path) -> Sweep:
     if not (isinstance(metrics, list) and metrics and all(isinstance(m, str) for m in metrics)):
         problems.append(("metrics", "a list of metric names"))
         metrics = list(DEFAULT_METRICS)
+    for i, name in enumerate(metrics):
+        if name not in KNOWN_METRICS:
+            problems.append((f"metrics[{i}]", f"unknown metric {name!r} (one of: {', '.join(sorted(KNOWN_METRICS))})"))
     fixed = raw.get("set", {}) or {}
     if not isinstance(fixed, dict) or not all(isinstance(k, str) and _PATH_RE.match(k) for k in fixed):
         problems.append(("set", "a mapping of dotted paths to values"))
@@ -249,13 +256,16 @@ def load_sweep(path: str | Path) -> Sweep:
     n_points = 1
     for a in axes:
         if not a.random:
-            n_points *= len(a.grid())
+            n_points *= len(a.spec) if a.kind == "values" else int(a.spec[2])
     n_points *= samples or 1
     if n_points > MAX_POINTS:
         problems.append(("axes", f"{n_points} points is more than the limit of {MAX_POINTS}"))
     if problems:
         raise DescriptionError(problems)
-    return Sweep(str(raw.get("name") or path.stem), path, base_path, base, axes, samples, seed,
+    name = str(raw.get("name") or path.stem)
+    if not re.match(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", name):
+        raise DescriptionError([("name", "a plain file name (letters, digits, _ . -): it names the output table")])
+    return Sweep(name, path, base_path, base, axes, samples, seed,
                  tuple(metrics), fixed, engine, derive)
 
 
@@ -321,7 +331,10 @@ def points(sweep: Sweep) -> list[dict]:
                 env = {a.name: values[a.label] for a in sweep.axes if a.name and _num(values[a.label])}
                 for p_, node in sweep.derive.items():
                     sets[p_] = float_value(node, env)
-            key = json.dumps({"values": values, "draw": s if rand_axes else None}, sort_keys=True, default=str)
+            # the id covers what the point runs: the whole scenario document (base, set, derive,
+            # axes) and the engine, so a --resume after editing the sweep or its base reruns it
+            key = json.dumps({"values": values, "draw": s if rand_axes else None, "engine": sweep.engine,
+                              "doc": point_document(sweep, sets)}, sort_keys=True, default=str)
             out.append({"point": hashlib.sha256(key.encode()).hexdigest()[:16], "values": values, "sets": sets})
     return out
 
@@ -334,15 +347,30 @@ def point_document(sweep: Sweep, sets: dict) -> dict:
 
 
 def validate_points(sweep: Sweep, pts: list[dict]) -> None:
-    """Validate every point as a scenario (before anything is scheduled)."""
+    """Validate every point as a scenario (before anything is scheduled), including what needs the
+    robot's model: the m-sized gains and bounds, and the plant's true parameters (the model is
+    derived once per robot)."""
+    from dataclasses import replace
+
     from roboadapt.runtime import scenario as scenario_mod
+    from roboadapt.runtime.simulate import controller_config, plant_parameters
+    from roboadapt.symbolic.model import build_model
 
     robots: dict = {}
+    models: dict = {}
     for k, pt in enumerate(pts):
         where = f"points[{k}] ({', '.join(f'{a}={v}' for a, v in pt['values'].items())})"
         try:
             doc = point_document(sweep, pt["sets"])
-            scenario_mod.from_document(doc, sweep.base_path, robots)
+            scn = scenario_mod.from_document(doc, sweep.base_path, robots)
+            model = models.get(scn.robot_path)
+            if model is None:
+                model = models[scn.robot_path] = build_model(scn.robot)
+            # estimates from a previous run (from_scenario) are not run here; the rest is the same
+            light = scn if not isinstance(scn.doc.initial_estimates, dict) else replace(
+                scn, doc=scn.doc.model_copy(update={"initial_estimates": "zero"}))
+            controller_config(light, model)
+            plant_parameters(model, scn)
         except KeyError as err:
             raise DescriptionError([(where, str(err.args[0]))]) from None
         except (ValueError, ZeroDivisionError, OverflowError) as err:
@@ -353,8 +381,19 @@ def validate_points(sweep: Sweep, pts: list[dict]) -> None:
 
 # ---------------------------------------------------------------------------- the worker side
 
-_MODELS: dict = {}     # per worker process: symbolic models by robot file
-_ROBOTS: dict = {}     # per worker process: loaded descriptions by robot file
+_MODELS: dict = {}     # per worker process: symbolic models, by the content of the robot's files
+_ROBOTS: dict = {}     # per worker process: loaded descriptions, likewise
+
+
+def _robot_digest(base_path: str, doc: dict) -> str:
+    """SHA-256 over the robot description a point uses and the URDF it imports: a long-lived
+    worker never reuses a model after the files change."""
+    from roboadapt.codegen.generate import description_inputs, sha256_file
+    robot_path = (Path(base_path).parent / str(doc.get("robot", ""))).resolve()
+    try:
+        return "|".join(f"{label}:{sha256_file(f)}" for _, label, f in description_inputs(robot_path))
+    except (OSError, DescriptionError, ValueError):
+        return f"unreadable:{robot_path}"     # from_document then reports the problem
 
 
 def _run(scn, model, engine: str):
@@ -380,8 +419,8 @@ def run_point(base_path: str, doc: dict, metrics: tuple, engine: str = "auto") -
         from roboadapt.runtime import scenario as scenario_mod
         from roboadapt.symbolic.model import build_model
 
-        scn = scenario_mod.from_document(doc, base_path, _ROBOTS)
-        key = str(scn.robot_path)
+        key = _robot_digest(base_path, doc)
+        scn = scenario_mod.from_document(doc, base_path, _ROBOTS.setdefault(key, {}))
         model = _MODELS.get(key)
         if model is None:
             model = _MODELS[key] = build_model(scn.robot)
@@ -432,6 +471,7 @@ def run_sweep(sweep: Sweep, out: Path, scheduler: str | None = None, workers: in
     done = None
     if resume and out.exists():
         done = pd.read_parquet(out)
+        done = done[done["point"].isin({p_["point"] for p_ in pts})]     # rows of points no longer in the sweep go
         finished = set(done["point"])
         todo = [p_ for p_ in pts if p_["point"] not in finished]
     else:
@@ -486,8 +526,13 @@ def run_sweep(sweep: Sweep, out: Path, scheduler: str | None = None, workers: in
     return table
 
 
-def plot_sweep(table, sweep: Sweep, png: Path) -> None:
-    """Heat maps over the first two grid axes, or the distribution of peak errors."""
+def _tick(v) -> str:
+    return f"{v:.3g}" if _num(v) else str(v)
+
+
+def plot_sweep(table, sweep: Sweep, png: Path) -> bool:
+    """Heat maps over the first two grid axes, or the distribution of peak errors; False (and no
+    file) when no point produced a metric to plot."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -495,7 +540,9 @@ def plot_sweep(table, sweep: Sweep, png: Path) -> None:
     grid = [a for a in sweep.axes if not a.random and a.label in table.columns]
     ok = table[table["status"] == "ok"]
     panels = [c for c in ("peak_error_deg_max", "rms_error_deg_max", "final_error_deg_max",
-                          "final_param_error_norm") if c in table.columns]
+                          "final_param_error_norm") if c in table.columns and table[c].notna().any()]
+    if not panels:
+        return False
     if len(grid) >= 2 and not any(a.random for a in sweep.axes):
         xa, ya = grid[0].label, grid[1].label
         xs, ys = sorted(set(table[xa])), sorted(set(table[ya]))
@@ -505,8 +552,8 @@ def plot_sweep(table, sweep: Sweep, png: Path) -> None:
             for _, r in ok.iterrows():
                 Z[ys.index(r[ya]), xs.index(r[xa])] = r[col]
             im = ax.imshow(Z, origin="lower", aspect="auto", cmap="viridis")
-            ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=90, fontsize=6)
-            ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys], fontsize=6)
+            ax.set_xticks(range(len(xs)), [_tick(x) for x in xs], rotation=90, fontsize=6)
+            ax.set_yticks(range(len(ys)), [_tick(y) for y in ys], fontsize=6)
             ax.set_xlabel(xa)
             ax.set_ylabel(ya)
             ax.set_title(col, fontsize=9)
@@ -524,6 +571,19 @@ def plot_sweep(table, sweep: Sweep, png: Path) -> None:
     fig.tight_layout()
     fig.savefig(png, dpi=120)
     plt.close(fig)
+    return True
+
+
+def _check_outputs(paths) -> None:
+    """Before any work: each output is a file name in an existing folder (not a folder itself)."""
+    problems = []
+    for flag, p in paths:
+        if p.is_dir():
+            problems.append((flag, f"{p} is a folder, expected a file name"))
+        elif not (p.parent if str(p.parent) else Path(".")).is_dir():
+            problems.append((flag, f"{p}: no such directory {p.parent}"))
+    if problems:
+        raise DescriptionError(problems)
 
 
 def sweep_main(argv: list[str] | None = None) -> int:
@@ -544,6 +604,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     try:
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path(f"{sweep.name}.parquet")
+        _check_outputs([("--out", out)] + ([("--plot", Path(args.plot))] if args.plot else []))
         table = run_sweep(sweep, out, args.scheduler, args.workers, args.resume, progress=not args.quiet,
                           log=lambda s: print(s, file=sys.stderr))
     except DescriptionError as err:
@@ -553,6 +614,8 @@ def sweep_main(argv: list[str] | None = None) -> int:
     counts = table["status"].value_counts().to_dict()
     print(f"wrote {out}: {len(table)} rows ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))})")
     if args.plot:
-        plot_sweep(table, sweep, Path(args.plot))
-        print(f"wrote {args.plot}")
+        if plot_sweep(table, sweep, Path(args.plot)):
+            print(f"wrote {args.plot}")
+        else:
+            print(f"no plot: no point produced a metric to plot ({args.plot} not written)", file=sys.stderr)
     return 0

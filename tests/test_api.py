@@ -84,8 +84,15 @@ def test_load_reports_bad_input(tmp_path):
     assert any(path == "name" for path, _ in err.value.problems)
 
 
+def test_bundled_names_stay_inside():
+    with pytest.raises(ValueError, match="bundled"):
+        roboadapt.load("bundled:../../pyproject")
+
+
 def test_simulate(tmp_path):
+    c = roboadapt.simulate("bundled:scenarios/fourbar_slotine_li", engine="c")
     res = roboadapt.simulate("bundled:scenarios/fourbar_slotine_li")
+    assert c.metrics == res.metrics          # the C loop is the Python loop, bit for bit
     # thesis §3.4.4 (joints as in docs/thesis-notes.md note 9): adaptive peaks about −3.1°, −0.7°
     peaks = res.metrics["peak_error_deg"]
     assert abs(peaks[0] - (-3.1)) < 0.31 and abs(peaks[1] - (-0.7)) < 0.07

@@ -163,3 +163,32 @@ def test_engine_validated_before_any_work(tmp_path):
     with pytest.raises(DescriptionError) as err:
         scenario_mod.load(bad)
     assert any(p == "rates.plant_substeps" and "mujoco" in r for p, r in err.value.problems)
+
+
+def test_quaternions_of_every_rotation():
+    """_quat (the MJCF body orientations) inverts Rodrigues' rotation, 180° turns included."""
+    from roboadapt.runtime.mujoco_plant import _quat, _rot
+
+    def matrix(q):
+        w, x, y, z = q
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    rng = np.random.default_rng(0)
+    cases = [np.array([[0, -1, 0], [-1, 0, 0], [0, 0, -1.0]]), _rot((0, 1, -1), np.pi)]
+    cases += [_rot(rng.normal(size=3), rng.uniform(-np.pi, np.pi)) for _ in range(200)]
+    cases += [_rot(a, k * np.pi / 2) for a in [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, -1, 1)] for k in range(5)]
+    for R in cases:
+        assert np.abs(matrix(_quat(R)) - R).max() < 1e-12
+
+
+def test_accel_leaves_the_plant_alone_and_resets_are_divergences():
+    robot, model, ours, theirs = _pair("two_link_gravity", q0=np.array([0.3, 0.2]), qd0=np.zeros(2),
+                                       actuator_bandwidth=30.0)
+    theirs.advance(np.array([1.0, -0.5]), 0.005, 10)
+    q, tau_d = theirs.q.copy(), theirs.tau_delivered.copy()
+    theirs.accel(np.zeros(2), np.zeros(2), np.zeros(2))
+    assert np.array_equal(theirs.q, q) and np.array_equal(theirs.tau_delivered, tau_d)
+    theirs.set_state(q, np.array([2e10, 0.0]))      # MuJoCo would reset this state and go on
+    with pytest.raises(RuntimeError, match="BADQ"):
+        theirs.advance(np.zeros(2), 0.005, 10)

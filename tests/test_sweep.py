@@ -68,9 +68,9 @@ def test_a_diverging_point_is_a_row(tmp_path):
     sw = load_sweep(_sweep_file(tmp_path, "axes:\n  - {path: gains.Gamma, values: [0.03, 1.0e+6]}\n"))
     table = run_sweep(sw, tmp_path / "d.parquet", workers=2, progress=False, log=lambda s: None)
     by = dict(zip(table["gains.Gamma"], table["status"]))
-    assert by[0.03] == "ok" and by[1.0e6] in ("diverged", "failed")
+    assert by[0.03] == "ok" and by[1.0e6] == "diverged"
     bad = table[table["gains.Gamma"] == 1.0e6].iloc[0]
-    assert bad["reason"]
+    assert bad["reason"] and 0 < bad["diverged_at"] <= 0.4
 
 
 def test_invalid_point_rejected_before_scheduling(tmp_path, capsys):
@@ -88,6 +88,10 @@ def test_invalid_point_rejected_before_scheduling(tmp_path, capsys):
     ("axes:\n  - {path: 'gains..x', values: [1]}\n", "axes[0].path"),
     ("axes:\n  - {path: gains.Gamma, values: [1]}\nbogus: 1\n", "bogus"),
     ("axes:\n  - {path: gains.Gamma, values: [1.0e6]}\n", "axes[0].values"),
+    ("axes:\n  - {path: gains.Gamma, values: [1]}\nmetrics: [peak_eror_deg]\n", "metrics[0]"),
+    ("axes:\n  - {path: 0, name: x, values: [1]}\n", "axes[0]"),
+    ("axes:\n  - {path: gains.Gamma, linspace: [0, 1, 100000000000]}\n", "axes"),
+    ("axes:\n  - {path: gains.lower, values: [[0, 0]]}\n", "points[0]"),
     ("axes:\n  - {name: m, uniform: [0, 1]}\nsamples: 2\nderive: {gains.Gamma: 'm +'}\n", "derive.gains.Gamma"),
 ])
 def test_bad_sweep_files(tmp_path, capsys, body, where):
@@ -141,3 +145,45 @@ def test_separate_scheduler_and_worker_give_identical_rows(grid_table, tmp_path)
     cols = [c for c in table.columns if c != "wall_s"]
     pd.testing.assert_frame_equal(remote[cols].reset_index(drop=True), table[cols].reset_index(drop=True))
     assert np.all(remote["wall_s"] > 0)
+
+
+def test_resume_runs_only_what_is_missing_or_changed(tmp_path):
+    """A partial table: --resume runs the missing point only; editing what the points run (here
+    `set`) changes their ids, so nothing stale is reused."""
+    f = _sweep_file(tmp_path, "axes:\n  - {path: gains.Gamma, values: [0.01, 0.03, 0.1]}\n")
+    sw = load_sweep(f)
+    out = tmp_path / "r.parquet"
+    full = run_sweep(sw, out, workers=1, progress=False, log=lambda s: None)
+    full.iloc[:2].to_parquet(out, index=False)            # as if interrupted after two points
+    said = []
+    again = run_sweep(sw, out, workers=1, resume=True, progress=False, log=said.append)
+    assert "1 to run" in said[0] and list(again["point"]) == list(full["point"])
+    f.write_text(f.read_text().replace("duration: 0.4", "duration: 0.3"))
+    said = []
+    run_sweep(load_sweep(f), out, workers=1, resume=True, progress=False, log=said.append)
+    assert "0 already done, 3 to run" in said[0]
+
+
+def test_worker_cache_follows_the_robot_file(tmp_path):
+    """A long-lived worker keeps models by the content of the robot's files, not their path."""
+    from roboadapt.runtime.sweep import run_point
+    import yaml
+    robot = tmp_path / "arm.yaml"
+    text = (ROOT / "robots" / "two_link_gravity.yaml").read_text()
+    robot.write_text(text)
+    doc = yaml.safe_load(BASE.read_text())
+    doc.update(robot="arm.yaml", duration=0.3, law="pd", adaptation="none", gains={"Kp": 30, "Kd": 3},
+               trajectory={"type": "sinusoid", "offset": [0.2, 0.2], "amplitude": [0.5, 0.5], "omega": [2, 3]})
+    base = tmp_path / "base.yaml"
+    first = run_point(str(base), doc, ("peak_error_deg",), "python")
+    robot.write_text(text.replace("m1: {nominal: 1.0", "m1: {nominal: 5.0"))
+    second = run_point(str(base), doc, ("peak_error_deg",), "python")
+    assert first["status"] == second["status"] == "ok"
+    assert first["peak_error_deg[0]"] != second["peak_error_deg[0]"]
+
+
+def test_outputs_checked_before_any_work(tmp_path, capsys):
+    f = _sweep_file(tmp_path, GRID)
+    (tmp_path / "adir").mkdir()
+    assert sweep_main([str(f), "--out", str(tmp_path / "adir"), "--quiet"]) == 2
+    assert "--out" in capsys.readouterr().err
