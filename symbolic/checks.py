@@ -97,6 +97,12 @@ MAX_LEMMA_SYMBOLS = 150_000
 #: of T); above it the large-robot checks compare against the definition through
 #: automatic differentiation of T instead, sampled (≈ 7.6 M at 20 links)
 MAX_GRAPH_NODES = 20_000_000
+#: resident memory that ``newton_euler_equals_lagrangian`` needs per CasADi instruction of T when
+#: it evaluates the definition by automatic differentiation of T (the graphs of H q̈_r, C q̇_r by
+#: nested directional derivatives, and the comparison Function, ≈ 25 instructions per instruction
+#: of T).  Measured peak growth of that stage on the bench chains: 1.94-2.06 KiB per instruction of
+#: T at 30, 40 and 60 links, 1.98 KiB at 200 links; 2100 bytes keeps the prediction a little above.
+AD_STAGE_BYTES_PER_T_INSTRUCTION = 2100
 
 
 @dataclass
@@ -599,7 +605,10 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
     built), it is not built: the definition is then evaluated by automatic differentiation of
     T and G (H v = ∂(∂T/∂q̇)/∂q̇ · v, and C q̇_r by eq. 2-4 written with directional
     derivatives), whose size grows like T's, and H symmetric, Ḣ − 2C skew and C q̇ = b are
-    sampled on the model's own forms (labelled so).  When the lemma's n²(n+1)/2 symbols exceed
+    sampled on the model's own forms (labelled so).  That evaluation's graphs cannot be
+    interrupted while CasADi builds them, so their memory is predicted first (the current RSS plus
+    ``AD_STAGE_BYTES_PER_T_INSTRUCTION`` × the size of T); past ``budgets.max_rss_mb`` the graphs
+    are not built and ``newton_euler_equals_lagrangian`` is *not decided*.  When the lemma's n²(n+1)/2 symbols exceed
     ``budgets.max_lemma_symbols``, the same sampled checks stand in for it.  Past the report's
     time or memory budget, the remaining stages are *not decided*.
     """
@@ -730,6 +739,13 @@ def check_large_model(m: Model, samples: int = 20, seed: int = 5,
             pairs = [(m.rnea, lag_tau), (m.H, H), (m.C, C_L), (m.g, g)]
             how = "against the Lagrangian definition above"
         else:
+            # CasADi cannot be interrupted while it builds these graphs: predict the memory first
+            now, need = rss_mb(), size_T * AD_STAGE_BYTES_PER_T_INSTRUCTION / 2**20
+            if now + need > budgets.max_rss_mb:
+                return not_decided("newton_euler_equals_lagrangian",
+                                   f"not attempted: the definition by automatic differentiation of T ({size_T:,} "
+                                   f"instructions) would need ~{need:,.0f} MB on top of the {now:,.0f} MB held, past "
+                                   f"the memory budget of {budgets.max_rss_mb:,.0f} MB (ROBOADAPT_CHECK_MAX_RSS_MB)")
             # the definition by automatic differentiation of T: H v = ∂(∂T/∂q̇)/∂q̇ · v, and eq. 2-4
             # as C q̇_r = ½[Ḣ q̇_r + ∂(H q̇)/∂q · q̇_r − ∂(q̇ᵀ H q̇_r)/∂q]
             Hv = lambda v: ca.jtimes(p_T, qd, v)  # noqa: E731

@@ -261,6 +261,28 @@ def test_chain_graph_budget_path_catches_wrong_forms(chain6):
         assert by["newton_euler_equals_lagrangian"].holds is False
 
 
+def test_chain_ad_definition_past_the_memory_prediction_is_not_decided(chain6, monkeypatch):
+    # The AD form of the definition is one CasADi graph that no memory test can interrupt, so
+    # its memory is predicted before it is built.  Hold the RSS reading at 100 MB: a budget of
+    # 101 MB lets every stage start, but the prediction (~3.5 MB for this chain) is past it.
+    from roboadapt.symbolic import checks
+    monkeypatch.setattr(checks, "rss_mb", lambda: 100.0)
+    tight = {r.name: r for r in check_model(chain6, budgets=CheckBudgets(max_graph_nodes=1, max_rss_mb=101.0))}
+    roomy = {r.name: r for r in check_model(chain6, budgets=CheckBudgets(max_graph_nodes=1, max_rss_mb=1000.0))}
+    assert_honest(list(tight.values()))
+    ne = tight["newton_euler_equals_lagrangian"]
+    assert ne.holds is None and ne.verdict == "NOT DECIDED", ne
+    assert "ROBOADAPT_CHECK_MAX_RSS_MB" in ne.detail and "101 MB" in ne.detail, ne.detail
+    # the graphs were never built: the stage took a fraction of the time the built one takes
+    done = roomy["newton_euler_equals_lagrangian"]
+    assert done.holds is True and "automatic differentiation" in done.detail, done
+    assert ne.seconds < 0.01 and ne.seconds < done.seconds / 5, (ne.seconds, done.seconds)
+    # only that stage: the others are decided as before
+    for name, r in tight.items():
+        if name != "newton_euler_equals_lagrangian":
+            assert r.holds is True and r.method == roomy[name].method, r
+
+
 def test_chain_past_the_lemma_budget_is_sampled(chain6):
     by = {r.name: r for r in check_model(chain6, budgets=CheckBudgets(max_lemma_symbols=10))}
     for name in ("Hdot_minus_2C_skew_symmetric", "C_qd_equals_b"):
