@@ -191,6 +191,11 @@ def _locked(folder: Path, exclusive: bool):
         os.close(fd)
 
 
+#: ``ROBOADAPT_SANITIZE=1`` compiles every library with these; the Python process must then
+#: preload the sanitizer runtimes (``.ci/run`` shows how)
+SANITIZE_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
+
+
 def build_shared(src_dir: Path, name: str, extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile every ``*.c`` in src_dir into one shared library in the cache; return its path.
 
@@ -201,6 +206,8 @@ def build_shared(src_dir: Path, name: str, extra_flags: tuple[str, ...] = ()) ->
     if not sources:
         raise BuildError(f"no C sources in {src_dir}")
     flags = CFLAGS.split() + list(extra_flags)
+    if os.environ.get("ROBOADAPT_SANITIZE") == "1" and not any(f.startswith("-fsanitize") for f in flags):
+        flags += list(SANITIZE_FLAGS)     # every library of this process under ASan/UBSan (.ci/run's second step)
     cc = compiler()
     key = source_key(src_dir, flags, cc)
     root = cache_dir()

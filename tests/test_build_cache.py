@@ -174,3 +174,21 @@ def test_a_file_as_cache_is_refused(tmp_path, monkeypatch):
     monkeypatch.setenv("ROBOADAPT_CACHE", str(f))
     with pytest.raises(build.CacheError, match="not a directory"):
         build.cache_dir()
+
+
+def test_sanitize_environment_builds_instrumented_libraries(tmp_path, monkeypatch):
+    """ROBOADAPT_SANITIZE=1 (what .ci/run's second step sets) compiles with ASan/UBSan: another
+    cache key, and the library calls the sanitizer runtime (checked with nm, not loaded: it
+    needs the runtime preloaded)."""
+    import shutil
+    if not shutil.which("nm"):
+        pytest.skip("no nm")
+    src = _sources(tmp_path)
+    monkeypatch.setenv("ROBOADAPT_CACHE", str(tmp_path / "cache"))
+    plain = build.build_shared(src, "answer")
+    monkeypatch.setenv("ROBOADAPT_SANITIZE", "1")
+    sanitized = build.build_shared(src, "answer")
+    assert sanitized != plain
+    syms = subprocess.run(["nm", "-D", str(sanitized)], capture_output=True, text=True).stdout
+    assert "__asan_" in syms or "__ubsan_" in syms
+    assert "__asan_" not in subprocess.run(["nm", "-D", str(plain)], capture_output=True, text=True).stdout
