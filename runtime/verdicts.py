@@ -78,4 +78,11 @@ class Study:
     readings: list = field(default_factory=list)
     extra: Callable | None = None      # extra computed table (e.g. §4.3)
     windows: dict = field(default_factory=dict)   # run -> seconds: its figure shows only the last ones
+    #: A study that is not made of scenario files (mechanisms, Cartesian control, chapter 4 tools):
+    #: ``compute(out, figures, progress) -> dict``.  Its result is merged into the dict of runs the
+    #: quotes and claims receive (so ``R["name"]`` is whatever ``compute`` returned under "name");
+    #: when ``figures`` is true it writes its own PNGs into ``out`` and lists them under the key
+    #: ``"_figures"`` as ``(label, filename)`` pairs; a JSON-able ``"_metrics"`` entry goes into
+    #: ``metrics.json`` under ``computed``.  It must be deterministic (seeded), like the scenario runs.
+    compute: Callable | None = None
 

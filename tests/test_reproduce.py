@@ -124,3 +124,23 @@ def test_last_seconds_window():
     assert w["q"].shape == (len(w["t"]), 2) and w["a_true"].shape == (4,)
     st = [s for s in STUDIES if s.key == "3.4.6"][0]
     assert st.windows["s3_4_6_polyrest_adaptive_x10"] == 4.0
+
+
+def test_computed_study_is_reported(tmp_path, monkeypatch):
+    """A study with ``compute`` (no scenario files): its results feed the quotes and claims, its
+    figures are listed and its metrics land in metrics.json."""
+    import json
+    from roboadapt.runtime import reproduce as rep
+    from roboadapt.runtime.verdicts import Claim, Quote, Study
+
+    def compute(out, figures, say):
+        return {"x": {"v": 4.0}, "_metrics": {"v": 4.0}, "_figures": [("Fig. X", "x.png")] if figures else []}
+    st = Study("9.1", "computed", [], {}, quotes=[Quote("v", 2.0, lambda R: R["x"]["v"], "")],
+               claims=[Claim("v > 1", lambda R: R["x"]["v"] > 1), Claim("v > 5", lambda R: R["x"]["v"] > 5)],
+               compute=compute)
+    monkeypatch.setattr(rep, "STUDIES", [st])
+    summary = rep.reproduce(tmp_path, figures=True)
+    report = (tmp_path / "report.md").read_text()
+    assert "| v | 2  | +4.000  | differs |" in report and "[Fig. X](x.png)" in report
+    assert [c["holds"] for c in summary["studies"]["9.1"]["claims"]] == [True, False]
+    assert json.loads((tmp_path / "metrics.json").read_text())["computed"]["9.1"] == {"v": 4.0}
