@@ -308,6 +308,10 @@ def _simulate(args) -> int:
     say = _Progress(args.quiet)
     outputs = {flag: _check_output_path(getattr(args, flag.lstrip("-")), flag) for flag in ("--json", "--log", "--plot")}
     path = resolve_input(args.scenario, "scenario")
+    from roboadapt.runtime.mechanism_scenario import is_mechanism_scenario
+
+    if is_mechanism_scenario(path):   # a crank mechanism in θ against MuJoCo (thesis ch. 8)
+        return _simulate_mechanism(args, path, outputs, say)
     scn = scenario_mod.load(path, allow_long=args.allow_long)
     _print_warnings(scn.robot)
     lib = None
@@ -351,6 +355,43 @@ def _simulate(args) -> int:
         print("  final a_hat: " + ", ".join(f"{v:.4f}" for v in m["final_a_hat"]))
         print("  true a:      " + ", ".join(f"{v:.4f}" for v in m["a_true"]))
         print(f"  |a_hat - a| = {m['final_param_error_norm']:.4g}")
+    return 0
+
+
+def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
+    """``simulate`` on a mechanism scenario (runtime/mechanism_scenario.py): validate, run against
+    MuJoCo, write --json/--log/--plot, print the summary."""
+    from roboadapt.runtime import mechanism_scenario as ms
+
+    if args.generated:
+        raise UsageError("--generated: not used by a mechanism scenario (its engine is set by 'engine:' in the file)")
+    overrides = {}
+    if args.engine == "continuous":
+        raise UsageError("--engine continuous: not available for a mechanism scenario (python or c)")
+    if args.engine == "c":
+        overrides["engine"] = "c"
+    scn = ms.load(path, overrides=overrides, allow_long=args.allow_long)
+    say(f"running {scn.name} ({scn.doc.duration:g} s simulated at {scn.doc.rate:g} Hz against MuJoCo)")
+    res = ms.run(scn)
+    m = res.metrics
+    log = ms.log_arrays(scn, res)
+    if outputs["--json"]:
+        import json
+        _write_text(outputs["--json"], json.dumps(m, indent=2, default=float) + "\n", "--json")
+    if outputs["--log"]:
+        import numpy as np
+        log_path = outputs["--log"]
+        if log_path.suffix != ".npz" and not (log_path.exists() and not log_path.is_file()):
+            log_path = log_path.with_name(log_path.name + ".npz")
+        def write_log(p):
+            with open(p, "wb") as f:
+                np.savez_compressed(f, **log)
+        write_atomic(log_path, write_log, "--log")
+    if outputs["--plot"]:
+        from roboadapt.runtime.mechanism_plot import plot as mplot
+        say(f"plotting to {outputs['--plot']}")
+        write_atomic(outputs["--plot"], lambda p: mplot(log, m, p, title=f"{scn.name} ({scn.law} in θ)"), "--plot")
+    print("\n".join(ms.summary_lines(m)))
     return 0
 
 
