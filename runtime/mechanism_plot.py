@@ -4,7 +4,7 @@ Decisions (as :mod:`roboadapt.runtime.plot` for free motion):
 
 * one row per quantity, shared time axis: the tracking error θ̃ in degrees; one row per robot
   with its joint torques in N·m and each joint's limit cᵢ (eq. 8-12's weight) as a dotted line
-  of the same colour at ±cᵢ when it is within twice the plotted range (a limit far above the
+  of the same colour at ±cᵢ when it is within five times the plotted range (a limit far above the
   torques would only flatten them); the estimates â with the plant's true value dotted (the crank
   inertia Î_c for the bundled cranks); the magnitude of each grip's handle force (the force the
   robot exerts on the crank, from the plant's constraint force) in N;
@@ -48,7 +48,7 @@ def figure(log: dict, metrics: dict, title: str = ""):
         for n_, j in enumerate(idx):
             col = cmap(n_)
             ax.plot(t, tau[:, j], color=col, lw=1.0, label=joints[j].split(".", 1)[-1])
-            if c.size and c[j] <= 2 * span:
+            if c.size and c[j] <= 5 * span:
                 ax.axhline(c[j], color=col, ls=":", lw=0.8)
                 ax.axhline(-c[j], color=col, ls=":", lw=0.8, label=f"±c ({joints[j].split('.', 1)[-1]})")
         ax.set_ylabel(f"τ {rname} (N·m)")

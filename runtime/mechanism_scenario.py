@@ -17,7 +17,7 @@ run needs.  It is recognised by its top-level ``mechanism:`` key (a free-motion 
     rate: 500                           # controller samples per second
     duration: 6                         # s
     initial_offset: 0.1                 # θ(0) − θ_d(0), rad
-    tail: 1                             # s: the window of the "tail" error metric
+    tail: 1                             # s: the window of the "tail" error metric (default: 1 s or the run)
     engine: python                      # python | c (the generated θ-space controller, when available)
 
 Decisions:
@@ -326,6 +326,8 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
     elif doc.rate > 0 and doc.duration * doc.rate > MAX_SAMPLES and not allow_long:
         problems.append(("duration", f"{doc.duration * doc.rate:.0f} samples exceed {MAX_SAMPLES} "
                                      "(use --allow-long)"))
+    if "tail" not in doc.model_fields_set and doc.duration > 0:
+        doc.tail = min(doc.tail, doc.duration)      # the default window, cut to a short run
     if not 0 < doc.tail:
         problems.append(("tail", "must be positive"))
     elif doc.duration > 0 and doc.tail > doc.duration:

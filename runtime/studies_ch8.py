@@ -175,7 +175,7 @@ CLAIMS_841 = [
                              "over eq. 8-12's, min / median over the samples: "
                              + ", ".join(f"{v['cost_ratio_min']:.6f} / {v['cost_ratio_median']:.4g} ({k})"
                                          for k, v in R["c841"]["alternatives"].items())
-                             + " (a minimum of 1 where z₂ crosses zero: there the unweighted and the joint-1-alone "
+                             + " (a minimum of 1 where a component of Z crosses zero: there the unweighted and a one-joint "
                                "solutions are eq. 8-12's)")),
     Claim("with eq. 8-12 no actuator exceeds its limit (limits 9 and 1.2 N·m: joint 2 is the weak one)",
           lambda R: R["c841"]["eq812_fraction_over_limit"] == 0,
@@ -266,10 +266,12 @@ CLAIMS_842 = [
     Claim("with two arms, Î_c → I_c as with one *(ours: the same test as §8.4.1, within 1 % over the last third of "
           "the run, both runs)*",
           lambda R: all(x["I_c_rel_err_last_third"] < 0.01 for x in (_e(R), _w(R))),
-          why_not=lambda R: ("Î_c is still converging after two periods of θ_d: it ends within "
+          why_not=lambda R: ("Î_c does not settle: it ripples about I_c with θ_d's period (it ends within "
                              + " and ".join(f"{100 * abs(x['I_c_hat_final'] / x['I_c_true'] - 1):.2f} %"
                                             for x in (_e(R), _w(R)))
-                             + " of I_c, but its swing over the last third exceeds 1 %"),
+                             + "); the ripple halves at 1 kHz (measured once: 0.69 % over the last third of the "
+                               "equal-limits run), so it is the zero-order hold's first-order error, larger "
+                               "here than with one arm"),
           measure=lambda R: "; ".join(f"{k}: Î_c {x['I_c_hat_final']:.4g} at the end (true {x['I_c_true']:g}), worst "
                                       f"{100 * x['I_c_rel_err_last_third']:.2f} % over the last third"
                                       for k, x in (("equal limits", _e(R)), ("weak right", _w(R))))),
