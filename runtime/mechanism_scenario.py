@@ -513,6 +513,8 @@ def summary_lines(m: dict) -> list[str]:
                                                 m["tau_peak_over_limit"])))
     out.append("  peak handle force: " + ", ".join(f"{g} {f:.4g} N" for g, f in
                                                   zip(m["grips"], m["handle_force_max_per_grip"])))
+    if m.get("c_rejected"):
+        out.append(f"  the generated controller rejected {m['c_rejected']} samples (the last good torque was held)")
     out.append(f"  grip violation max {m['violation_max']:.3e} m; minimum norm: ‖Zᵀτ − F‖ ≤ "
                f"{m['min_norm_residual_max']:.1e}, KKT ≤ {m['min_norm_kkt_max']:.1e}")
     return out

@@ -131,8 +131,17 @@ def compute_841(out, figures=True, progress=None, duration=None) -> dict:
                           "samples_over_where_eq812_within": int(np.sum(over & ~over_w)),
                           "samples_eq812_over_where_this_within": int(np.sum(over_w & ~over)),
                           "cost_ratio_min": float(ratio.min()), "cost_ratio_median": float(np.median(ratio))}
+    # the contrast: a θ_d that does not excite I_c (constant; only the initial offset's transient)
+    from . import mechanism_scenario as ms
+    still = ms.load(SCENARIOS / "fourbar_crank_adaptive.yaml",
+                    overrides={"duration": min(float(duration or 6.0), 3.0), "name": "fourbar_crank_constant_theta_d",
+                               "trajectory": {"type": "sinusoid", "center": 0.0, "amplitude": 0.0}})
+    rs = _run(still, progress)
     certs = r.certificates
     res = _common(scn, r)
+    res["constant_theta_d"] = {"duration": still.doc.duration, "I_c_hat_final": rs.metrics["I_c_hat_final"],
+                               "I_c_rel_err_final": abs(rs.metrics["I_c_hat_final"] / rs.metrics["I_c_true"] - 1),
+                               "theta_err_tail_max": rs.metrics["theta_err_tail_max"]}
     res.update({"closed_form_rel_diff_max": rel, "residual_max": r.metrics["min_norm_residual_max"],
                 "kkt_max": r.metrics["min_norm_kkt_max"], "perturbations": n_pert,
                 "perturbation_increase_min": float(inc_min), "certified_samples": len(certs),
@@ -159,6 +168,14 @@ CLAIMS_841 = [
           lambda R: R["c841"]["I_c_rel_err_last_third"] < 0.01,
           measure=lambda R: (f"Î_c {R['c841']['I_c_hat_final']:.5g} at the end, true {R['c841']['I_c_true']:g}; "
                              f"worst over the last third {100 * R['c841']['I_c_rel_err_last_third']:.2f} %")),
+    Claim("*(ours)* the qualifier \"on an exciting θ_d\" matters: with θ_d constant (only the initial offset's "
+          "transient excites I_c) θ̃ → 0 still, but Î_c stays more than 5 % from I_c",
+          lambda R: (R["c841"]["constant_theta_d"]["I_c_rel_err_final"] > 0.05
+                     and R["c841"]["constant_theta_d"]["theta_err_tail_max"] < 0.01 * R["c841"]["theta_err_initial"]),
+          measure=lambda R: (f"θ_d = 0 for {R['c841']['constant_theta_d']['duration']:g} s: Î_c ends at "
+                             f"{R['c841']['constant_theta_d']['I_c_hat_final']:.4g} "
+                             f"({100 * R['c841']['constant_theta_d']['I_c_rel_err_final']:.1f} % off), tail |θ̃| "
+                             f"{R['c841']['constant_theta_d']['theta_err_tail_max']:.2g} rad")),
     Claim("τ is the weighted minimum-norm solution of Zᵀτ = F, τ = Q⁻¹Z[ZᵀQ⁻¹Z]⁻¹F, Q = diag(1/cᵢ²) (eq. 8-12)",
           lambda R: (R["c841"]["closed_form_rel_diff_max"] < 1e-10 and R["c841"]["residual_max"] < 1e-12
                      and R["c841"]["kkt_max"] < 1e-12),
