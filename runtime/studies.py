@@ -9,17 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .study_runs import SCEN
 from .verdicts import Claim, Quote, Study, reduction
 
 A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
-
-
-def pe_condition_numbers() -> dict:
-    """§4.3: condition number of ∫ Y_dᵀY_d dt with Y_d = Y(q_d, q̇_d, q̇_d, q̈_d), per trajectory
-    (the computation of ``roboadapt excitation``, :func:`roboadapt.runtime.excitation.thesis_studies`)."""
-    from .excitation import thesis_studies
-    return {row["trajectory"]: float(row["condition_number"]) for row in thesis_studies(SCEN)["paths"]}
 
 
 def _q(run, fn):
@@ -332,10 +324,6 @@ STUDIES: list[Study] = [
                     measure=_m(("last 1 s max |q̃| sinusoid", "s3_4_7_actuator_sin", lambda r: max(r.window(j, 1.0) for j in (0, 1))),
                                ("polynomial + rest", "s3_4_7_actuator_polyrest", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
           ]),
-    Study("4.3", "Persistent excitation: condition number of ∫ Y_dᵀ Y_d", [], {},
-          claims=[], extra=pe_condition_numbers,
-          readings=["Y_d = Y(q_d, q̇_d, q̇_d, q̈_d) of the adapted parameters, integrated at 1 kHz over the "
-                    "trajectory's duration."]),
     Study("5.3-5.5", "The experiments, simulated under the §5.1 hardware conditions",
           ["s5_3_pd", "s5_3_adaptive", "s5_4_computed_torque", "s5_4_adaptive", "s5_5_pd_load",
            "s5_5_computed_torque_load", "s5_5_adaptive_load", "s5_5_adaptive_load_second_run",

@@ -67,7 +67,7 @@ def test_note_11_both_readings(runs):
 
 
 def test_pe_condition_numbers():
-    from roboadapt.runtime.studies import pe_condition_numbers
+    from roboadapt.runtime.studies_ch4 import pe_condition_numbers
     c = pe_condition_numbers()
     vals = list(c.values())
     assert np.all(np.isfinite(vals)) and vals[0] < min(vals[1:])
