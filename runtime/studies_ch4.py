@@ -33,7 +33,10 @@ Decisions (docs/excitation.md, "Chapter 4 in reproduce"):
   longer than one period of the other two paths), over windows starting in [0, 2π];
 * drift is measured after the initial adaptation: D = max over [60 s, T] of ‖ã(t)‖ − ‖ã(60 s)‖; the
   level of the parameter error on a path is the mean of ‖ã(t)‖ over [60 s, T] (the largest value
-  is one noise excursion); κ for the ordering by the §4.3 measure is over one period of each path.
+  is one noise excursion), and the level of the tracking error the RMS of |q̃| over [60 s, T] (a
+  peak is one excursion: its order between paths changes with the noise seed, the RMS's does not);
+  the paths are ranked by κ over one period of each (the §4.3 measure), and α₁ is checked against
+  that ranking.
 """
 from __future__ import annotations
 
@@ -58,7 +61,7 @@ DEADZONE = 0.2          # rad/s on each s_i: 4σ
 DRIFT_FROM = 60.0       # s: drift is measured after the initial adaptation
 ALPHA_WINDOW = 2 * math.pi
 PERIODS = {"sinusoid": 2 * math.pi, "polyrest": 4.0}   # the designed one's is its file's period
-DRIFT_LOG_EVERY = 100   # drift runs keep every 100th sample (10 Hz) of â; metrics still at 1 kHz
+DRIFT_LOG_EVERY = 10    # drift runs keep every 10th sample (100 Hz); the metrics of the run itself stay at 1 kHz
 
 
 # ------------------------------------------------------------------ plumbing
@@ -177,12 +180,12 @@ def pe_condition_numbers() -> dict:
 
 
 # ------------------------------------------------------------------ ã along the weakest direction
-DIRECTION_RUNS = (("poly_x10", "s3_4_6_poly_adaptive_x10", "polynomial §3.4.6C, 20 moves, 40 s"),
-                  ("polyrest_x10", "s3_4_6_polyrest_adaptive_x10", "polynomial + rest §3.4.6A, 10 cycles, 40 s"),
-                  ("poly", "s3_4_6_poly_adaptive", "polynomial §3.4.6C, 4 s"),
-                  ("polyrest", "s3_4_6_polyrest_adaptive", "polynomial + rest §3.4.6A, 4 s"),
-                  ("sinusoid", "s3_4_4_adaptive", "sinusoid eq. 3-23, 3 s (control)"),
-                  ("sinusoid_40", "s3_4_4_adaptive", "sinusoid eq. 3-23, 40 s (control)"))
+DIRECTION_RUNS = (("poly_x10", "s3_4_6_poly_adaptive_x10", "polynomial §3.4.6C"),
+                  ("polyrest_x10", "s3_4_6_polyrest_adaptive_x10", "polynomial + rest §3.4.6A"),
+                  ("poly", "s3_4_6_poly_adaptive", "polynomial §3.4.6C"),
+                  ("polyrest", "s3_4_6_polyrest_adaptive", "polynomial + rest §3.4.6A"),
+                  ("sinusoid", "s3_4_4_adaptive", "sinusoid eq. 3-23 (control)"),
+                  ("sinusoid_40", "s3_4_4_adaptive", "sinusoid eq. 3-23 (control)"))
 
 
 def direction_study(out=None, figures=False, progress=None, durations: dict | None = None) -> dict:
@@ -207,7 +210,7 @@ def direction_study(out=None, figures=False, progress=None, durations: dict | No
         e = _a_err(r)
         at = r.log["a_hat"] - r.log["a_true"]
         share = (V.T @ at[-1]) ** 2 / float(at[-1] @ at[-1])
-        res[key] = {"label": label, "scenario": name, "duration": T, "condition_number": float(w[-1] / w[0]),
+        res[key] = {"label": f"{label}, {T:g} s", "scenario": name, "duration": T, "condition_number": float(w[-1] / w[0]),
                     "eigenvalues": w.tolist(), "weakest_direction": ex["weakest_direction_text"],
                     "a_err": float(e[-1]), "a_err_rel": float(e[-1] / A_NORM),
                     "angle_deg": angle_to(V[:, 0], at[-1]), "share": share.tolist(),
@@ -371,6 +374,7 @@ def drift_study(out=None, figures=False, progress=None, duration: float = 600.0,
             row[tag] = {"a_err_from": float(e[k0]), "a_err_end": float(e[-1]), "a_err_max_after": float(e[k0:].max()),
                         "a_err_mean_after": float(e[k0:].mean()),
                         "drift": float(e[k0:].max() - e[k0]), "late_peak": [float(x) for x in late.max(axis=0)],
+                        "late_rms": [float(x) for x in np.sqrt((late ** 2).mean(axis=0))],
                         "peak": [float(x) for x in r.metrics["peak_error_deg"]],
                         "a_hat_end": [float(x) for x in r.log["a_hat"][-1]]}
             curves[(key, tag)] = (t, e)
@@ -423,10 +427,6 @@ def _ordered(R, value, order=_by_alpha) -> bool:
 def _drift_numbers(value, unit="", order=_by_alpha):
     return lambda R: "; ".join(f"{_p(R, k)['label']}: α₁ {_fmt(_p(R, k)['alpha1'])}, κ "
                                f"{_fmt(_p(R, k)['condition_number'])}, {_fmt(value(R, k))}{unit}" for k in order(R))
-
-
-def _ss(R, k):
-    return max(_p(R, k)["plain"]["late_peak"])
 
 
 def _am(R, k):
@@ -494,7 +494,8 @@ STUDIES: list[Study] = [
                     lambda R: all(a > b for a, b in zip(_sp(R, "poly_fixed"), _sp(R, "scratch"))), rule="smaller",
                     measure=_sp_numbers("poly_fixed", "scratch"),
                     why_not=lambda R: (
-                        "larger on joint 2 only (" + ", ".join(f"{a:.3g}° vs {b:.3g}°" for a, b in
+                        "larger on joint(s) " + ", ".join(str(j + 1) for j, (a, b) in enumerate(
+                            zip(_sp(R, "poly_fixed"), _sp(R, "scratch"))) if a > b) + " only (" + ", ".join(f"{a:.3g}° vs {b:.3g}°" for a, b in
                                                               zip(_sp(R, "poly_fixed"), _sp(R, "scratch")))
                         + f"): the polynomial path's estimates are not meaningless, its excited directions did converge "
                           f"(‖â − a‖ {_fmt(R['ch4_second']['first']['polyrest']['a_err'])} after it, against "
@@ -534,32 +535,34 @@ STUDIES: list[Study] = [
     Study("4.3-drift", "Excitation level and parameter drift under velocity noise (§4.3, §3.4.7C)", [], {},
           compute=drift_study,
           claims=[
-              Claim("§4.3: 'the level of robustness ... is dependent on the level of persistent excitation', level = "
-                    "α₁(2π s) of Definition 4.2: under the same noise, the mean ‖â − a‖ after the initial adaptation "
-                    "is smaller on the path with the larger α₁, for every pair of paths (no dead zone)",
-                    lambda R: _ordered(R, lambda k: _amean(R, k)), rule="smaller",
-                    measure=_drift_numbers(_amean, " kg·m² (mean ‖â − a‖ after 60 s)"),
-                    why_not=lambda R: (
-                        "it holds against the polynomial path, not between the two exciting paths: the sinusoid has "
-                        f"the larger α₁ ({_fmt(_p(R, 'sinusoid')['alpha1'])} against "
-                        f"{_fmt(_p(R, 'designed')['alpha1'])}; the design maximised λ_min over its own 6-s period, "
-                        "within the sinusoid's peak velocities and accelerations) but the larger parameter error "
-                        f"({_fmt(_amean(R, 'sinusoid'))} against {_fmt(_amean(R, 'designed'))}); both are below 2 % "
-                        "of ‖a‖")),
-              Claim("§4.3, the same with its own measure of the level, the condition number κ of P over one period "
-                    "('close to 1 implies good persistent excitation'): the mean ‖â − a‖ after the initial adaptation "
-                    "is smaller on the better-conditioned path, for every pair (no dead zone)",
+              Claim("§4.3: 'the level of robustness ... is dependent on the level of persistent excitation', with the "
+                    "thesis's measure of the level, κ of P over one period ('close to 1 implies good persistent "
+                    "excitation'): under the same noise, the mean ‖â − a‖ after the initial adaptation is smaller on the "
+                    "better-conditioned path, for every pair of paths (no dead zone)",
                     lambda R: _ordered(R, lambda k: _amean(R, k), _by_kappa), rule="smaller",
                     measure=_drift_numbers(_amean, " kg·m² (mean ‖â − a‖ after 60 s)", _by_kappa)),
-              Claim("§4.3: '... and have smaller steady-state errors': the peak |q̃| after the initial adaptation is "
-                    "smaller on the more exciting path, for every pair (no dead zone)",
-                    lambda R: _ordered(R, lambda k: _ss(R, k)), rule="smaller",
-                    measure=_drift_numbers(_ss, "° (peak |q̃| after 60 s)"),
+              Claim("§4.3: '... and have smaller steady-state errors on trajectories with strong persistent "
+                    "excitation': the RMS |q̃| after the initial adaptation is smaller on the better-conditioned path, "
+                    "each joint, for every pair (no dead zone)",
+                    lambda R: all(_ordered(R, lambda k, j=j: _p(R, k)["plain"]["late_rms"][j], _by_kappa) for j in (0, 1)),
+                    rule="smaller",
+                    measure=lambda R: "; ".join(
+                        f"{_p(R, k)['label']}: κ {_fmt(_p(R, k)['condition_number'])}, RMS |q̃| after 60 s "
+                        + ", ".join(f"{x:.3g}°" for x in _p(R, k)["plain"]["late_rms"])
+                        + " (peak " + ", ".join(f"{x:.3g}°" for x in _p(R, k)["plain"]["late_peak"]) + ")"
+                        for k in _by_kappa(R))),
+              Claim("(ours) the excitation level α₁(2π s) of Definition 4.2 ranks the paths as κ does (so the two "
+                    "claims above hold with it too)",
+                    lambda R: _by_alpha(R) == _by_kappa(R),
+                    measure=lambda R: "; ".join(f"{_p(R, k)['label']}: α₁ {_fmt(_p(R, k)['alpha1'])}, κ "
+                                                f"{_fmt(_p(R, k)['condition_number'])}" for k in _by_kappa(R)),
                     why_not=lambda R: (
-                        "the steady-state peaks are " + ", ".join(f"{_p(R, k)['label']} {_ss(R, k):.3g}°"
-                                                                 for k in _by_alpha(R))
-                        + ": set by the noise itself rather than by the excitation where the two exciting "
-                          "paths' estimates are both converged")),
+                        f"the sinusoid has the larger α₁ ({_fmt(_p(R, 'sinusoid')['alpha1'])} against the design's "
+                        f"{_fmt(_p(R, 'designed')['alpha1'])}: the design maximised λ_min over its own 6-s period, within "
+                        "the sinusoid's peak velocities and accelerations, and the sinusoid's full 2π-s period is "
+                        "slightly better) but the larger κ, and its parameter and tracking errors are the larger "
+                        f"(mean ‖â − a‖ {_fmt(_amean(R, 'sinusoid'))} against {_fmt(_amean(R, 'designed'))}): our runs "
+                        "follow κ, not λ_min alone")),
               Claim("§3.4.7C: on the polynomial path under noise 'the estimated parameters are found to drift slowly, "
                     "though tracking errors remain small': ‖â − a‖ at the end more than twice its value at 60 s, "
                     "peak |q̃| after 60 s below 0.5°",

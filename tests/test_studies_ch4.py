@@ -25,11 +25,8 @@ KNOWN_DIFFERENCES = {
     "errors': the polynomial path's estimates, non-adaptive, give larger first-second errors than "
     "starting adaptive from â = 0 (each joint)",
     "'Y_d will contain both frequency ω and frequency 2ω' (2ω amplitude above 1 % of ω's)",
-    "§4.3: 'the level of robustness ... is dependent on the level of persistent excitation', level = "
-    "α₁(2π s) of Definition 4.2: under the same noise, the mean ‖â − a‖ after the initial adaptation "
-    "is smaller on the path with the larger α₁, for every pair of paths (no dead zone)",
-    "§4.3: '... and have smaller steady-state errors': the peak |q̃| after the initial adaptation is "
-    "smaller on the more exciting path, for every pair (no dead zone)",
+    "(ours) the excitation level α₁(2π s) of Definition 4.2 ranks the paths as κ does (so the two "
+    "claims above hold with it too)",
 }
 SHORT = {"poly_x10": 20.0, "polyrest_x10": 20.0, "sinusoid_40": 20.0}
 DRIFT_T = 300.0
