@@ -9,6 +9,8 @@ excitation measured on the thesis's trajectories and linked to what the closed l
 * ``4.3-second-path`` — the §4.3 "straight line, then circle" remark: estimates learned on one
   path reused, adaptive and non-adaptive (Γ = 0), on a new path, against starting from scratch;
 * ``4.4A`` — the harmonic example, Y_d(1,3) for q_d = (2 sin t, sin t);
+* ``4.4-design`` — the designed trajectory against the sinusoid at the same Γ: parameter
+  convergence times (the issue's acceptance: faster convergence, measured);
 * ``4.3-drift`` — excitation level against parameter drift under velocity noise, 600 s, with and
   without the dead zone, on a designed exciting trajectory, the sinusoid and a polynomial path.
 
@@ -437,6 +439,67 @@ def _amean(R, k):
     return _p(R, k)["plain"]["a_err_mean_after"]
 
 
+# ------------------------------------------------------------------ §4.4: the designed trajectory
+SINUSOID_PEAKS = {"velocity": (6.0, 5.0), "acceleration": (18.0, 25.0)}   # eq. 3-23: A·ω and A·ω² per joint
+
+
+def settling_time(t, e, threshold: float) -> float:
+    """The first time after which ``e`` stays below ``threshold`` (inf if it never does)."""
+    above = np.nonzero(np.asarray(e) >= threshold)[0]
+    if len(above) == 0:
+        return float(t[0])
+    return float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else math.inf
+
+
+def design_study(out=None, figures=False, progress=None, duration: float = 8.0) -> dict:
+    """§4.4 (beyond the thesis): the §3.4.4 adaptive run (same gains and Γ = 0.03, â(0) = 0, no
+    noise) on the designed trajectory against the sinusoid of eq. 3-23, both ``duration`` s: the
+    time after which ‖â − a‖/‖a‖ stays below 10 % and 1 %, the peak errors and torques; and the
+    design's κ, λ_min per second and peak |q̇_d|, |q̈_d| (from its Fourier series on a 1-ms grid)
+    against the sinusoid's limits it was designed within."""
+    say = progress or (lambda line: None)
+    tr = designed_trajectory()
+    F = _traj_obj(tr)
+    ts = np.arange(0.0, float(tr["period"]), 1e-3)
+    vals = [F(t) for t in ts]
+    res = {"duration": duration, "designed_limits": {
+        "velocity": np.abs([v[1] for v in vals]).max(axis=0).tolist(),
+        "acceleration": np.abs([v[2] for v in vals]).max(axis=0).tolist()}}
+    curves = {}
+    for key, traj, period in (("designed", fourier_as_expression(tr), float(tr["period"])),
+                              ("sinusoid", _raw("s3_4_4_adaptive")["trajectory"], 2 * math.pi)):
+        _, r = simulate(scenario_doc("s3_4_4_adaptive", name=f"ch4_design_{key}", trajectory=traj, duration=duration))
+        t, e = r.log["t"], _a_err(r) / A_NORM
+        ex = excitation_of(tr if key == "designed" else traj, period)
+        res[key] = {"settle_10": settling_time(t, e, 0.10), "settle_1": settling_time(t, e, 0.01),
+                    "peak": _peaks(r), "torque_peak": [float(x) for x in np.abs(r.log["tau"]).max(axis=0)],
+                    "condition_number": float(ex["condition_number"]),
+                    "lambda_min_per_s": float(ex["eigenvalues"][0]) / period, "a_err_end": float(e[-1] * A_NORM)}
+        curves[key] = (t, e)
+        say(f"study §4.4-design: {key} settles below 1 % at {res[key]['settle_1']:.3g} s")
+    figs = []
+    if figures and out is not None:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for key, (t, e) in curves.items():
+            ax.semilogy(t, np.maximum(e, 1e-6), label=f"{key}: κ {res[key]['condition_number']:.3g}, below 1 % from "
+                                                        f"{res[key]['settle_1']:.3g} s")
+        ax.axhline(0.01, color="k", lw=0.5, ls=":")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("‖â − a‖ / ‖a‖")
+        ax.legend(fontsize=8)
+        fig.suptitle("§4.4: parameter convergence on the designed trajectory and the sinusoid (Γ = 0.03)")
+        fig.tight_layout()
+        fig.savefig(Path(out) / "s4_4_design.png", dpi=110)
+        plt.close(fig)
+        figs.append(("parameter convergence, designed against sinusoid", "s4_4_design.png"))
+    return {"ch4_design": res, "_figures": figs, "_metrics": res}
+
+
+def _ds(R, key, field):
+    return R["ch4_design"][key][field]
+
+
 # ------------------------------------------------------------------ the studies
 STUDIES: list[Study] = [
     Study("4.3", "Persistent excitation: condition number of ∫ Y_dᵀ Y_d", [], {},
@@ -532,6 +595,37 @@ STUDIES: list[Study] = [
           readings=["Note 6 (docs/thesis-notes.md): the printed Y_d(1,3) drops a square; the velocity term is "
                     "−s_d21 q̇_d2², as eq. 3-21 and the thesis's own worked expression show.",
                     "Amplitudes from 256 samples of one period (2π s) by the FFT."]),
+    Study("4.4-design", "A designed exciting trajectory against the sinusoid (§4.4, beyond the thesis)", [], {},
+          compute=design_study,
+          claims=[
+              Claim("(ours) the design (roboadapt excite) stays within the sinusoid's peak velocities and "
+                    "accelerations (eq. 3-23: |q̇| ≤ 6, 5 rad/s, |q̈| ≤ 18, 25 rad/s²), re-evaluated from its Fourier series",
+                    lambda R: all(v <= lim * (1 + 1e-9) for kind in ("velocity", "acceleration")
+                                  for v, lim in zip(R["ch4_design"]["designed_limits"][kind], SINUSOID_PEAKS[kind])),
+                    measure=lambda R: "; ".join(f"peak |{'q̇' if k == 'velocity' else 'q̈'}| " + ", ".join(
+                        f"{v:.3g}" for v in R["ch4_design"]["designed_limits"][k]) for k in ("velocity", "acceleration"))),
+              Claim("(ours) it is better conditioned than the sinusoid over one period (κ smaller)",
+                    lambda R: _ds(R, "designed", "condition_number") < _ds(R, "sinusoid", "condition_number"),
+                    rule="smaller",
+                    measure=lambda R: (f"κ designed {_fmt(_ds(R, 'designed', 'condition_number'))}, sinusoid "
+                                       f"{_fmt(_ds(R, 'sinusoid', 'condition_number'))}; λ_min per s "
+                                       f"{_fmt(_ds(R, 'designed', 'lambda_min_per_s'))} and "
+                                       f"{_fmt(_ds(R, 'sinusoid', 'lambda_min_per_s'))}")),
+              Claim("(ours) at the same Γ the estimates converge faster on the design: ‖â − a‖/‖a‖ stays below 1 % "
+                    "from an earlier time (by at least 20 %, 'considerably')",
+                    lambda R: reduction(_ds(R, "designed", "settle_1"), _ds(R, "sinusoid", "settle_1")) >= 0.2,
+                    rule="considerably",
+                    measure=lambda R: "; ".join(f"{k}: below 10 % from {_fmt(_ds(R, k, 'settle_10'))} s, below 1 % from "
+                                                f"{_fmt(_ds(R, k, 'settle_1'))} s" for k in ("designed", "sinusoid"))),
+              Claim("(ours) neither run reaches the 9 N·m torque limit",
+                    lambda R: max(max(_ds(R, k, "torque_peak")) for k in ("designed", "sinusoid")) < 9.0,
+                    measure=lambda R: "; ".join(f"{k}: peak |τ| " + ", ".join(f"{x:.3g}" for x in _ds(R, k, "torque_peak"))
+                                                + " N·m, peak |q̃| " + ", ".join(f"{x:.3g}°" for x in _ds(R, k, "peak"))
+                                                for k in ("designed", "sinusoid"))),
+          ],
+          readings=["Both runs: Fig. 3-6's gains (k_d = 3, λ = 10, Γ = 0.03), â(0) = 0, no noise, 1 kHz, 8 s; the design "
+                    "is robots/scenarios/trajectories/fourbar_excited.yaml, run as the expression of its Fourier series.",
+                    "κ over one period of each (6 s and 2π s)."]),
     Study("4.3-drift", "Excitation level and parameter drift under velocity noise (§4.3, §3.4.7C)", [], {},
           compute=drift_study,
           claims=[
@@ -600,3 +694,6 @@ STUDIES: list[Study] = [
                     "The designed trajectory (robots/scenarios/trajectories/fourbar_excited.yaml) runs in the C loop "
                     "as the expression of its Fourier series."]),
 ]
+
+_ORDER = ("4.3", "4.3-direction", "4.3-second-path", "4.3-drift", "4.4A", "4.4-design")
+STUDIES.sort(key=lambda st: _ORDER.index(st.key))

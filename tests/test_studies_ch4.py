@@ -78,7 +78,7 @@ def weakest(P):
 def R():
     out = {}
     for res in (ch4.direction_study(durations=SHORT), ch4.second_path_study(), ch4.harmonic_study(),
-                ch4.drift_study(duration=DRIFT_T)):
+                ch4.drift_study(duration=DRIFT_T), ch4.design_study()):
         out.update({k: v for k, v in res.items() if not k.startswith("_")})
     return out
 
@@ -106,7 +106,7 @@ def test_registered_and_moved():
     """The chapter 4 studies come from STUDY_MODULES; the §4.3 table left studies.py."""
     from roboadapt.runtime import reproduce, studies
     keys = [s.key for s in reproduce.STUDIES]
-    for k in ("4.3", "4.3-direction", "4.3-second-path", "4.4A", "4.3-drift"):
+    for k in ("4.3", "4.3-direction", "4.3-second-path", "4.4A", "4.3-drift", "4.4-design"):
         assert keys.count(k) == 1
     assert "4.3" not in [s.key for s in studies.STUDIES]
     assert "studies_ch4" in reproduce.STUDY_MODULES
@@ -175,6 +175,29 @@ def test_drift_runs_are_the_stated_setup(R):
         p = d["paths"][key]
         assert p["plain"]["a_err_mean_after"] <= p["plain"]["a_err_max_after"]
         assert p["plain"]["drift"] >= 0 and p["deadzone"]["drift"] >= 0
+
+
+def test_design_limits_and_settling(R):
+    """The design's peak |q̇_d|, |q̈_d| from its coefficients by numpy on a grid 10× finer (within the
+    sinusoid's peaks, eq. 3-23: A·ω = 6, 5 and A·ω² = 18, 25); the settling times are read off the
+    definition."""
+    tr = ch4.designed_trajectory()
+    w = 2 * math.pi / tr["period"]
+    t = np.arange(0.0, tr["period"], 1e-4)[:, None]
+    S, C = np.array(tr["sin"]), np.array(tr["cos"])
+    k = np.arange(1, S.shape[1] + 1) * w
+    for j, (vmax, amax) in enumerate(zip((6.0, 5.0), (18.0, 25.0))):
+        v = (S[j] * k * np.cos(k * t) - C[j] * k * np.sin(k * t)).sum(axis=1)
+        a = -(S[j] * k ** 2 * np.sin(k * t) + C[j] * k ** 2 * np.cos(k * t)).sum(axis=1)
+        assert np.abs(v).max() <= vmax and np.abs(a).max() <= amax
+        assert R["ch4_design"]["designed_limits"]["velocity"][j] == pytest.approx(np.abs(v).max(), rel=1e-3)
+        assert R["ch4_design"]["designed_limits"]["acceleration"][j] == pytest.approx(np.abs(a).max(), rel=1e-3)
+    tt = np.arange(6.0)
+    assert ch4.settling_time(tt, [5, 3, 0.5, 2, 0.5, 0.1], 1.0) == 4.0
+    assert ch4.settling_time(tt, [0.5] * 6, 1.0) == 0.0
+    assert ch4.settling_time(tt, [0.5, 0.5, 0.5, 0.5, 0.5, 2.0], 1.0) == math.inf
+    d = R["ch4_design"]
+    assert d["designed"]["settle_1"] < d["duration"] and d["sinusoid"]["settle_1"] < d["duration"]
 
 
 # ---------------------------------------------------------------- in the report
