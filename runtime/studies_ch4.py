@@ -63,6 +63,7 @@ DEADZONE = 0.2          # rad/s on each s_i: 4σ
 DRIFT_FROM = 60.0       # s: drift is measured after the initial adaptation
 ALPHA_WINDOW = 2 * math.pi
 PERIODS = {"sinusoid": 2 * math.pi, "polyrest": 4.0}   # the designed one's is its file's period
+DIRECTION_LOG_EVERY = 10   # the direction runs: every 10th sample (the last one is always kept)
 DRIFT_LOG_EVERY = 10    # drift runs keep every 10th sample (100 Hz); the metrics of the run itself stay at 1 kHz
 
 
@@ -201,7 +202,7 @@ def direction_study(out=None, figures=False, progress=None, durations: dict | No
     res, curves = {}, {}
     for key, name, label in DIRECTION_RUNS:
         T = durations.get(key, 40.0 if key == "sinusoid_40" else _raw(name)["duration"])
-        doc = scenario_doc(name, duration=T)
+        doc = scenario_doc(name, duration=T, log_every=DIRECTION_LOG_EVERY)
         if doc["trajectory"]["type"] == "point-to-point":
             cyc = doc["trajectory"]["move_time"] * 2 + 2 * doc["trajectory"]["rest_time"]
             doc["trajectory"]["repeat"] = max(1, int(math.ceil(T / cyc)))
@@ -379,7 +380,8 @@ def drift_study(out=None, figures=False, progress=None, duration: float = 600.0,
                         "late_rms": [float(x) for x in np.sqrt((late ** 2).mean(axis=0))],
                         "peak": [float(x) for x in r.metrics["peak_error_deg"]],
                         "a_hat_end": [float(x) for x in r.log["a_hat"][-1]]}
-            curves[(key, tag)] = (t, e)
+            step = max(1, len(t) // 6000)         # the figure: at most about 6000 points a curve
+            curves[(key, tag)] = (t[::step], e[::step])
             say(f"study §4.3-drift: {key} {tag}: ‖ã‖ {e[k0]:.3g} at {drift_from:g} s, {e[-1]:.3g} at {duration:g} s")
         res["paths"][key] = row
     figs = []
