@@ -19,6 +19,7 @@ The pieces: :mod:`.study_runs` runs the scenario files, :mod:`.studies` defines 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from importlib import import_module
@@ -44,18 +45,24 @@ def _text(x, R) -> str:
     return x(R) if callable(x) else x
 
 
-#: Modules that add studies (each defines ``STUDIES: list[Study]``), after the scenario studies of
-#: :mod:`.studies`, in report order.
-STUDY_MODULES: tuple[str, ...] = ("studies_ch8",)
+#: Modules that add studies (each defines ``STUDIES: list[Study]``) to the scenario studies of
+#: :mod:`.studies`; the report orders all of them by section number.
+STUDY_MODULES: tuple[str, ...] = ("studies_ch4", "studies_ch8")
 
 
 def all_studies() -> list:
-    """Every study of the report: :mod:`.studies`' scenario studies, then each module of
-    :data:`STUDY_MODULES` in order."""
+    """Every study of the report: :mod:`.studies`' scenario studies and those of each module of
+    :data:`STUDY_MODULES`, in thesis order (by the section number that leads the key, e.g. "4.3"
+    of "4.3-drift"; stable, so studies of one section keep their modules' order)."""
     out = list(_SCENARIO_STUDIES)
     for mod in STUDY_MODULES:
         out += list(import_module(f"roboadapt.runtime.{mod}").STUDIES)
-    return out
+    return sorted(out, key=_section)
+
+
+def _section(study) -> tuple[int, ...]:
+    lead = re.match(r"[0-9]+(?:\.[0-9]+)*", study.key)
+    return tuple(int(p) for p in lead.group(0).split(".")) if lead else (10 ** 6,)
 
 
 STUDIES = all_studies()
