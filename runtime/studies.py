@@ -137,13 +137,13 @@ STUDIES: list[Study] = [
                     "reference_parameters), so γ = 0.03 has the thesis's meaning.",
                     "'Peak' is the most negative error of the first second (the lag the thesis describes)."]),
     Study("3.4.4-rates", "§3.4.4 at 10 kHz, 1 kHz and 200 Hz controller rates",
-          ["s3_4_4_adaptive_10khz", "s3_4_4_adaptive", "s3_4_4_adaptive_200hz"],
+          ["s3_4_4_adaptive_10khz", "s3_4_4_adaptive_1khz", "s3_4_4_adaptive_200hz", "s3_4_4_adaptive"],
           {"s3_4_4_adaptive_10khz": "Fig. 3-6 (10 kHz)", "s3_4_4_adaptive_200hz": "Fig. 3-6 (200 Hz)"},
           quotes=[
               Quote("10 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0))),
               Quote("10 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0))),
-              Quote("1 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0))),
-              Quote("1 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))),
+              Quote("1 kHz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_1khz", lambda r: r.most_negative(0, 1.0))),
+              Quote("1 kHz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_1khz", lambda r: r.most_negative(1, 1.0))),
               Quote("200 Hz, most negative error, joint 1", -3.1, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(0, 1.0))),
               Quote("200 Hz, most negative error, joint 2", -0.7, _q("s3_4_4_adaptive_200hz", lambda r: r.most_negative(1, 1.0))),
           ],
@@ -154,13 +154,21 @@ STUDIES: list[Study] = [
                                    ("10 kHz", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0)),
                                    ("200 Hz q̃2 min", "s3_4_4_adaptive_200hz", lambda r: r.most_negative(1, 1.0)),
                                    ("10 kHz", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0)))),
-                  Claim("(ours) 1 kHz is within 2 % of 10 kHz, so the simulation studies use 1 kHz",
-                        lambda R: all(abs(R["s3_4_4_adaptive"].most_negative(j, 1.0) /
+                  Claim("(ours) 1 kHz is within 2 % of 10 kHz",
+                        lambda R: all(abs(R["s3_4_4_adaptive_1khz"].most_negative(j, 1.0) /
                                           R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) - 1) < 0.02 for j in (0, 1)),
-                        measure=_m(("1 kHz q̃1 min", "s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0)),
-                                   ("q̃2 min", "s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))))],
-          readings=["The thesis simulations are continuous-time; 10 kHz stands for that.  The simulation "
-                    "studies (ch. 3, 4, 6, 7) run at 1 kHz, the experiments (ch. 5) at the hardware's 200 Hz."]),
+                        measure=_m(("1 kHz q̃1 min", "s3_4_4_adaptive_1khz", lambda r: r.most_negative(0, 1.0)),
+                                   ("q̃2 min", "s3_4_4_adaptive_1khz", lambda r: r.most_negative(1, 1.0)))),
+                  Claim("(ours) 10 kHz sampling is within 2 % of continuous time",
+                        lambda R: all(abs(R["s3_4_4_adaptive_10khz"].most_negative(j, 1.0) /
+                                          R["s3_4_4_adaptive"].most_negative(j, 1.0) - 1) < 0.02 for j in (0, 1)),
+                        measure=_m(("10 kHz q̃1 min", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(0, 1.0)),
+                                   ("continuous", "s3_4_4_adaptive", lambda r: r.most_negative(0, 1.0)),
+                                   ("10 kHz q̃2 min", "s3_4_4_adaptive_10khz", lambda r: r.most_negative(1, 1.0)),
+                                   ("continuous", "s3_4_4_adaptive", lambda r: r.most_negative(1, 1.0))))],
+          readings=["The thesis simulations are continuous-time: the simulation studies (ch. 3, 4, 6, 7) run in "
+                    "continuous time (`s3_4_4_adaptive` is this run so); the runs of this study are sampled at the "
+                    "rate they name; the experiments (ch. 5) at the hardware's 200 Hz."]),
     Study("3.4.5", "Effects of the design parameters",
           ["s3_4_4_adaptive", "s3_4_5_gamma_0_1", "s3_4_5_gamma_0_4", "s3_4_5_kd6_lambda5", "s3_4_5_kd1_5_lambda20",
            "s3_4_5_lambda20", "s3_4_5_lambda5"],
@@ -620,7 +628,7 @@ STUDIES: list[Study] = [
                     measure=_m(("CF delivered τ, after 1 s", "s7_3_cf_0_2_actuator_delivered", _late),
                                ("BGF", "s7_3_bgf_0_2_actuator_delivered", _late))),
           ],
-          readings=["The simulations run at 1 kHz (see §3.4.4-rates); at 200 Hz the 30 rad/s actuator lag plus "
+          readings=["The simulations run in continuous time (see §3.4.4-rates); at 200 Hz the 30 rad/s actuator lag plus "
                     "sampling destabilises TEB and CG at P = 0.2 I.",
                     "Note 11 (docs/thesis-notes.md): §7.3.3 is run twice, with the torque the controller commanded and with the "
                     "torque the actuators delivered feeding the prediction error; both are reported.",
