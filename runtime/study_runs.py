@@ -20,7 +20,7 @@ call per run).  The engine of a run is chosen by :func:`engine_of` (docs/reprodu
 
 Each run's ``metrics["engine"]`` records the engine, its step, the halving change and, when not
 continuous, why.  A worker process builds the symbolic model once per robot file and the
-library once per (robot, law, adaptation) (:func:`_model`, ``loop_library``'s cache).
+library once per (robot, law, adaptation) (:func:`_model`, :func:`_library`).
 """
 from __future__ import annotations
 
@@ -143,6 +143,19 @@ def _model(robot):
     return _MODELS[key]
 
 
+_LIBS: dict = {}
+
+
+def _library(model, law: str, adaptation: str):
+    """The loaded loop library of (robot, law, adaptation), once per worker process (the build
+    itself is cached on disk by :mod:`roboadapt.runtime.build`)."""
+    from roboadapt.runtime.compiled_loop import loop_library
+    key = (id(model), law, adaptation)
+    if key not in _LIBS:
+        _LIBS[key] = loop_library(model, law, adaptation)
+    return _LIBS[key]
+
+
 def _with_substeps(scn, nsub: int):
     doc = scn.doc.model_copy(update={"rates": scn.doc.rates.model_copy(update={"plant_substeps": nsub})})
     return replace(scn, doc=doc)
@@ -155,14 +168,14 @@ def run_scenario(name: str, scn, engine: str | None = None):
     sampled run), ``sample_period`` (s: the log grid, or the controller's zero-order hold),
     ``halving_change`` (largest relative change of the quoted numbers under halving the step),
     ``converged`` (change ≤ :data:`TOLERANCE`), ``why_not_continuous``."""
-    from roboadapt.runtime.compiled_loop import ct_change, loop_library, run_compiled, run_continuous
+    from roboadapt.runtime.compiled_loop import ct_change, run_compiled, run_continuous
     from roboadapt.symbolic.description import DescriptionError
     chosen, why = engine_of(name, scn)
     engine = engine or chosen
     model = _model(scn.robot)
     dt = 1.0 / scn.doc.rates.controller_hz
     try:
-        lib = loop_library(model, scn.law, scn.adaptation)
+        lib = _library(model, scn.law, scn.adaptation)
         if engine == "continuous":
             res = run_continuous(scn, model, lib=lib, tolerance=TOLERANCE)
             c = res.metrics["continuous"]
