@@ -76,8 +76,9 @@ def _pct(x) -> str:
 
 
 def engine_line(names, runs) -> str:
-    """One line on the engines of a study's runs: per (engine, step, reason) group, the runs'
-    count (or names), the step and the largest change of the quoted numbers under halving it."""
+    """One line on the engines of a study's runs: per (engine, step, sample period) group, the
+    runs' count (or names), the step, the largest change of the quoted numbers under halving it,
+    the runs whose change exceeds the tolerance, and why the group is not continuous."""
     groups: dict = {}
     for n in names:
         e = runs[n].metrics.get("engine") if hasattr(runs[n], "metrics") else None
@@ -112,11 +113,13 @@ def _totals(studies, runs) -> str:
     by: dict = {}
     for n in names:
         e = runs[n].metrics.get("engine") or {}
-        by.setdefault(e.get("engine", "?"), []).append(e.get("halving_change"))
+        by.setdefault(e.get("engine", "?"), []).append(e)
     parts = []
-    for engine, ch in sorted(by.items()):
-        known = [c for c in ch if c is not None]
-        parts.append(f"{len(ch)} {engine}" + (f" (largest change under halving {_pct(max(known))})" if known else ""))
+    for engine, es in sorted(by.items()):
+        known = [e["halving_change"] for e in es if e.get("halving_change") is not None]
+        bad = sum(e.get("converged") is False for e in es)
+        parts.append(f"{len(es)} {engine}" + (f" (largest change under halving {_pct(max(known))}"
+                                              + (f"; {bad} not converged to 0.5 %" if bad else "") + ")" if known else ""))
     return f"Runs: {', '.join(parts)}." if parts else ""
 
 

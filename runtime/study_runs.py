@@ -170,7 +170,14 @@ def run_scenario(name: str, scn, engine: str | None = None):
     ``converged`` (change ≤ :data:`TOLERANCE`), ``why_not_continuous``."""
     from roboadapt.runtime.compiled_loop import ct_change, run_compiled, run_continuous
     from roboadapt.symbolic.description import DescriptionError
+    from roboadapt.runtime.compiled_loop import ct_problems
     chosen, why = engine_of(name, scn)
+    if engine not in (None, "continuous", "sampled"):
+        raise DescriptionError([("engine", f"{engine!r}: must be 'continuous' or 'sampled'")])
+    if engine == "continuous" and ct_problems(scn):     # forced, but the mode cannot run it
+        raise DescriptionError(ct_problems(scn))
+    if engine == "sampled" and chosen == "continuous":
+        why = "forced by the caller"
     engine = engine or chosen
     model = _model(scn.robot)
     dt = 1.0 / scn.doc.rates.controller_hz

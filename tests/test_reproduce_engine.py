@@ -100,6 +100,14 @@ def test_engine_override_and_python_fallback():
     scn.doc.duration = 0.2
     r = sr.run_scenario("s3_4_5_gamma_0_1", scn, engine="sampled")
     assert r.metrics["engine"]["engine"] == "sampled" and "continuous" not in r.metrics
+    assert r.metrics["engine"]["why_not_continuous"] == "forced by the caller"
+    from roboadapt.symbolic.description import DescriptionError
+    with pytest.raises(DescriptionError) as err:             # a forced engine the scenario cannot have
+        sr.run_scenario("s5_3_pd", load("s5_3_pd"), engine="continuous")
+    assert err.value.problems[0][0] == "sensors"
+    with pytest.raises(DescriptionError) as err:
+        sr.run_scenario("s5_3_pd", load("s5_3_pd"), engine="fast")
+    assert err.value.problems[0][0] == "engine"
     scn = scenario.load(ROOT / "robots" / "scenarios" / "fourbar_excited_adaptive.yaml")
     scn.doc.duration = 0.05
     r = sr.run_scenario("s4_4_excited", scn)
