@@ -1,8 +1,14 @@
 """``roboadapt reproduce``: the thesis's simulation and experiment studies, side by side.
 
 Every study runs scenario files of ``robots/scenarios/thesis/`` (one per thesis
-figure) with the generated C in the loop, in parallel on the available cores,
-and lays the numbers the thesis quotes beside ours with a one-line verdict:
+figure) through the compiled closed loop (generated C controller and plant, one C call
+per run), in parallel on the available cores.  The chapter 3, 4, 6 and 7 simulations run
+in continuous time where the continuous-time mode allows, the chapter 5 experiments at the
+hardware's 200 Hz zero-order hold (:func:`.study_runs.engine_of`); the report's header and
+each study's *Engine* line state the engine of every run, its step, the change of the quoted
+numbers when that step is halved (the convergence evidence) and, for a sampled run of a
+continuous chapter, why it is not continuous.  The report lays the numbers the thesis quotes
+beside ours with a one-line verdict:
 
 * *matches* — within 10 % of the quoted value (or the quoted inequality holds);
 * *qualitatively matches* — same sign and within a factor 1.5;
@@ -13,7 +19,7 @@ runs (:data:`STUDIES`); the same checks are what ``tests/test_reproduce.py``
 asserts (at reduced duration).  Readings of ambiguous or mistyped thesis text
 (``docs/thesis-notes.md``) are stated per study.
 
-The pieces: :mod:`.study_runs` runs the scenario files, :mod:`.studies` defines the studies,
+The pieces: :mod:`.study_runs` runs the scenario files and picks their engine, :mod:`.studies` defines the studies,
 :mod:`.verdicts` judges numbers; this module writes the report.
 """
 from __future__ import annotations
@@ -68,6 +74,62 @@ def _section(study) -> tuple[int, ...]:
 STUDIES = all_studies()
 
 
+def _pct(x) -> str:
+    if x is None:
+        return "not measured"
+    if x == float("inf"):
+        return "∞ (one of the two diverged)"
+    return f"{100 * x:.2g} %"
+
+
+def engine_line(names, runs) -> str:
+    """One line on the engines of a study's runs: per (engine, step, sample period) group, the
+    runs' count (or names), the step, the largest change of the quoted numbers under halving it,
+    the runs whose change exceeds the tolerance, and why the group is not continuous."""
+    groups: dict = {}
+    for n in names:
+        e = runs[n].metrics.get("engine") if hasattr(runs[n], "metrics") else None
+        if e:
+            groups.setdefault((e["engine"], e["step"], e["sample_period"]), []).append(e | {"name": n})
+    parts = []
+    for (engine, step, period), items in groups.items():
+        who = (f"{len(items)} runs" if len(items) > 3 else ", ".join(f"`{i['name']}`" for i in items))
+        changes = [i["halving_change"] for i in items]
+        worst = None if any(c is None for c in changes) else max(changes)
+        if engine == "continuous":
+            txt = (f"continuous time (RK4, step {step * 1e3:.3g} ms, logged every {period * 1e3:g} ms; halving the step "
+                   f"changes the quoted numbers by {_pct(worst)} at most)")
+        elif engine == "sampled":
+            txt = (f"sampled at {1 / period:g} Hz, zero-order hold (plant RK4 substep {step * 1e3:.3g} ms; halving the "
+                   f"substep changes the quoted numbers by {_pct(worst)} at most)")
+        else:
+            txt = f"the Python loop at {1 / period:g} Hz"
+        bad = [i for i in items if i["converged"] is False]
+        if bad:
+            txt += " — NOT CONVERGED to 0.5 %: " + ", ".join(f"`{i['name']}` ({_pct(i['halving_change'])})" for i in bad)
+        whys = list(dict.fromkeys(i["why_not_continuous"] for i in items if i.get("why_not_continuous")))
+        if whys:
+            txt += " — not continuous: " + "; ".join(whys)
+        parts.append(f"{who}: {txt}")
+    return "Engine: " + "; ".join(parts) + "." if parts else ""
+
+
+def _totals(studies, runs) -> str:
+    """The header's count of runs per engine and the largest halving change per engine."""
+    names = sorted({n for st in studies for n in st.runs})
+    by: dict = {}
+    for n in names:
+        e = runs[n].metrics.get("engine") or {}
+        by.setdefault(e.get("engine", "?"), []).append(e)
+    parts = []
+    for engine, es in sorted(by.items()):
+        known = [e["halving_change"] for e in es if e.get("halving_change") is not None]
+        bad = sum(e.get("converged") is False for e in es)
+        parts.append(f"{len(es)} {engine}" + (f" (largest change under halving {_pct(max(known))}"
+                                              + (f"; {bad} not converged to 0.5 %" if bad else "") + ")" if known else ""))
+    return f"Runs: {', '.join(parts)}." if parts else ""
+
+
 def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, figures=True,
               progress=None) -> dict:
     """Run the studies; write figures, report.md and metrics.json into ``out``.
@@ -91,12 +153,23 @@ def reproduce(out: Path, only: str | None = None, overrides=None, workers=None, 
             runs.update(res)
     lines = ["# Reproduction of the thesis studies (W. Li, *Adaptive Control of Robot Motion*, 1990)", "",
              "Generated by `roboadapt reproduce`: every scenario run is the generated C controller against the "
-             "generated C plant (four-bar arm, `robots/fourbar_arm.yaml`); computed studies state their own "
-             "setup in their readings.  Verdicts: *matches* within 10 %, "
+             "generated C plant (four-bar arm, `robots/fourbar_arm.yaml`), the whole closed loop in one C call.  "
+             "The thesis simulated chapters 3, 4, 6 and 7 in continuous time: those studies run the closed loop "
+             "(plant, actuators, â, P and the filters) as one ODE, RK4 with the step halved from 1 ms until the "
+             "quoted numbers (peak and RMS error per joint, final ‖â − a‖) change by less than 0.5 %.  The "
+             "chapter 5 experiments, the runs that compare controller rates and any law the continuous-time mode "
+             "does not support run sampled at the scenario's rate (zero-order hold, RK4 plant substeps; the "
+             "convergence evidence is then halving the plant substep).  Each study's *Engine* line gives the "
+             "step, the change under halving and, where not continuous, why; computed studies (mechanisms, "
+             "Cartesian control, chapter 4 tools) state their own setup in their readings.  "
+             + _totals(studies, runs) + "  Verdicts: *matches* within 10 %, "
              "*qualitatively matches* same sign within a factor 1.5, *differs* otherwise.", ""]
     for st in studies:
         say(f"study §{st.key}: verdicts{' and figures' if figures else ''}")
         lines += [f"## §{st.key}: {st.title}", ""]
+        eng = engine_line(st.runs, runs)
+        if eng:
+            lines += [eng, ""]
         for name in st.runs:
             if runs[name].diverged:
                 lines += [f"- run `{name}` diverged at t = {runs[name].metrics['diverged_at']:.3f} s "
