@@ -205,12 +205,18 @@ class MujocoContour:
                              "(use more substeps)")
         self.model.opt.timestep = h
         self._apply(tau)
+        self.touched = False            # a contact force at the end of any substep (impacts between samples)
         for _ in range(nsub):
             self.mj.mj_step(self.model, self.data)
+            self.touched = self.touched or self._any_force()
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             raise RuntimeError("plant (mujoco contour): the state is no longer finite")
 
     # ------------------------------------------------------------------ measurements
+    def _any_force(self) -> bool:
+        d = self.data
+        return bool(d.nefc) and bool(np.any(np.asarray(d.efc_force[:d.nefc]) != 0.0))
+
     def contact(self) -> dict:
         """The wall's contact now: ``normal`` (N, the force the robot exerts on the wall along the inward
         normal, ≥ 0), ``friction`` (N, the tangential force on the wall along the direction of increasing σ),
@@ -309,7 +315,7 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
     plant.set_state(q0, np.linalg.solve(J0, [0.0, yd0]))
     N = int(round(duration * rate))
     rec = {k: [] for k in ("t", "sig", "y", "e", "tau", "rn", "rt", "rn_model", "rn_theory", "bound", "pen",
-                           "active", "eps", "m_y", "pi_hat", "delta_hat")}
+                           "active", "eps", "m_y", "pi_hat", "delta_hat", "touched")}
     for i in range(N):
         t = i * T
         xd = traj(t)
@@ -331,9 +337,10 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
         rec["active"].append(c["active"]); rec["eps"].append(L["eps"]); rec["m_y"].append(L["m_y"])
         rec["pi_hat"].append(ctl.pi.copy()); rec["delta_hat"].append(ctl.delta_hat)
         plant.advance(tau_plant, T, nsub)
+        rec["touched"].append(plant.touched)
     a = {k: np.array(v) for k, v in rec.items()}
     act = a["active"].astype(bool)
-    first = int(np.argmax(act)) if act.any() else None
+    first = 0 if y0 >= 0 else (int(np.argmax(act)) if act.any() else None)     # a run may start in contact
     # a contact loss: after first contact, the grip point leaves the wall by more than gap_tol (an open
     # gap, not the soft contact's nanometre-scale breathing, which is counted apart as micro-separations)
     opened = a["pen"] < -gap_tol
@@ -347,6 +354,7 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
         "contact_losses_after_first": int(len(losses)),
         "contact_loss_times": [float(a["t"][i + 1]) for i in losses],
         "micro_separations": micro,
+        "first_touch_time": float(a["t"][int(np.argmax(a["touched"]))] + T) if a["touched"].any() else None,
         "max_gap_after_first": float(max(0.0, -a["pen"][after].min())) if after.any() else 0.0,
         "max_penetration": float(a["pen"].max()),
         "max_abs_e": float(np.abs(a["e"]).max()),
