@@ -154,8 +154,14 @@ class ContourModel:
     # ------------------------------------------------------------------ evaluation
     def measure(self, q, qd, sig_prev=None):
         """(σ, y, σ̇, ẏ) from the joints: σ the foot point of p on the curve (Newton, from the previous
-        σ), y = (p − r(σ))·n, (σ̇, ẏ) = A⁻¹J_p q̇."""
-        sig = float(self.im.theta_of_q(q, None if sig_prev is None else [sig_prev])[0])
+        σ, or at the first sample from the nearest of 129 points of the range: on a circle Newton from an
+        arbitrary seed may find the farthest point), y = (p − r(σ))·n, (σ̇, ẏ) = A⁻¹J_p q̇."""
+        if sig_prev is None:        # no previous sample: seed Newton from the nearest point of a coarse grid
+            p = np.array(self.f_meas(q, 0.5 * (self.range[0] + self.range[1]))[1]).ravel()
+            grid = np.linspace(self.range[0], self.range[1], 129)
+            sig_prev = float(grid[int(np.argmin([np.linalg.norm(np.array(self.geo(g)[0]).ravel() - p)
+                                                 for g in grid]))])
+        sig = float(self.im.theta_of_q(q, [sig_prev])[0])
         y = float(self.f_meas(q, sig)[0])
         xid = np.array(self.f_xid(q, qd, sig, y)).ravel()
         return sig, float(y), float(xid[0]), float(xid[1])
