@@ -27,6 +27,9 @@ from roboadapt.runtime.verdicts import Claim, Study
 LINE = "robots/mechanisms/two_link_line.yaml"
 CIRCLE = "robots/mechanisms/two_link_circle.yaml"
 CT = {"K1": 20.0, "K2": 100.0}
+#: the unknown payload of the adaptive runs: link 2 doubled in mass, centre of mass at 0.75 m, inertia 1.2
+PAYLOAD = {"m_link2": 2.0, "mx_link2": 1.5, "Izz_link2": 1.2}
+ADAPT = {"Lambda": 10.0, "Kd": 2.0, "Gamma": 20.0}
 
 
 def _root() -> Path:
@@ -147,6 +150,23 @@ def compute(out, figures, say):
                      "sig_end": float(r.sig[-1])}
     R["threshold"] = {"eps_star": eps_star, "ratio": ratio, **thr}
     say("§8.4.3: threshold runs done")
+    # ---------------------------------------------------------------- unknown payload: the adaptive law
+    pt = circ.pi_nominal.copy()
+    names = [p.name for p in circ.model.params]
+    for k, v in PAYLOAD.items():
+        pt[names.index(k)] = v
+    tr = sinus(0.5, 2.0)
+    ad = {}
+    for name, law, gains, extra in (("ct_nominal", "computed-torque", CT, {}),
+                                    ("adaptive_g0", "adaptive", dict(ADAPT, Gamma=0.0), {}),
+                                    ("adaptive", "adaptive", ADAPT, {}),
+                                    ("adaptive_sensor", "adaptive", ADAPT, {"sensor": {"period": 10, "alpha": 0.5}})):
+        r = run_contour(circ, law, gains, {"epsilon0": e0, "k0": 20.0, **extra}, tr, 2.0, pi_true=pt)
+        w = r.t > 1.5
+        ad[name] = {"e_tail": float(np.abs(r.e[w]).max()), "force_err": float(np.abs(r.rn - r.eps)[w].mean()),
+                    "eps": float(r.eps[w].mean()), "losses": r.metrics["contact_losses_after_first"]}
+    R["adaptive"] = ad
+    say("§8.4.3: adaptive runs done")
     # ---------------------------------------------------------------- the line
     line = _cm(LINE)
     mu = line.mu
@@ -272,6 +292,21 @@ CLAIMS = [
           lambda R: _c(R)["disturbed"]["sensor_err"] < 0.1 * _c(R)["disturbed"]["nosensor_err"],
           measure=lambda R: (f"mean |r_n − ε| after 0.2 s: {_c(R)['disturbed']['nosensor_err']:.3f} N without, "
                              f"{_c(R)['disturbed']['sensor_err']:.2e} N with the sensor option")),
+    Claim("With an unknown payload the adaptive law along the contour (eq. 8-8–8-10 in σ) tracks: |x̃| over the last "
+          "0.5 s at least 100 times smaller than without adaptation (Γ = 0) and than computed torque with the nominal model",
+          lambda R: _c(R)["adaptive"]["adaptive"]["e_tail"] * 100 < min(_c(R)["adaptive"]["adaptive_g0"]["e_tail"],
+                                                                      _c(R)["adaptive"]["ct_nominal"]["e_tail"]),
+          measure=lambda R: (f"|x̃| tail: adaptive {_c(R)['adaptive']['adaptive']['e_tail']:.2e}, Γ = 0 "
+                             f"{_c(R)['adaptive']['adaptive_g0']['e_tail']:.2e}, nominal computed torque "
+                             f"{_c(R)['adaptive']['ct_nominal']['e_tail']:.2e} rad")),
+    Claim("With an unknown payload the force specification from the adapted model still gives r_n = ε (within 5 %)",
+          lambda R: _c(R)["adaptive"]["adaptive"]["force_err"] < 0.05 * _c(R)["adaptive"]["adaptive"]["eps"],
+          why_not=lambda R: ("adaptation makes the motion along the contour converge, not the estimates: the normal "
+                             "row uses M̂₂₁, b̂₂ of parameters that the tangential error does not identify; mean "
+                             f"|r_n − ε| {_c(R)['adaptive']['adaptive']['force_err']:.2f} N. The §8.3.2 sensor option "
+                             f"brings it to {_c(R)['adaptive']['adaptive_sensor']['force_err']:.3f} N"),
+          measure=lambda R: (f"mean |r_n − ε| over the last 0.5 s: {_c(R)['adaptive']['adaptive']['force_err']:.2f} N "
+                             f"(with the sensor option {_c(R)['adaptive']['adaptive_sensor']['force_err']:.3f} N)")),
     Claim("On the frictionless line r_n = ε as well, within the soft contact's admissible error at ≥ 99 % of the "
           "samples in contact (the sample after a re-contact excluded)",
           lambda R: _c(R)["line"]["within_frac"] > 0.99 and _c(R)["line"]["losses"] == 0,

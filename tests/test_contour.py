@@ -261,3 +261,26 @@ def test_approach_follows_eq_8_28_to_the_hold_error(circle):
         errs.append(np.abs(r.y - ode_y(-0.01, 0.0, 5.0, 10.0, r.t)).max())
     assert errs[0] < 0.01 * 0.01
     assert 1.7 < errs[0] / errs[1] < 2.3
+
+
+def test_adaptive_law_with_unknown_payload(circle):
+    """The adaptive law along the contour (eq. 8-8–8-10 in σ, standard parameters adapted) against a plant
+    whose link 2 carries an unknown payload: the tracking error over the last 0.3 s of 1.2 s is at least
+    30× smaller than with Γ = 0; the normal force is *not* ε from the adapted model (the estimates need not
+    converge), and the §8.3.2 sensor option restores it."""
+    from roboadapt.runtime.mujoco_contour import run_contour
+    from roboadapt.runtime.studies_contour import ADAPT, PAYLOAD, sinus
+    pt = circle.pi_nominal.copy()
+    names = [p.name for p in circle.model.params]
+    for k, v in PAYLOAD.items():
+        pt[names.index(k)] = v
+    out = {}
+    for name, gains, extra in (("g0", dict(ADAPT, Gamma=0.0), {}), ("ad", ADAPT, {}),
+                               ("sens", ADAPT, {"sensor": {"period": 10, "alpha": 0.5}})):
+        r = run_contour(circle, "adaptive", gains, {"epsilon0": 10.0, "k0": 20.0, **extra}, sinus(0.5, 2.0), 1.2,
+                        pi_true=pt)
+        w = r.t > 0.9
+        out[name] = (np.abs(r.e[w]).max(), np.abs(r.rn - r.eps)[w].mean(), r)
+    assert out["ad"][0] * 30 < out["g0"][0]
+    assert not np.allclose(out["ad"][2].pi_hat[-1], circle.pi_nominal)
+    assert out["ad"][1] > 1.0 and out["sens"][1] < 0.05 * out["ad"][1]
