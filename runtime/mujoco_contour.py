@@ -22,12 +22,18 @@ close (impacts).  Decisions:
   solref/solimp impedance as a contact and the same open/close behaviour, but it has no
   tangential friction: a curved contour with friction is refused (``friction``: not supported
   by this plant).  Other curves are refused.
-* **Stiffness.**  ``solref`` = (t_c, ζ) = (1 ms, 1) by default and ``solimp`` = (0.99, 0.9999,
-  1 mm) (the impedance d rises from 0.99 to 0.9999 over the first millimetre of penetration).
+* **Stiffness.**  ``solref`` = (t_c, ζ) = (1 ms, 1) by default and ``solimp`` = (0.95, 0.99,
+  1 mm) (the impedance d rises from 0.95 to 0.99 over the first millimetre of penetration).
   A resting contact under a normal force f settles at the penetration where the soft constraint's
   reference acceleration balances its regularization, δ = R f / k with R = (1 − d)/d · A
-  (A = J H⁻¹Jᵀ along the normal, the inverse of the effective mass m_eff) and k = 1/(d_w² t_c² ζ²):
-  about 1e-7 m for 10 N here, measured and reported.  The force error against a rigid model is
+  (A = J H⁻¹Jᵀ along the normal, the inverse of the effective mass m_eff) and k = d/(d_w² t_c² ζ²):
+  about 1e-8 to 1e-6 m for the 4–8 N of the studies, measured and reported.  Why not d closer to 1:
+  MuJoCo enforces a contact at the velocity level (J q̈ = a_ref, without the J̇q̇ term a rigid
+  model has), so while the tip slides the curvature of its motion acts on the contact as a small
+  persistent disturbance that the contact's spring absorbs; with d = 0.99 at zero penetration the
+  resting penetration (≈ 1.5e-8 m) is of the order of that drift and the plane contact "breathes"
+  (nanometre separations, measured: 8 in 1 s on the line, and force errors of 3e-2 N at
+  re-contact); with d = 0.95 it is 5× deeper and the force agrees to 7e-5 N.  The force error against a rigid model is
   bounded per sample by m_eff(k|δ| + b|δ̇|) + (1 − d)f (the reference acceleration the soft
   constraint admits, plus the fraction of the rigid force it lets through); ``run_contour``
   reports that bound with the force.  A damping ratio ζ < 1 makes impacts bounce: the restitution
@@ -47,7 +53,7 @@ from roboadapt.runtime.mujoco_plant import _fmt, mjcf, mjcf_root
 
 #: default contact impedance (see the module docstring)
 CONTACT_SOLREF = (0.001, 1.0)
-CONTACT_SOLIMP = (0.99, 0.9999, 0.001)
+CONTACT_SOLIMP = (0.95, 0.99, 0.001)
 
 
 def circle_of(cm: ContourModel, samples: int = 64):

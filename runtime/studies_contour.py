@@ -184,6 +184,15 @@ def compute(out, figures, say):
                           "max_gap": rlf.metrics["max_gap_after_first"],
                           "no_force_frac": float(np.mean(~rlf.active[rlf.t > 0.02])),
                           "rn_peak": float(rlf.rn.max()), "eps": float(rlf.eps.mean())}
+    rest = run_contour(line, "computed-torque", CT, {"epsilon0": e0, "k0": 20.0}, sinus(0.0), 0.6)
+    line.mu = 0.0
+    nocomp = run_contour(line, "computed-torque", CT, {"epsilon0": e0, "k0": 20.0}, sinus(0.2), 0.6,
+                         plant_options={"mu": mu})
+    line.mu = mu
+    wr = rest.t > 0.02
+    R["line_friction"].update({"rest_err": float(np.abs(rest.rn - rest.rn_model)[wr].max()),
+                               "rest_losses": rest.metrics["contact_losses_after_first"] + rest.metrics["micro_separations"],
+                               "nocomp_losses": nocomp.metrics["contact_losses_after_first"]})
     say("§8.4.3: line runs done")
     figs = []
     if figures:
@@ -322,8 +331,12 @@ CLAIMS = [
                              f"{_c(R)['line_friction']['losses']} times in 1 s (gaps up to "
                              f"{_c(R)['line_friction']['max_gap'] * 1e6:.1f} µm), no force on "
                              f"{100 * _c(R)['line_friction']['no_force_frac']:.0f} % of the samples, peaks of "
-                             f"{_c(R)['line_friction']['rn_peak']:.1f} N for ε = {_c(R)['line_friction']['eps']:.2f} N; "
-                             "see docs/contour-control.md"),
+                             f"{_c(R)['line_friction']['rn_peak']:.1f} N for ε = {_c(R)['line_friction']['eps']:.2f} N. "
+                             "Not the controller's friction model: without friction compensation it opens "
+                             f"{_c(R)['line_friction']['nocomp_losses']} times in 0.6 s as well, while at rest (σ_d "
+                             f"constant, same μ) r_n = ε to {_c(R)['line_friction']['rest_err']:.1e} N with "
+                             f"{_c(R)['line_friction']['rest_losses']} separations; only sliding friction against "
+                             "MuJoCo's soft contact does it (docs/contour-control.md)"),
           measure=lambda R: f"{_c(R)['line_friction']['losses']} openings in 1 s"),
 ]
 

@@ -197,13 +197,15 @@ def test_plant_geometry_choices(line, circle):
 def test_plant_contact_force_agrees_with_prediction(circle):
     """Against MuJoCo, in contact from the start: the measured normal force equals the controller's
     ε at every sample after 20 ms within the soft contact's admissible error m_eff(k|δ| + b|δ̇|) + (1 − d)f
-    (evaluated per sample from MuJoCo's own rows; about 0.05 N here for ε ≈ 4–5 N); measured ≤ 1e-4 N."""
+    (evaluated per sample from MuJoCo's own rows; at most 0.2 N here for ε ≈ 4–5 N, a worst case: at rest
+    the regularization term is balanced by the contact's spring); measured ≤ 1e-4 N, so 1e-3 N is also
+    asserted (10× the measured value, a regression guard)."""
     from roboadapt.runtime.mujoco_contour import run_contour
     run = run_contour(circle, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0},
                       lambda t: (0.5 * math.sin(t), 0.5 * math.cos(t), -0.5 * math.sin(t)), 0.4)
     w = run.t > 0.02
     err = np.abs(run.rn - run.rn_model)[w]
-    assert np.all(err <= run.bound[w]) and run.bound[w].max() < 0.1
+    assert np.all(err <= run.bound[w]) and run.bound[w].max() < 0.25
     assert err.max() < 1e-3
     assert run.metrics["contact_losses_after_first"] == 0 and run.metrics["micro_separations"] == 0
     assert 0 < run.metrics["max_penetration"] < 1e-5
@@ -284,3 +286,38 @@ def test_adaptive_law_with_unknown_payload(circle):
     assert out["ad"][0] * 30 < out["g0"][0]
     assert not np.allclose(out["ad"][2].pi_hat[-1], circle.pi_nominal)
     assert out["ad"][1] > 1.0 and out["sens"][1] < 0.05 * out["ad"][1]
+
+
+def test_line_plane_contact_frictionless_and_with_sliding_friction(line):
+    """The plane plant: sliding along the frictionless line, r_n = ε within the per-sample bound at every
+    sample after 20 ms and no separation.  With the document's μ = 0.1 the same sliding run chatters against
+    MuJoCo's soft Coulomb contact (the study's claim that does not hold, asserted to fail here)."""
+    from roboadapt.runtime.mujoco_contour import run_contour
+    from roboadapt.runtime.studies_contour import sinus
+    mu = line.mu
+    try:
+        line.mu = 0.0
+        r = run_contour(line, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, sinus(0.2), 0.4,
+                        plant_options={"mu": 0.0})
+    finally:
+        line.mu = mu
+    w = r.t > 0.02
+    assert np.all(np.abs(r.rn - r.rn_model)[w] <= r.bound[w])
+    assert r.metrics["micro_separations"] == 0 and r.metrics["contact_losses_after_first"] == 0
+    rf = run_contour(line, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, sinus(0.2), 0.3)
+    assert rf.metrics["contact_losses_after_first"] > 0          # does not hold (docs/contour-control.md)
+    assert np.mean(~rf.active[rf.t > 0.02]) > 0.1
+
+
+@pytest.mark.slow
+def test_reproduce_reports_the_contour_study(tmp_path, monkeypatch):
+    """`roboadapt reproduce` runs the §8.4.3 study: every claim is reported, the two that do not hold in our
+    runs (the adapted model's normal force, sliding friction on the line) are reported as not holding."""
+    from roboadapt.runtime import reproduce as rep
+    from roboadapt.runtime.studies_contour import STUDIES
+    monkeypatch.setattr(rep, "STUDIES", list(STUDIES))
+    summary = rep.reproduce(tmp_path, only="8.4.3", figures=True)
+    claims = summary["studies"]["8.4.3"]["claims"]
+    holds = [c["holds"] for c in claims]
+    assert holds.count(False) == 2 and len(holds) == 11
+    assert (tmp_path / "s8_4_3_bounce.png").exists() and (tmp_path / "s8_4_3_forces.png").exists()
