@@ -5,8 +5,8 @@ bundled two-link arm against the MuJoCo contact plant (:mod:`roboadapt.runtime.m
 and reported as holds / does not hold with its numbers.  Runs (all computed torque, K₁ = 20,
 K₂ = 100, 500 Hz, 4 RK4 substeps, the exact model unless said otherwise):
 
-* ``bounce``: the circle, the tip starting 2 cm off the wall at rest, ε₀ = 10 N/kg, k₀ = 5 1/s,
-  a bouncy contact (solref damping ratio 0.1, so impacts rebound); every flight phase is compared
+* ``bounce``: the circle, the tip starting 1 cm off the wall at rest, ε₀ = 10 N/kg, k₀ = 5 1/s,
+  the default contact (t_c = 1 ms, ζ = 1: the impact rebounds once, by 0.07 mm); every flight phase is compared
   with the solution of ÿ + k₀ẏ = ε₀ (eq. 8-28) started at its own lift-off state;
 * ``exact``: the circle, in contact from the start, φ_d = 0.5 sin t;
 * ``disturbed`` / ``sensor``: the same with constant unmodelled forces d_x = 0.5, d_y = −1.0 (the
@@ -236,7 +236,7 @@ def _figures(out, rb, ode, rd, rs, rlf):
     ax[3].set_ylim(0, max(3 * float(rb.eps.max()), 1.0))
     ax[3].legend(fontsize=8)
     ax[3].set_xlabel("t (s)")
-    fig.suptitle("§8.4.3: circle, initial impact (ε₀ = 10, k₀ = 5, bouncy contact)")
+    fig.suptitle("§8.4.3: circle, initial impact from 1 cm (ε₀ = 10, k₀ = 5; MuJoCo contact t_c = 1 ms, ζ = 1)")
     fig.tight_layout()
     fig.savefig(out / "s8_4_3_bounce.png", dpi=110)
     plt.close(fig)
@@ -258,6 +258,10 @@ def _figures(out, rb, ode, rd, rs, rlf):
     plt.close(fig)
     files.append(("§8.4.3 contact force under disturbances; the line with friction", "s8_4_3_forces.png"))
     return files
+
+
+def _t(t):
+    return "never" if t is None else f"{t:.3f} s"
 
 
 def _c(R):
@@ -295,7 +299,8 @@ CLAIMS = [
           lambda R: all((v["t_pred"] is None) == (v["t_loss"] is None) and
                         (v["t_pred"] is None or abs(v["t_pred"] - v["t_loss"]) <= 0.010)
                         for k, v in _c(R)["threshold"].items() if isinstance(v, dict)),
-          measure=lambda R: "; ".join(f"ε = {v['eps']:.3f} N: predicted zero at {v['t_pred']}, opened at {v['t_loss']}"
+          measure=lambda R: "; ".join(f"ε = {v['eps']:.3f} N: eq. 8-32 reaches zero at {_t(v['t_pred'])}, contact opens "
+                                      f"at {_t(v['t_loss'])}"
                                       for k, v in _c(R)["threshold"].items() if isinstance(v, dict))),
     Claim("The §8.3.2 force-sensor option cancels the disturbance: the mean force error falls by at least 90 %",
           lambda R: _c(R)["disturbed"]["sensor_err"] < 0.1 * _c(R)["disturbed"]["nosensor_err"],
