@@ -75,9 +75,8 @@ def bounce_metrics(run, k0, e0, T):
     for a, b in flight_phases(run):
         if b - a < 3:
             continue
-        v0 = (run.y[a + 1] - run.y[a]) / T       # lift-off velocity estimate (one sample)
         tt = run.t[a:b] - run.t[a]
-        # fit v0 from the first two samples exactly: y(T) of the ODE is affine in v0
+        # the lift-off velocity v0 from the first two samples: y(T) of the ODE is affine in v0
         base = ode_y(run.y[a], 0.0, k0, e0, T)
         v0 = (run.y[a + 1] - base) / ((1 - math.exp(-k0 * T)) / k0)
         pred = ode_y(run.y[a], v0, k0, e0, tt)
@@ -91,7 +90,7 @@ def compute(out, figures, say):
     from roboadapt.runtime.mujoco_contour import run_contour
 
     out = Path(out)
-    R, M = {}, {}
+    R = {}
     circ = _cm(CIRCLE)
     T = 1 / 500.0
     # ---------------------------------------------------------------- bounce
@@ -102,7 +101,6 @@ def compute(out, figures, say):
     n0 = int(round(rb.metrics["first_touch_time"] / T))
     approach = ode_y(y0, 0.0, k0, e0, rb.t[:n0])
     settle = rb.metrics["contact_loss_times"][-1] if rb.metrics["contact_loss_times"] else first
-    late = rb.t > settle + 0.3
     R["bounce"] = {"first_contact": first, "approach_err": float(np.abs(rb.y[:n0] - approach).max()),
                    "n_flights": len(bm["phases"]), "phase_err_rel": max(e / max(h, 1e-12) for e, h in
                                                                          zip(bm["phase_err"], bm["phase_height"])),
@@ -191,14 +189,14 @@ def compute(out, figures, say):
     line.mu = mu
     wr = rest.t > 0.02
     R["line_friction"].update({"rest_err": float(np.abs(rest.rn - rest.rn_model)[wr].max()),
-                               "rest_losses": rest.metrics["contact_losses_after_first"] + rest.metrics["micro_separations"],
+                               "rest_losses": (rest.metrics["contact_losses_after_first"]
+                                               + rest.metrics["micro_separations"]),
                                "nocomp_losses": nocomp.metrics["contact_losses_after_first"]})
     say("§8.4.3: line runs done")
     figs = []
     if figures:
         figs = _figures(out, rb, (y0, k0, e0), rd, rs, rlf)
-    M = {k: v for k, v in R.items()}
-    return {"contour": R, "_metrics": _jsonable(M), "_figures": figs}
+    return {"contour": R, "_metrics": _jsonable(R), "_figures": figs}
 
 
 def _jsonable(x):
@@ -299,15 +297,16 @@ CLAIMS = [
           lambda R: all((v["t_pred"] is None) == (v["t_loss"] is None) and
                         (v["t_pred"] is None or abs(v["t_pred"] - v["t_loss"]) <= 0.010)
                         for k, v in _c(R)["threshold"].items() if isinstance(v, dict)),
-          measure=lambda R: "; ".join(f"ε = {v['eps']:.3f} N: eq. 8-32 reaches zero at {_t(v['t_pred'])}, contact opens "
-                                      f"at {_t(v['t_loss'])}"
+          measure=lambda R: "; ".join(f"ε = {v['eps']:.3f} N: eq. 8-32 reaches zero at {_t(v['t_pred'])}, "
+                                      f"contact opens at {_t(v['t_loss'])}"
                                       for k, v in _c(R)["threshold"].items() if isinstance(v, dict))),
     Claim("The §8.3.2 force-sensor option cancels the disturbance: the mean force error falls by at least 90 %",
           lambda R: _c(R)["disturbed"]["sensor_err"] < 0.1 * _c(R)["disturbed"]["nosensor_err"],
           measure=lambda R: (f"mean |r_n − ε| after 0.2 s: {_c(R)['disturbed']['nosensor_err']:.3f} N without, "
                              f"{_c(R)['disturbed']['sensor_err']:.2e} N with the sensor option")),
     Claim("With an unknown payload the adaptive law along the contour (eq. 8-8–8-10 in σ) tracks: |x̃| over the last "
-          "0.5 s at least 100 times smaller than without adaptation (Γ = 0) and than computed torque with the nominal model",
+          "0.5 s at least 100 times smaller than without adaptation (Γ = 0) and than computed torque with the "
+          "nominal model",
           lambda R: _c(R)["adaptive"]["adaptive"]["e_tail"] * 100 < min(_c(R)["adaptive"]["adaptive_g0"]["e_tail"],
                                                                       _c(R)["adaptive"]["ct_nominal"]["e_tail"]),
           measure=lambda R: (f"|x̃| tail: adaptive {_c(R)['adaptive']['adaptive']['e_tail']:.2e}, Γ = 0 "
@@ -327,7 +326,8 @@ CLAIMS = [
           why_not=lambda R: ("the plane contact breathes: the grip point separates by nanometres "
                              f"({_c(R)['line']['micro']} samples without force), and each re-contact is a transient "
                              "the rigid model does not have; the circle's tendon limit does not do this"),
-          measure=lambda R: (f"median |r_n − ε| {_c(R)['line']['err_median']:.2e} N, {100 * _c(R)['line']['within_frac']:.1f} % "
+          measure=lambda R: (f"median |r_n − ε| {_c(R)['line']['err_median']:.2e} N, "
+                             f"{100 * _c(R)['line']['within_frac']:.1f} % "
                              f"of the contact samples within the bound; {_c(R)['line']['micro']} micro-separations "
                              f"(gap ≤ {_c(R)['line']['max_gap']:.1e} m)")),
     Claim("On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε",
@@ -336,7 +336,8 @@ CLAIMS = [
                              f"{_c(R)['line_friction']['losses']} times in 1 s (gaps up to "
                              f"{_c(R)['line_friction']['max_gap'] * 1e6:.1f} µm), no force on "
                              f"{100 * _c(R)['line_friction']['no_force_frac']:.0f} % of the samples, peaks of "
-                             f"{_c(R)['line_friction']['rn_peak']:.1f} N for ε = {_c(R)['line_friction']['eps']:.2f} N. "
+                             f"{_c(R)['line_friction']['rn_peak']:.1f} N for ε = "
+                             f"{_c(R)['line_friction']['eps']:.2f} N. "
                              "Not the controller's friction model: without friction compensation it opens "
                              f"{_c(R)['line_friction']['nocomp_losses']} times in 0.6 s as well, while at rest (σ_d "
                              f"constant, same μ) r_n = ε to {_c(R)['line_friction']['rest_err']:.1e} N with "
