@@ -51,6 +51,8 @@ def _text(x, R) -> str:
     return x(R) if callable(x) else x
 
 
+#: Modules that add studies (each defines ``STUDIES: list[Study]``) to the scenario studies of
+#: :mod:`.studies`; the report orders all of them by section number.
 STUDY_MODULES: tuple[str, ...] = ("studies_ch4", "studies_ch8", "studies_contour")
 
 
