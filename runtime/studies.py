@@ -7,6 +7,8 @@ mistyped text we chose (``docs/thesis-notes.md``, cited as "note N").
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .study_runs import SCEN
@@ -79,10 +81,202 @@ def _N_END(R) -> str:
             f"{_fmt(R['s5_3_adaptive'].peak(0))}° on joint 1); " + _N_MODEL(R))
 
 
-def _N_SAT(R) -> str:
-    return ("the 9 N·m limit is active in our transients: without it the adaptive max errors are "
-            f"{_fmt(R['s5_5_adaptive_load_no_saturation'].peak(0))}° and "
-            f"{_fmt(R['s5_5_adaptive_load_no_saturation'].peak(1))}°; " + _N_MODEL(R))
+def _sp(j):
+    """The signed peak: joint j's error of largest magnitude, with its sign (deg)."""
+    def f(r):
+        e = r.err()[:, j]
+        return float(e[int(np.argmax(np.abs(e)))])
+    return f
+
+
+def _ss(j, seconds=0.1):
+    """The steady-state error: joint j's mean error over the run's last ``seconds`` (deg)."""
+    def f(r):
+        e, t = r.err()[:, j], r.t()
+        return float(e[t >= t[-1] - seconds].mean())
+    return f
+
+
+def _same_level(x: float, y: float) -> bool:
+    """WORDING "same level": magnitudes within a factor 2 of each other."""
+    lo, hi = sorted((abs(x), abs(y)))
+    return lo > 0 and hi <= 2.0 * lo
+
+
+#: Back-to-back repetitions of the §5 move (the thesis: "a 20-times repetition" in §5.3).
+REPEATS_5_3 = 20
+REPEATS_5_5 = 10
+REPEATS_5_5_IDEAL = 5
+
+
+def lag_floor_deg(name: str = "s5_5_adaptive_load") -> list[float]:
+    """The error floor the tachometer filter puts under the §5 loop, per joint (deg): a cascade of
+    ``p`` first-order filters at ω_c delays slow signals by p/ω_c, so the measured velocity is off
+    by about (p/ω_c)·q̈_d and driving s = q̃̇ + λq̃ to zero leaves |q̃| ≈ (p/ω_c)·max|q̈_d|/λ.  For
+    the quintic of eq. 3-24 (our reading, note 4), max|q̈_d| = 10√3/3 · Δq/T²."""
+    from . import scenario
+    doc = scenario.load(SCEN / f"{name}.yaml").doc
+    wp = np.radians(np.asarray(doc.trajectory.waypoints_deg, dtype=float))
+    dq = np.abs(wp[1] - wp[0])
+    qdd = 10 * np.sqrt(3) / 3 * dq / doc.trajectory.move_time ** 2
+    delay = doc.sensors.tachometer_poles / (2 * np.pi * doc.sensors.tachometer_cutoff_hz)
+    lam = np.broadcast_to(np.asarray(doc.gains.Lambda, dtype=float), dq.shape)
+    return [float(x) for x in np.degrees(delay * qdd / lam)]
+
+
+def _repeat(name: str, count: int) -> list:
+    """``count`` runs of a §5 scenario back to back: each restarts the move from A at rest with the
+    previous run's final estimates (the first as the file says) and the next noise seed (note 16)."""
+    from . import scenario
+    from .simulate import run
+    from .study_runs import Run
+    from roboadapt.symbolic.model import build_model
+    keep = ("t", "q", "q_d", "tau", "tau_delivered", "a_hat", "a_true", "gain_norm")
+    out, a, model = [], None, None
+    for k in range(count):
+        scn = scenario.load(SCEN / f"{name}.yaml")
+        model = model or build_model(scn.robot)
+        if a is not None:
+            scn.doc.initial_estimates = [float(x) for x in a]
+        scn.doc.seed = scn.doc.seed + k
+        res = run(scn, model=model)
+        out.append(Run(f"{name} #{k + 1}", res.metrics, {key: res.log[key] for key in keep}))
+        a = res.log["a_hat"][-1]
+    return out
+
+
+def _series(runs) -> dict:
+    return {"max_error_deg": [[r.peak(j) for j in (0, 1)] for r in runs],
+            "a_err": [r.a_err() for r in runs],
+            "a_hat": [[float(x) for x in r.a_final()] for r in runs]}
+
+
+def repeated_runs(out, figures, say) -> dict:
+    """§5.3 and §5.5 repeated back to back (the thesis: "relatively little drift ... in a 20-times
+    repetition"; "long-term parameter drift was found to be virtually absent"), and §5.5 repeated
+    with an ideal tachometer (note 14); the per-run maxima and ‖â − a‖ go into metrics.json and a
+    figure."""
+    res = {"s5_3_repeats": _repeat("s5_3_adaptive", REPEATS_5_3),
+           "s5_5_repeats": _repeat("s5_5_adaptive_load", REPEATS_5_5),
+           "s5_5_repeats_ideal_tachometer": _repeat("s5_5_adaptive_load_ideal_tachometer", REPEATS_5_5_IDEAL)}
+    res["_metrics"] = {k: _series(v) for k, v in res.items()}
+    res["_figures"] = []
+    if figures:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        for key, style in (("s5_3_repeats", "o-"), ("s5_5_repeats", "s-"), ("s5_5_repeats_ideal_tachometer", "^--")):
+            s = res["_metrics"][key]
+            k = np.arange(1, len(s["a_err"]) + 1)
+            m = np.asarray(s["max_error_deg"])
+            for j in (0, 1):
+                ax[0].plot(k, m[:, j], style, label=f"{key}, joint {j + 1}", ms=4)
+            ax[1].plot(k, s["a_err"], style, label=key, ms=4)
+        ax[0].axhline(1.0, color="k", lw=0.8, ls=":")
+        ax[0].set(xlabel="run", ylabel="max |q̃| (deg)", title="max error per run")
+        ax[1].set(xlabel="run", ylabel="‖â − a‖ (kg·m²)", title="parameter error at the end of each run")
+        ax[0].legend(fontsize=7)
+        ax[1].legend(fontsize=7)
+        fig.suptitle("§5.3 / §5.5 repeated back to back (each run from the previous run's estimates)")
+        fig.savefig(Path(out) / "s5_repeats.png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        res["_figures"] = [("§5.3/§5.5 repetitions", "s5_repeats.png")]
+    return res
+
+
+def _little_drift(runs) -> bool:
+    """WORDING "little drift" (see verdicts.WORDING)."""
+    h = (len(runs) + 1) // 2
+    a = runs[0].log["a_true"]
+    moved = float(np.linalg.norm(runs[-1].a_final() - runs[h - 1].a_final()))
+    last, second = (max(r.peak(j) for j in (0, 1)) for r in (runs[-1], runs[1]))
+    return moved < 0.1 * float(np.linalg.norm(a)) and last <= 1.1 * second
+
+
+def _repeats_text(runs, a) -> str:
+    return "; ".join(f"run {k + 1}: max |q̃| {r.peak(0):.2f}°/{r.peak(1):.2f}°, ‖â − a‖ {r.a_err():.3f}"
+                     for k, r in enumerate(runs)) + f" (‖a‖ = {np.linalg.norm(a):.3g})"
+
+
+def _drift_why(runs, a) -> str:
+    h = (len(runs) + 1) // 2
+    moved = float(np.linalg.norm(runs[-1].a_final() - runs[h - 1].a_final()))
+    last, second = (max(r.peak(j) for j in (0, 1)) for r in (runs[-1], runs[1]))
+    return (f"from the end of run {h} to the end of run {len(runs)} â moves by {moved:.3g} "
+            f"({100 * moved / np.linalg.norm(a):.0f} % of ‖a‖); the last run's max |q̃| is {last:.2f}° against "
+            f"the second run's {second:.2f}°")
+
+
+def _N_STEADY(R) -> str:
+    w, wo = R["s5_3_adaptive"], R["s5_3_adaptive_no_stiction_compensation"]
+    return (f"in our model the compensation matters on joint 1 ({_ss(0)(wo):+.3f}° → {_ss(0)(w):+.3f}°) and "
+            f"little on joint 2 ({_ss(1)(wo):+.3f}° → {_ss(1)(w):+.3f}°); where friction stops the arm at rest "
+            "depends on the friction, which the thesis gives only as 'roughly 0.17 N·m at each joint'")
+
+
+def _sign_note(run: str, j: int, thesis: float, ideal: str | None = None):
+    """Why a signed §5 peak differs: the sign (our extreme of the thesis's sign too), the same
+    quantity with an ideal tachometer (note 14), and the model difference."""
+    def f(R):
+        ours = _sp(j)(R[run])
+        e = R[run].err()[:, j]
+        parts = []
+        if np.sign(ours) != np.sign(thesis):
+            ext = float(e.min() if thesis < 0 else e.max())
+            parts.append(f"opposite sign: our largest joint-{j + 1} error is {ours:+.2f}° (our extreme of the "
+                         f"thesis's sign {ext:+.2f}°)")
+        if ideal:
+            x = _sp(j)(R[ideal])
+            parts.append(f"with an ideal tachometer (`{ideal}`) it is {x:+.2f}°"
+                         + (", the thesis's sign" if np.sign(x) == np.sign(thesis) else "")
+                         + ": the filter's lag shapes our errors (note 14)")
+        parts.append(_N_MODEL(R))
+        return "; ".join(parts)
+    return f
+
+
+def _N_CT_SIGN(R) -> str:
+    ex, it = R["s5_5_computed_torque_load_exact"], R["s5_5_computed_torque_load_ideal_tachometer"]
+    return ("the sign of computed torque's error depends on which of two errors dominates: the rough "
+            "estimates' (all below our plant's a; the real arm's a is unknown, §5.2) and the tachometer lag's; "
+            f"with the load, the rough estimates alone give {_sp(0)(it):+.2f}°, {_sp(1)(it):+.2f}° (ideal tachometer), "
+            f"the lag alone {_sp(0)(ex):+.2f}°, {_sp(1)(ex):+.2f}° (the true a)")
+
+
+def _N_CT_CANCEL(R) -> str:
+    ct, ex, it = (R[n] for n in ("s5_5_computed_torque_load", "s5_5_computed_torque_load_exact",
+                                 "s5_5_computed_torque_load_ideal_tachometer"))
+    return (f"computed torque's rough estimates alone give {_sp(0)(it):+.2f}° on joint 1 (ideal tachometer), the "
+            f"tachometer lag alone {_sp(0)(ex):+.2f}° (the true a); together they largely cancel, {_sp(0)(ct):+.2f}°")
+
+
+def _N_LOAD1(R) -> str:
+    ld, no, idl, id4 = (R[n] for n in ("s5_5_adaptive_load", "s5_5_adaptive_load_no_saturation",
+                                       "s5_5_adaptive_load_ideal_tachometer", "s5_4_adaptive_ideal_tachometer"))
+    a1l, a10, a1r = ld.log["a_true"][0], R["s5_4_adaptive"].log["a_true"][0], ld.log["a_hat"][0][0]
+    return (f"not the 9 N·m limit (without it {_fmt(no.peak(0))}°) and not only the tachometer lag (with an ideal "
+            f"tachometer {_fmt(idl.peak(0))}° against §5.4's {_fmt(id4.peak(0))}°): our load raises a₁ from "
+            f"{a10:.3g} to {a1l:.3g}, so the rough a₁ = {a1r:.3g} is {100 * (1 - a1r / a1l):.0f} % low instead of "
+            f"{100 * (1 - a1r / a10):.0f} %, and the joint-1 peak comes at t = {_peak_time(idl, 0):.2f} s, before "
+            "adaptation has corrected it; how much the real clutch changed a₁ is unknown (our reading: 0.3 kg at "
+            "the hand)")
+
+
+def _N_LAG(R) -> str:
+    no, ex, exi, cte, s2i = (R[n] for n in (
+        "s5_5_adaptive_load_no_saturation", "s5_5_adaptive_load_exact_estimates",
+        "s5_5_adaptive_load_exact_estimates_ideal_tachometer", "s5_5_computed_torque_load_exact",
+        "s5_5_adaptive_load_second_run_ideal_tachometer"))
+    rep = R.get("s5_5_repeats")
+    tail = "" if not rep else (
+        f"; the lag also keeps the estimates from approaching a: ‖â − a‖ is {rep[0].a_err():.3f} after the first run "
+        f"and {rep[-1].a_err():.3f} after the {len(rep)}th, whose max error is still {_fmt(max(rep[-1].peak(j) for j in (0, 1)))}°")
+    return ("the cause is the tachometer filter's lag (note 14), not the 9 N·m limit (without the limit the first run "
+            f"has {_fmt(no.peak(0))}°, {_fmt(no.peak(1))}°): started from the true a our adaptive run still has "
+            f"{_fmt(ex.peak(0))}°, {_fmt(ex.peak(1))}° (computed torque with the true a "
+            f"{_fmt(max(cte.peak(j) for j in (0, 1)))}°), without the filter {_fmt(exi.peak(0))}°, {_fmt(exi.peak(1))}°; "
+            f"with an ideal tachometer the second run is within 1° ({_fmt(max(s2i.peak(j) for j in (0, 1)))}°)" + tail)
 
 
 def _N_CMD(R) -> str:
@@ -337,112 +531,218 @@ STUDIES: list[Study] = [
           readings=["Y_d = Y(q_d, q̇_d, q̇_d, q̈_d) of the adapted parameters, integrated at 1 kHz over the "
                     "trajectory's duration."]),
     Study("5.3-5.5", "The experiments, simulated under the §5.1 hardware conditions",
-          ["s5_3_pd", "s5_3_adaptive", "s5_4_computed_torque", "s5_4_adaptive", "s5_5_pd_load",
-           "s5_5_computed_torque_load", "s5_5_adaptive_load", "s5_5_adaptive_load_second_run",
-           "s5_5_pd_load_no_saturation", "s5_5_adaptive_load_no_saturation"],
+          ["s5_3_pd", "s5_3_adaptive", "s5_3_adaptive_no_stiction_compensation", "s5_4_computed_torque",
+           "s5_4_adaptive", "s5_5_pd_load", "s5_5_computed_torque_load", "s5_5_adaptive_load",
+           "s5_5_adaptive_load_second_run", "s5_5_pd_load_no_saturation", "s5_5_adaptive_load_no_saturation",
+           "s5_5_adaptive_load_exact_estimates", "s5_5_computed_torque_load_exact",
+           "s5_5_adaptive_load_exact_estimates_ideal_tachometer", "s5_3_adaptive_ideal_tachometer",
+           "s5_4_adaptive_ideal_tachometer", "s5_5_adaptive_load_ideal_tachometer",
+           "s5_5_computed_torque_load_ideal_tachometer", "s5_5_adaptive_load_second_run_ideal_tachometer"],
           {"s5_3_pd": "Fig. 5-4", "s5_3_adaptive": "Fig. 5-5", "s5_4_computed_torque": "Fig. 5-6",
            "s5_4_adaptive": "Fig. 5-7", "s5_5_pd_load": "Fig. 5-8", "s5_5_computed_torque_load": "Fig. 5-9",
-           "s5_5_adaptive_load": "Fig. 5-10", "s5_5_adaptive_load_second_run": "§5.5 second run"},
+           "s5_5_adaptive_load": "Fig. 5-10", "s5_5_adaptive_load_second_run": "§5.5 second run",
+           "s5_3_adaptive_no_stiction_compensation": "§5.3 without stiction compensation (ours)",
+           "s5_5_adaptive_load_exact_estimates": "§5.5 from the true a (ours)",
+           "s5_5_adaptive_load_exact_estimates_ideal_tachometer": "§5.5 from the true a, ideal tachometer (ours)",
+           "s5_5_adaptive_load_second_run_ideal_tachometer": "§5.5 second run, ideal tachometer (ours)"},
           quotes=[
-              Quote("§5.3 PD max error, joint 1 (magnitude)", 6.57, _q("s5_3_pd", lambda r: r.peak(0)), note=_N_MODEL),
-              Quote("§5.3 PD max error, joint 2 (magnitude)", 4.0, _q("s5_3_pd", lambda r: r.peak(1)), note=_N_MODEL),
-              Quote("§5.3 adaptive max error, joint 1 (magnitude)", 2.12, _q("s5_3_adaptive", lambda r: r.peak(0)),
+              Quote("§5.3 PD max error, joint 1 (unsigned in the thesis: magnitude)", 6.57, _q("s5_3_pd", lambda r: r.peak(0)),
                     note=_N_MODEL),
-              Quote("§5.3 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_3_adaptive", lambda r: r.peak(1)),
+              Quote("§5.3 PD max error, joint 2 (unsigned in the thesis: magnitude)", 4.0, _q("s5_3_pd", lambda r: r.peak(1)),
                     note=_N_MODEL),
+              Quote("§5.3 adaptive max error, joint 1 (signed)", -2.12, _q("s5_3_adaptive", _sp(0)),
+                    note=_sign_note("s5_3_adaptive", 0, -2.12, "s5_3_adaptive_ideal_tachometer")),
+              Quote("§5.3 adaptive max error, joint 2 (signed)", -2.0, _q("s5_3_adaptive", _sp(1)),
+                    note=_sign_note("s5_3_adaptive", 1, -2.0, "s5_3_adaptive_ideal_tachometer")),
               Quote("§5.3 adaptive error at t = 0.5 s, joint 1", -0.4, _q("s5_3_adaptive", lambda r: r.at(0, 0.5)),
                     note=_N_END),
               Quote("§5.3 adaptive error at t = 0.5 s, joint 2", -0.4, _q("s5_3_adaptive", lambda r: r.at(1, 0.5)),
                     note=_N_END),
-              Quote("§5.4 computed torque max error, joint 1 (magnitude)", 1.0, _q("s5_4_computed_torque", lambda r: r.peak(0))),
-              Quote("§5.4 computed torque max error, joint 2 (magnitude)", 2.5, _q("s5_4_computed_torque", lambda r: r.peak(1)),
-                    note="our computed torque's only model error is the rough estimates; the thesis's arm also "
-                         "carried the force sensor's unmodeled mass (§5.4) and unmodeled link friction (§5.6a)"),
-              Quote("§5.4 adaptive max error, joint 1 (magnitude)", 0.95, _q("s5_4_adaptive", lambda r: r.peak(0)),
-                    note=_N_MODEL),
-              Quote("§5.4 adaptive max error, joint 2 (magnitude)", 0.96, _q("s5_4_adaptive", lambda r: r.peak(1)),
-                    note=_N_MODEL),
-              Quote("§5.5 PD max error, joint 1", 10.2, _q("s5_5_pd_load", lambda r: r.peak(0)),
+              Quote("§5.3 adaptive steady-state error (mean of the last 0.1 s), joint 1", -0.09,
+                    _q("s5_3_adaptive", _ss(0)), note=_N_STEADY),
+              Quote("§5.3 adaptive steady-state error (mean of the last 0.1 s), joint 2", -0.135,
+                    _q("s5_3_adaptive", _ss(1)), note=_N_STEADY),
+              Quote("§5.3 adaptive steady-state error without stiction compensation, joint 1 ('about −0.3°')", -0.3,
+                    _q("s5_3_adaptive_no_stiction_compensation", _ss(0)), note=_N_STEADY),
+              Quote("§5.3 adaptive steady-state error without stiction compensation, joint 2 ('about −0.3°')", -0.3,
+                    _q("s5_3_adaptive_no_stiction_compensation", _ss(1)), note=_N_STEADY),
+              Quote("§5.4 computed torque max error, joint 1 (signed)", 1.0, _q("s5_4_computed_torque", _sp(0)),
+                    note=_N_CT_SIGN),
+              Quote("§5.4 computed torque max error, joint 2 (signed)", -2.5, _q("s5_4_computed_torque", _sp(1)),
+                    note=lambda R: _N_CT_SIGN(R) + "; in magnitude our computed torque's only model error is the rough "
+                                   "estimates, while the thesis's arm also carried the force sensor's unmodeled mass "
+                                   "(§5.4) and unmodeled link friction (§5.6a)"),
+              Quote("§5.4 adaptive max error, joint 1 (signed)", 0.95, _q("s5_4_adaptive", _sp(0)),
+                    note=_sign_note("s5_4_adaptive", 0, 0.95, "s5_4_adaptive_ideal_tachometer")),
+              Quote("§5.4 adaptive max error, joint 2 (signed)", -0.96, _q("s5_4_adaptive", _sp(1)),
+                    note=_sign_note("s5_4_adaptive", 1, -0.96, "s5_4_adaptive_ideal_tachometer")),
+              Quote("§5.5 PD max error, joint 1 (unsigned in the thesis: magnitude)", 10.2, _q("s5_5_pd_load", lambda r: r.peak(0)),
                     note=lambda R: "the 9 N·m limit: with our 0.3 kg load PD saturates on joint 1 (without the limit "
                                    f"{_fmt(R['s5_5_pd_load_no_saturation'].peak(0))}°); the clutch is given only as "
                                    "'roughly half the size and weight of the second link' (our reading: 0.3 kg at "
                                    "the hand), and the move is harder for our model (see §5.3)"),
-              Quote("§5.5 PD max error, joint 2", 7.4, _q("s5_5_pd_load", lambda r: r.peak(1)), note=_N_MODEL),
-              Quote("§5.5 PD final error, joint 1", 1.3, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 0]))),
-              Quote("§5.5 PD final error, joint 2", 0.9, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 1])),
+              Quote("§5.5 PD max error, joint 2 (unsigned in the thesis: magnitude)", 7.4, _q("s5_5_pd_load", lambda r: r.peak(1)),
                     note=_N_MODEL),
-              Quote("§5.5 computed torque max error, joint 1 (magnitude)", 1.9, _q("s5_5_computed_torque_load", lambda r: r.peak(0)),
-                    note=lambda R: "in our model the load partly offsets the rough estimates' joint-1 error (§5.4 "
-                                   f"{_fmt(R['s5_4_computed_torque'].peak(0))}° → {_fmt(R['s5_5_computed_torque_load'].peak(0))}° "
-                                   "with the load); on the real arm it added 0.9°.  Our load, at the hand of link 2, "
-                                   "changes mainly the joint-2 dynamics, which the thesis also notes"),
-              Quote("§5.5 computed torque max error, joint 2 (magnitude)", 4.7, _q("s5_5_computed_torque_load", lambda r: r.peak(1))),
-              Quote("§5.5 adaptive max error, joint 1 (magnitude)", 0.9, _q("s5_5_adaptive_load", lambda r: r.peak(0)),
-                    note=_N_SAT),
-              Quote("§5.5 adaptive max error, joint 2 (magnitude)", 2.0, _q("s5_5_adaptive_load", lambda r: r.peak(1)),
-                    note=_N_SAT),
+              Quote("§5.5 PD final error, joint 1 (magnitude)", 1.3, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 0]))),
+              Quote("§5.5 PD final error, joint 2 (magnitude)", 0.9, _q("s5_5_pd_load", lambda r: abs(r.err()[-1, 1])),
+                    note=_N_MODEL),
+              Quote("§5.5 computed torque max error, joint 1 (signed)", 1.9, _q("s5_5_computed_torque_load", _sp(0)),
+                    note=lambda R: _N_CT_SIGN(R) + "; in magnitude, our computed torque's joint-1 error is small because "
+                                   "two errors of opposite sign cancel: " + _N_CT_CANCEL(R)),
+              Quote("§5.5 computed torque max error, joint 2 (signed)", -4.7, _q("s5_5_computed_torque_load", _sp(1))),
+              Quote("§5.5 adaptive max error, joint 1 (signed)", 0.9, _q("s5_5_adaptive_load", _sp(0)),
+                    note=lambda R: _sign_note("s5_5_adaptive_load", 0, 0.9, "s5_5_adaptive_load_ideal_tachometer")(R)
+                    + "; " + _N_LOAD1(R)),
+              Quote("§5.5 adaptive max error, joint 2 (signed)", -2.0, _q("s5_5_adaptive_load", _sp(1)),
+                    note=_sign_note("s5_5_adaptive_load", 1, -2.0, "s5_5_adaptive_load_ideal_tachometer")),
               Quote("§5.5 second run, max |error| (within 1°)", 1.0,
                     _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))), kind="less",
-                    note=lambda R: "it starts from our first run's final estimates and meets the same 9 N·m limit "
-                                   "in its transients; " + _N_SAT(R)),
+                    note=lambda R: _N_LAG(R)),
           ],
           claims=[
               Claim("§5.3: adaptive max errors smaller than PD's on both joints",
                     lambda R: all(R["s5_3_adaptive"].peak(j) < R["s5_3_pd"].peak(j) for j in (0, 1)),
                     measure=_m(("adaptive |q̃1|max", "s5_3_adaptive", _pk(0)), ("PD", "s5_3_pd", _pk(0)),
-                               ("adaptive |q̃2|max", "s5_3_adaptive", _pk(1)), ("PD", "s5_3_pd", _pk(1)))),
+                               ("adaptive |q̃2|max", "s5_3_adaptive", _pk(1)), ("PD", "s5_3_pd", _pk(1))),
+                    rule="smaller"),
               Claim("§5.3: the adaptive errors stop growing early (joint-1 |q̃| peaks within the first 0.25 s), "
                     "while PD's keep growing through the move",
                     lambda R: _peak_time(R["s5_3_adaptive"], 0) < 0.25 < _peak_time(R["s5_3_pd"], 0),
                     measure=_m(("adaptive peak at t (s)", "s5_3_adaptive", lambda r: _peak_time(r, 0)),
                                ("PD", "s5_3_pd", lambda r: _peak_time(r, 0)))),
-              Claim("§5.4: adaptive max error no larger than computed torque's on joint 2",
-                    lambda R: R["s5_4_adaptive"].peak(1) <= R["s5_4_computed_torque"].peak(1),
-                    why_not="in our model the rough estimates already give computed torque a small joint-2 "
-                            "error; the two differ by about 1 %, while the thesis's arm (with an unmodeled force "
-                            "sensor, §5.4) had 2.5° for computed torque",
+              Claim("§5.3: the stiction compensation reduces the steady-state errors (|mean of the last 0.1 s|, each joint)",
+                    lambda R: all(abs(_ss(j)(R["s5_3_adaptive"])) < abs(_ss(j)(R["s5_3_adaptive_no_stiction_compensation"]))
+                                  for j in (0, 1)),
+                    measure=_m(("with q̃1", "s5_3_adaptive", _ss(0)), ("without", "s5_3_adaptive_no_stiction_compensation", _ss(0)),
+                               ("with q̃2", "s5_3_adaptive", _ss(1)), ("without", "s5_3_adaptive_no_stiction_compensation", _ss(1))),
+                    rule="smaller"),
+              Claim("§5.3: without stiction compensation 'the transient errors would be basically the same' "
+                    "(max |q̃| within 10 %, each joint)",
+                    lambda R: all(abs(R["s5_3_adaptive_no_stiction_compensation"].peak(j) / R["s5_3_adaptive"].peak(j) - 1)
+                                  <= 0.10 for j in (0, 1)),
+                    measure=_m(("without |q̃1|max", "s5_3_adaptive_no_stiction_compensation", _pk(0)),
+                               ("with", "s5_3_adaptive", _pk(0)),
+                               ("without |q̃2|max", "s5_3_adaptive_no_stiction_compensation", _pk(1)),
+                               ("with", "s5_3_adaptive", _pk(1))),
+                    rule="very similar",
+                    why_not=lambda R: "without the compensation the max errors are larger by " + ", ".join(
+                        f"{100 * (R['s5_3_adaptive_no_stiction_compensation'].peak(j) / R['s5_3_adaptive'].peak(j) - 1):+.0f} %"
+                        for j in (0, 1)) + " (joint 1, joint 2): close, but not within the 10 % of 'basically the same'"),
+              Claim("§5.3: 'the PD controller has the same level of steady state errors' (as the adaptive controller "
+                    "without compensation: PD has none), each joint",
+                    lambda R: all(_same_level(_ss(j)(R["s5_3_pd"]), _ss(j)(R["s5_3_adaptive_no_stiction_compensation"]))
+                                  for j in (0, 1)),
+                    measure=_m(("PD q̃1", "s5_3_pd", _ss(0)), ("adaptive without", "s5_3_adaptive_no_stiction_compensation", _ss(0)),
+                               ("with", "s5_3_adaptive", _ss(0)),
+                               ("PD q̃2", "s5_3_pd", _ss(1)), ("adaptive without", "s5_3_adaptive_no_stiction_compensation", _ss(1)),
+                               ("with", "s5_3_adaptive", _ss(1))),
+                    rule="same level"),
+              Claim(f"§5.3: 'relatively little drift of estimated parameters in a 20-times repetition' (dead zones; "
+                    f"{REPEATS_5_3} runs back to back)",
+                    lambda R: _little_drift(R["s5_3_repeats"]),
+                    measure=lambda R: _repeats_text(R["s5_3_repeats"], A_TRUE),
+                    rule="little drift",
+                    why_not=lambda R: _drift_why(R["s5_3_repeats"], A_TRUE)),
+              Claim("§5.4: adaptive max error smaller than computed torque's on joint 2",
+                    lambda R: R["s5_4_adaptive"].peak(1) < R["s5_4_computed_torque"].peak(1),
+                    why_not=lambda R: (
+                        "in our model the rough estimates give computed torque a joint-2 error of only "
+                        f"{_fmt(R['s5_4_computed_torque'].peak(1))}° (the thesis's arm, with an unmodeled force sensor, "
+                        f"§5.4: 2.5°); the adaptive run's {_fmt(R['s5_4_adaptive'].peak(1))}° is mostly the tachometer lag's: "
+                        f"with an ideal tachometer it is {_fmt(R['s5_4_adaptive_ideal_tachometer'].peak(1))}°"),
                     measure=_m(("adaptive |q̃2|max", "s5_4_adaptive", _pk(1)),
-                               ("computed torque", "s5_4_computed_torque", _pk(1)))),
+                               ("computed torque", "s5_4_computed_torque", _pk(1)),
+                               ("adaptive, ideal tachometer", "s5_4_adaptive_ideal_tachometer", _pk(1))),
+                    rule="smaller"),
               Claim("§5.5: under the large load, adaptive < computed torque < PD (largest joint error)",
                     lambda R: max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1))
                     < max(R["s5_5_computed_torque_load"].peak(j) for j in (0, 1))
                     < max(R["s5_5_pd_load"].peak(j) for j in (0, 1)),
-                    why_not="with the 9 N·m limit active in the transients, our adaptive run's joint-1 error is "
-                            "larger than computed torque's; the thesis's arm needed less torque than our model",
                     measure=_m(("adaptive", "s5_5_adaptive_load", lambda r: max(r.peak(j) for j in (0, 1))),
                                ("computed torque", "s5_5_computed_torque_load", lambda r: max(r.peak(j) for j in (0, 1))),
-                               ("PD", "s5_5_pd_load", lambda r: max(r.peak(j) for j in (0, 1))))),
+                               ("PD", "s5_5_pd_load", lambda r: max(r.peak(j) for j in (0, 1)))),
+                    rule="smaller"),
               Claim("§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, "
                     "2.0° vs 4.7°)",
                     lambda R: all(R["s5_5_adaptive_load"].peak(j) < R["s5_5_computed_torque_load"].peak(j) for j in (0, 1)),
-                    why_not=lambda R: "not on joint 1: " + _N_SAT(R) + "; and in our model the load lowers computed "
-                                      "torque's joint-1 error (see the table)",
+                    why_not=lambda R: "not on joint 1, and not because of the 9 N·m limit (without it adaptive "
+                                      f"{_fmt(R['s5_5_adaptive_load_no_saturation'].peak(0))}°): " + _N_CT_CANCEL(R)
+                                      + "; and with an ideal tachometer adaptive is still above computed torque on joint 1 ("
+                                      f"{_fmt(R['s5_5_adaptive_load_ideal_tachometer'].peak(0))}° against "
+                                      f"{_fmt(R['s5_5_computed_torque_load_ideal_tachometer'].peak(0))}°), its peak at "
+                                      f"t = {_peak_time(R['s5_5_adaptive_load_ideal_tachometer'], 0):.2f} s, before "
+                                      "adaptation has corrected the rough estimates",
                     measure=_m(("adaptive |q̃1|max", "s5_5_adaptive_load", _pk(0)),
                                ("computed torque", "s5_5_computed_torque_load", _pk(0)),
                                ("adaptive |q̃2|max", "s5_5_adaptive_load", _pk(1)),
-                               ("computed torque", "s5_5_computed_torque_load", _pk(1)))),
+                               ("computed torque", "s5_5_computed_torque_load", _pk(1)),
+                               ("computed torque with the true a, |q̃1|max", "s5_5_computed_torque_load_exact", _pk(0))),
+                    rule="smaller"),
               Claim("§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
                     lambda R: R["s5_5_adaptive_load"].peak(0) <= 1.1 * R["s5_4_adaptive"].peak(0),
-                    why_not=_N_SAT,
+                    why_not=_N_LOAD1,
                     measure=_m(("with load |q̃1|max", "s5_5_adaptive_load", _pk(0)),
                                ("§5.4 without", "s5_4_adaptive", _pk(0)),
-                               ("with load, no torque limit", "s5_5_adaptive_load_no_saturation", _pk(0)))),
+                               ("with load, no torque limit", "s5_5_adaptive_load_no_saturation", _pk(0)),
+                               ("with load, ideal tachometer", "s5_5_adaptive_load_ideal_tachometer", _pk(0)),
+                               ("§5.4, ideal tachometer", "s5_4_adaptive_ideal_tachometer", _pk(0))),
+                    rule="very similar"),
               Claim("§5.5: the second run's maximum errors stay within 1° on both joints",
                     lambda R: max(R["s5_5_adaptive_load_second_run"].peak(j) for j in (0, 1)) < 1.0,
-                    why_not=lambda R: "our second run starts from the first run's estimates and meets the same "
-                                      "torque limit; " + _N_SAT(R),
-                    measure=_m(("second run max |q̃|", "s5_5_adaptive_load_second_run",
+                    why_not=_N_LAG,
+                    measure=_m(("second run max |q̃|", "s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("from the true a", "s5_5_adaptive_load_exact_estimates", lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("second run, ideal tachometer", "s5_5_adaptive_load_second_run_ideal_tachometer",
                                 lambda r: max(r.peak(j) for j in (0, 1))))),
               Claim("(ours) §5.5: the second run starting from the first run's estimates is no worse than the first",
                     lambda R: max(R["s5_5_adaptive_load_second_run"].peak(j) for j in (0, 1))
                     <= 1.05 * max(R["s5_5_adaptive_load"].peak(j) for j in (0, 1)),
                     measure=_m(("second run", "s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))),
                                ("first run", "s5_5_adaptive_load", lambda r: max(r.peak(j) for j in (0, 1))))),
+              Claim("(ours) §5.5 cause: with the true a from the start the errors are still above 1° (the tachometer "
+                    "lag's floor); without the tachometer filter they fall below 0.3°",
+                    lambda R: max(R["s5_5_adaptive_load_exact_estimates"].peak(j) for j in (0, 1)) > 1.0
+                    and max(R["s5_5_adaptive_load_exact_estimates_ideal_tachometer"].peak(j) for j in (0, 1)) < 0.3,
+                    measure=lambda R: (_m(("from the true a |q̃1|max", "s5_5_adaptive_load_exact_estimates", _pk(0)),
+                                          ("|q̃2|max", "s5_5_adaptive_load_exact_estimates", _pk(1)),
+                                          ("ideal tachometer |q̃1|max", "s5_5_adaptive_load_exact_estimates_ideal_tachometer", _pk(0)),
+                                          ("|q̃2|max", "s5_5_adaptive_load_exact_estimates_ideal_tachometer", _pk(1)),
+                                          ("computed torque with the true a, max |q̃|", "s5_5_computed_torque_load_exact",
+                                           lambda r: max(r.peak(j) for j in (0, 1))))(R)
+                                       + "; lag floor τ_g·max|q̈_d|/λ: " + ", ".join(f"{x:.2f}°" for x in lag_floor_deg()))),
+              Claim("(ours) §5.5 cause: with an ideal tachometer the second run stays within 1° on both joints (the "
+                    "thesis's result)",
+                    lambda R: max(R["s5_5_adaptive_load_second_run_ideal_tachometer"].peak(j) for j in (0, 1)) < 1.0,
+                    measure=_m(("first run, ideal tachometer", "s5_5_adaptive_load_ideal_tachometer",
+                                lambda r: max(r.peak(j) for j in (0, 1))),
+                               ("second run", "s5_5_adaptive_load_second_run_ideal_tachometer",
+                                lambda r: max(r.peak(j) for j in (0, 1))))),
+              Claim(f"§5.5: 'long-term parameter drift was found to be virtually absent' ({REPEATS_5_5} runs back to back, "
+                    "each from the previous run's estimates)",
+                    lambda R: _little_drift(R["s5_5_repeats"]),
+                    measure=lambda R: _repeats_text(R["s5_5_repeats"], R["s5_5_repeats"][0].log["a_true"]),
+                    rule="little drift",
+                    why_not=lambda R: _drift_why(R["s5_5_repeats"], R["s5_5_repeats"][0].log["a_true"])),
+              Claim(f"(ours) §5.5 repeated: with the tachometer lag the errors stay above 1° in every one of the "
+                    f"{REPEATS_5_5} runs and ‖â − a‖ does not shrink; with an ideal tachometer they are within 1° from "
+                    "the second run on",
+                    lambda R: all(max(r.peak(j) for j in (0, 1)) > 1.0 for r in R["s5_5_repeats"])
+                    and R["s5_5_repeats"][-1].a_err() >= 0.9 * R["s5_5_repeats"][0].a_err()
+                    and all(max(r.peak(j) for j in (0, 1)) < 1.0 for r in R["s5_5_repeats_ideal_tachometer"][1:]),
+                    measure=lambda R: "ideal tachometer: " + _repeats_text(R["s5_5_repeats_ideal_tachometer"],
+                                                                          R["s5_5_repeats"][0].log["a_true"])),
           ],
-          readings=["The thesis quotes §5 maxima with and without signs; they are compared by magnitude.",
+          readings=["Maxima the thesis quotes with a sign are compared signed: our value is the error of largest "
+                    "magnitude with its sign, and a peak of the opposite sign differs.  The PD maxima and final "
+                    "errors are printed without any sign, while every other pair of §5.3–5.5 has one; they are "
+                    "compared by magnitude (note 15 of docs/thesis-notes.md).",
                     "Hardware conditions (§5.1): 200 Hz, 9 N·m saturation, 12 bits/180° encoders, velocity noise "
                     "(0.02 rad/s) through a four-pole 50 Hz tachometer filter, unmodeled Coulomb friction 0.17 N·m "
                     "(the stiction level of §5.3).",
+                    "Note 14 (docs/thesis-notes.md): the four-pole 50 Hz filter has the thesis's phase lag (about 5° "
+                    "at 1 Hz) and a group delay of 4/(2π·50) s = 12.7 ms.  On this 0.5-s move it biases s by "
+                    "about 12.7 ms × q̈_d, and the loop then holds q̃ near 12.7 ms × q̈_d/λ: an error floor no "
+                    "parameter estimate removes.  The '(ours, diagnostic)' runs with `tachometer_poles: 0` show it.",
                     "Computation delay: read as the sample-and-hold delay of §5.6d (the torque computed from the "
                     "samples at t_k acts over [t_k, t_k+Δ]).  An additional full-sample delay together with the "
                     "tachometer lag makes the adaptive loop unstable at these gains in our model "
@@ -451,10 +751,14 @@ STUDIES: list[Study] = [
                     "is unknown; the plant is the simulation model, a = (0.15, 0.04, 0.03, 0.025).",
                     "§5.3 gives K_p = diag(40, 30) with K_d = diag(2, 1.5) and also λ = (20, 15); these "
                     "disagree for joint 2 (1.5 × 15 = 22.5): the adaptive run uses the stated Λ, PD the stated K_p.",
-                    "The large load (a clutch of half the second link's mass): 0.3 kg at the hand.  Known "
-                    "parameter bounds stop adaptation (§5.4): lower (0.05, 0.01, 0, −0.05), upper (0.3, 0.12, 0.1, "
-                    "0.05).",
-                    "Dead zones on s of 0.02 rad/s and stiction compensation (0.15, 0.10) N·m as in §5.3."]),
+                    "The large load (a clutch of half the second link's mass): 0.3 kg at the hand; it makes "
+                    "a = (0.191, 0.076, 0.063, 0.044).  Known parameter bounds stop adaptation (§5.4): lower (0.05, "
+                    "0.01, 0, −0.05), upper (0.3, 0.12, 0.1, 0.05).",
+                    "Dead zones on s of 0.02 rad/s and stiction compensation (0.15, 0.10) N·m as in §5.3.  Steady "
+                    "state: the mean error of the last 0.1 s of the rest.",
+                    "Note 16 (docs/thesis-notes.md): 'repetition' and 'second run' restart the move from A at rest "
+                    "with the previous run's final estimates (a new noise seed per run)."],
+          compute=repeated_runs),
     Study("6.6", "The estimators on data from the PD run",
           ["s6_6_gradient_0_4", "s6_6_sls_0_4", "s6_6_bgf_0_4", "s6_6_cf_0_4", "s6_6_gradient_0_03",
            "s6_6_sls_0_03", "s6_6_bgf_0_03", "s6_6_cf_0_03"],

@@ -41,7 +41,8 @@ class Quote:
 #: How the thesis's comparative wording is judged (a claim names its rule; the report prints it).
 #: A "reduction by x %" compares our two numbers: 1 − new/old.
 WORDING = {
-    "smaller": "strictly smaller, by any margin",
+    "smaller": "in the stated direction (smaller, larger, better, worse, faster), by any margin: the thesis "
+               "gives no size",
     "considerably": "smaller by at least 20 % (on every joint the claim names)",
     "much": "smaller by at least 50 %",
     "somewhat": "in the stated direction by at least 2 %, at every instant compared (2 s and 3 s)",
@@ -50,6 +51,13 @@ WORDING = {
     "indistinguishable": "within 2 % of each other",
     "less oscillation": "smaller total variation of â over its net change",
     "converse": "the opposite direction of the effect the thesis reports for the opposite change",
+    "same level": "magnitudes within a factor 2 of each other",
+    "little drift": "over the second half of the repetitions â moves by less than 10 % of ‖a‖ "
+                    "(‖â_N − â_⌈N/2⌉‖), and the last run's max |q̃| is at most 10 % above the second run's",
+    "little difference": "the smaller at least 60 % of the larger (a reduction under 40 %)",
+    "poor": "max |q̃| after the first second above 2° (twice the 1° the thesis calls 'quite good')",
+    "close": "‖â − a‖ under 20 % of ‖a‖",
+    "crashes": "the run diverges (a non-finite state, or |q̇| above 10⁴ rad/s) within its duration",
 }
 
 
