@@ -279,6 +279,14 @@ def _N_LAG(R) -> str:
             f"with an ideal tachometer the second run is within 1° ({_fmt(max(s2i.peak(j) for j in (0, 1)))}°)" + tail)
 
 
+def _div(r) -> str:
+    """How a run ended: diverged (when, why) or bounded (its max |q̃| after 1 s and in its last second)."""
+    if r.diverged:
+        return f"diverged at t = {r.metrics['diverged_at']:.2f} s ({r.metrics['diverged_reason']})"
+    return (f"bounded: max |q̃| after 1 s {_fmt(_late(r))}°, in the last second "
+            f"{_fmt(max(r.window(j, 1.0) for j in (0, 1)))}°, ‖â − a‖ at the end {_fmt(r.a_err())}")
+
+
 def _N_CMD(R) -> str:
     r100 = R.get("s7_3_cg_0_2_actuator100_commanded")
     tail = "" if r100 is None else (
@@ -305,7 +313,8 @@ STUDIES: list[Study] = [
               Claim("adaptive peak errors are smaller than PD's on both joints",
                     lambda R: all(R["s3_4_4_adaptive"].peak(j) < R["s3_4_4_pd"].peak(j) for j in (0, 1)),
                     measure=_m(("adaptive |q̃1|max", "s3_4_4_adaptive", _pk(0)), ("PD", "s3_4_4_pd", _pk(0)),
-                               ("adaptive |q̃2|max", "s3_4_4_adaptive", _pk(1)), ("PD", "s3_4_4_pd", _pk(1)))),
+                               ("adaptive |q̃2|max", "s3_4_4_adaptive", _pk(1)), ("PD", "s3_4_4_pd", _pk(1))),
+                    rule="smaller"),
               Claim("adaptive errors converge (last 0.3 s below 0.2°), PD's do not (above 0.5°)",
                     lambda R: max(R["s3_4_4_adaptive"].window(j, 0.3) for j in (0, 1)) < 0.2
                     and max(R["s3_4_4_pd"].window(j, 0.3) for j in (0, 1)) > 0.5,
@@ -391,7 +400,8 @@ STUDIES: list[Study] = [
                     lambda R: R["s3_4_5_gamma_0_4"].a_err() > R["s3_4_5_gamma_0_1"].a_err()
                     or R["s3_4_5_gamma_0_4"].oscillation() > R["s3_4_5_gamma_0_1"].oscillation(),
                     measure=_m(("‖â − a‖ γ=0.4", "s3_4_5_gamma_0_4", _ae()), ("γ=0.1", "s3_4_5_gamma_0_1", _ae()),
-                               ("oscillation γ=0.4", "s3_4_5_gamma_0_4", _osc), ("γ=0.1", "s3_4_5_gamma_0_1", _osc))),
+                               ("oscillation γ=0.4", "s3_4_5_gamma_0_4", _osc), ("γ=0.1", "s3_4_5_gamma_0_1", _osc)),
+                    rule="smaller"),
               Claim("K_d = 6, Λ = 5: 'the initial tracking errors are considerably smaller' than Fig. 3-6 "
                     "(peak |q̃| in the first 0.5 s, each joint)",
                     lambda R: all(reduction(R["s3_4_5_kd6_lambda5"].peak(j, 0.5), R["s3_4_4_adaptive"].peak(j, 0.5)) >= 0.2
@@ -485,14 +495,16 @@ STUDIES: list[Study] = [
                           for j in (0, 1)),
                     measure=_m(("no rests, last 2-s cycle", "s3_4_6_poly_adaptive_x10",
                                 lambda r: max(r.peak(j, t_min=r.t()[-1] - 2) for j in (0, 1))),
-                               ("with rests, last 4-s cycle", "s3_4_6_polyrest_adaptive_x10", lambda r: max(r.peak(j, t_min=r.t()[-1] - 4) for j in (0, 1))))),
+                               ("with rests, last 4-s cycle", "s3_4_6_polyrest_adaptive_x10", lambda r: max(r.peak(j, t_min=r.t()[-1] - 4) for j in (0, 1)))),
+                    rule="smaller"),
               Claim("in the first second adaptive and PD errors differ little (ratio of peaks > 0.6)",
                     lambda R: all(R["s3_4_6_polyrest_adaptive"].peak(j, 1.0) > 0.6 * R["s3_4_6_polyrest_pd"].peak(j, 1.0)
                                   for j in (0, 1)),
                     measure=_m(("first 1 s |q̃1|max adaptive", "s3_4_6_polyrest_adaptive", _pk(0, t_max=1.0)),
                                ("PD", "s3_4_6_polyrest_pd", _pk(0, t_max=1.0)),
                                ("|q̃2|max adaptive", "s3_4_6_polyrest_adaptive", _pk(1, t_max=1.0)),
-                               ("PD", "s3_4_6_polyrest_pd", _pk(1, t_max=1.0)))),
+                               ("PD", "s3_4_6_polyrest_pd", _pk(1, t_max=1.0))),
+                    rule="little difference"),
               Claim("no initial torque peak (zero initial desired acceleration): |τ| < 1 N·m in the first 0.1 s",
                     lambda R: np.abs(R["s3_4_6_polyrest_adaptive"].log["tau"][R["s3_4_6_polyrest_adaptive"].t() < 0.1]).max() < 1.0,
                     measure=_m(("max |τ| in the first 0.1 s (N·m)", "s3_4_6_polyrest_adaptive",
@@ -768,25 +780,31 @@ STUDIES: list[Study] = [
           claims=[
               Claim("gradient P = 0.4 I: very oscillatory (more than SLS)",
                     lambda R: R["s6_6_gradient_0_4"].oscillation() > R["s6_6_sls_0_4"].oscillation(),
-                    measure=_m(("oscillation gradient", "s6_6_gradient_0_4", _osc), ("SLS", "s6_6_sls_0_4", _osc))),
+                    measure=_m(("oscillation gradient", "s6_6_gradient_0_4", _osc), ("SLS", "s6_6_sls_0_4", _osc)),
+                    rule="less oscillation"),
               Claim("SLS: smooth convergence (oscillation index under half the gradient estimator's)",
                     lambda R: R["s6_6_sls_0_4"].oscillation() < 0.5 * R["s6_6_gradient_0_4"].oscillation(),
-                    measure=_m(("oscillation SLS", "s6_6_sls_0_4", _osc), ("gradient", "s6_6_gradient_0_4", _osc))),
+                    measure=_m(("oscillation SLS", "s6_6_sls_0_4", _osc), ("gradient", "s6_6_gradient_0_4", _osc)),
+                    rule="much"),
               Claim("BGF: smoother than gradient and faster than SLS (‖â − a‖ at 3 s)",
                     lambda R: R["s6_6_bgf_0_4"].oscillation() < R["s6_6_gradient_0_4"].oscillation()
                     and R["s6_6_bgf_0_4"].a_err() < R["s6_6_sls_0_4"].a_err(),
                     measure=_m(("oscillation BGF", "s6_6_bgf_0_4", _osc), ("gradient", "s6_6_gradient_0_4", _osc),
-                               ("‖â − a‖ BGF", "s6_6_bgf_0_4", _ae()), ("SLS", "s6_6_sls_0_4", _ae()))),
+                               ("‖â − a‖ BGF", "s6_6_bgf_0_4", _ae()), ("SLS", "s6_6_sls_0_4", _ae())),
+                    rule="less oscillation"),
               Claim("CF ≈ BGF (final estimates within 10 % of ‖a‖)",
                     lambda R: np.linalg.norm(R["s6_6_cf_0_4"].a_final() - R["s6_6_bgf_0_4"].a_final()) < 0.1 * np.linalg.norm(A_TRUE),
                     measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s6_6_cf_0_4'].a_final() - R['s6_6_bgf_0_4'].a_final()):.3g}"
-                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})"),
+                    rule="very similar"),
               Claim("gradient P = 0.03 I: smoother than P = 0.4 I",
                     lambda R: R["s6_6_gradient_0_03"].oscillation() < R["s6_6_gradient_0_4"].oscillation(),
-                    measure=_m(("oscillation 0.03", "s6_6_gradient_0_03", _osc), ("0.4", "s6_6_gradient_0_4", _osc))),
+                    measure=_m(("oscillation 0.03", "s6_6_gradient_0_03", _osc), ("0.4", "s6_6_gradient_0_4", _osc)),
+                    rule="less oscillation"),
               Claim("SLS with P(0) = 0.03 I converges more slowly than with 0.4 I",
                     lambda R: R["s6_6_sls_0_03"].a_err() > R["s6_6_sls_0_4"].a_err(),
-                    measure=_m(("‖â − a‖ 0.03", "s6_6_sls_0_03", _ae()), ("0.4", "s6_6_sls_0_4", _ae()))),
+                    measure=_m(("‖â − a‖ 0.03", "s6_6_sls_0_03", _ae()), ("0.4", "s6_6_sls_0_4", _ae())),
+                    rule="smaller"),
               Claim("BGF and CF gains stay below their bounds (‖P‖ ≤ k0, and ‖P‖ ≤ ‖K0‖ for CF)",
                     lambda R: all(_gn(R[n]) <= b * (1 + 1e-9) for n, b in (
                         ("s6_6_bgf_0_4", 0.4), ("s6_6_cf_0_4", 0.4), ("s6_6_bgf_0_03", 0.03), ("s6_6_cf_0_03", 0.03))),
@@ -796,7 +814,8 @@ STUDIES: list[Study] = [
                     lambda R: max(R["s6_6_bgf_0_03"].a_err(), R["s6_6_cf_0_03"].a_err())
                     < min(R["s6_6_gradient_0_03"].a_err(), R["s6_6_sls_0_03"].a_err()),
                     measure=_m(("‖â − a‖ BGF", "s6_6_bgf_0_03", _ae()), ("CF", "s6_6_cf_0_03", _ae()),
-                               ("gradient", "s6_6_gradient_0_03", _ae()), ("SLS", "s6_6_sls_0_03", _ae()))),
+                               ("gradient", "s6_6_gradient_0_03", _ae()), ("SLS", "s6_6_sls_0_03", _ae())),
+                    rule="smaller"),
           ],
           readings=["Note 10 (docs/thesis-notes.md): 'GBF'/'GAF' mean BGF.  The estimators run alongside the PD controller of "
                     "Fig. 3-7 (their estimates are not used for control), λ_f = 30 rad/s, â(0) = 0, "
@@ -806,13 +825,14 @@ STUDIES: list[Study] = [
            "s3_4_6_polyrest_adaptive", "s7_3_cg_0_4", "s7_3_bgf_0_4", "s7_3_cf_0_4", "s3_4_5_gamma_0_4",
            "s7_3_teb_0_2_actuator", "s7_3_cg_0_2_actuator_commanded", "s7_3_cg_0_2_actuator_delivered",
            "s7_3_bgf_0_2_actuator_commanded", "s7_3_bgf_0_2_actuator_delivered", "s7_3_cf_0_2_actuator_delivered",
-           "s7_3_cg_0_2_actuator100_commanded"],
+           "s7_3_cg_0_2_actuator100_commanded", "s7_3_teb_0_2_actuator_10s", "s7_3_teb_0_3_actuator"],
           {"s7_3_cg_0_03": "Fig. 7-1", "s7_3_bgf_0_03": "Fig. 7-2", "s7_3_cf_0_03": "Fig. 7-3",
            "s7_3_bgf_0_03_polyrest": "Fig. 7-4", "s7_3_cg_0_4": "Fig. 7-5", "s7_3_bgf_0_4": "Fig. 7-6",
            "s7_3_cf_0_4": "§7.3.2 CF", "s7_3_teb_0_2_actuator": "Fig. 7-7",
            "s7_3_cg_0_2_actuator_commanded": "Fig. 7-8 (commanded τ)", "s7_3_cg_0_2_actuator_delivered": "Fig. 7-8 (delivered τ)",
            "s7_3_bgf_0_2_actuator_commanded": "Fig. 7-9 (commanded τ)", "s7_3_bgf_0_2_actuator_delivered": "Fig. 7-9 (delivered τ)",
-           "s7_3_cf_0_2_actuator_delivered": "§7.3.3 CF (delivered τ)"},
+           "s7_3_cf_0_2_actuator_delivered": "§7.3.3 CF (delivered τ)",
+           "s7_3_teb_0_2_actuator_10s": "Fig. 7-7 over 10 s (ours)", "s7_3_teb_0_3_actuator": "§7.3.3 TEB, P = 0.3 I (ours)"},
           quotes=[Quote("CG, P = 0.2 I, actuator dynamics, commanded τ: errors after the initial adaptation within (deg)", 1.0,
                         _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
                         kind="less", note=lambda R: _N_CMD(R)),
@@ -824,7 +844,8 @@ STUDIES: list[Study] = [
                     lambda R: R["s7_3_cg_0_03"].a_err() < R["s3_4_4_adaptive"].a_err()
                     and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) <= max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)) + 0.02,
                     measure=_m(("‖â − a‖ CG", "s7_3_cg_0_03", _ae()), ("TEB", "s3_4_4_adaptive", _ae()),
-                               ("last 1 s max |q̃| CG", "s7_3_cg_0_03", lambda r: max(r.window(j, 1.0) for j in (0, 1))), ("TEB", "s3_4_4_adaptive", lambda r: max(r.window(j, 1.0) for j in (0, 1))))),
+                               ("last 1 s max |q̃| CG", "s7_3_cg_0_03", lambda r: max(r.window(j, 1.0) for j in (0, 1))), ("TEB", "s3_4_4_adaptive", lambda r: max(r.window(j, 1.0) for j in (0, 1)))),
+                    rule="smaller"),
               Claim("CG (P0 = 0.03 I): 'less oscillation is noted in these plots' than TEB (Fig. 3-6)",
                     lambda R: R["s7_3_cg_0_03"].oscillation() < R["s3_4_4_adaptive"].oscillation(),
                     measure=_m(("oscillation CG", "s7_3_cg_0_03", _osc), ("TEB", "s3_4_4_adaptive", _osc)),
@@ -869,34 +890,52 @@ STUDIES: list[Study] = [
                     lambda R: R["s7_3_cg_0_4"].a_err() < 0.5 * R["s7_3_cg_0_03"].a_err()
                     and all(R["s7_3_cg_0_4"].peak(j) < R["s7_3_cg_0_03"].peak(j) for j in (0, 1)),
                     measure=_m(("‖â − a‖ 0.4", "s7_3_cg_0_4", _ae()), ("0.03", "s7_3_cg_0_03", _ae()),
-                               ("|q̃1|max 0.4", "s7_3_cg_0_4", _pk(0)), ("0.03", "s7_3_cg_0_03", _pk(0)))),
+                               ("|q̃1|max 0.4", "s7_3_cg_0_4", _pk(0)), ("0.03", "s7_3_cg_0_03", _pk(0))),
+                    rule="much"),
               Claim("CG at P0 = 0.4 I is smooth, unlike TEB at the same gain (less oscillation)",
                     lambda R: R["s7_3_cg_0_4"].oscillation() < R["s3_4_5_gamma_0_4"].oscillation(),
-                    measure=_m(("oscillation CG", "s7_3_cg_0_4", _osc), ("TEB", "s3_4_5_gamma_0_4", _osc))),
+                    measure=_m(("oscillation CG", "s7_3_cg_0_4", _osc), ("TEB", "s3_4_5_gamma_0_4", _osc)),
+                    rule="less oscillation"),
               Claim("BGF (k0 = 0.4): smooth convergence and ‖P‖ ≤ k0",
                     lambda R: R["s7_3_bgf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
                     and R["s7_3_bgf_0_4"].a_err() < R["s7_3_bgf_0_03"].a_err(),
                     measure=_m(("max ‖P‖", "s7_3_bgf_0_4", _gn), ("‖â − a‖ k0=0.4", "s7_3_bgf_0_4", _ae()),
                                ("k0=0.03", "s7_3_bgf_0_03", _ae()))),
-              Claim("CF (K0 = 0.4 I) ≈ BGF (k0 = 0.4) (final estimates within 5 % of ‖a‖)",
-                    lambda R: np.linalg.norm(R["s7_3_cf_0_4"].a_final() - R["s7_3_bgf_0_4"].a_final()) < 0.05 * np.linalg.norm(A_TRUE),
+              Claim("CF (K0 = 0.4 I): 'the results ... are very similar' to BGF (k0 = 0.4) (final estimates within 10 % of ‖a‖)",
+                    lambda R: np.linalg.norm(R["s7_3_cf_0_4"].a_final() - R["s7_3_bgf_0_4"].a_final()) < 0.10 * np.linalg.norm(A_TRUE),
                     measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s7_3_cf_0_4'].a_final() - R['s7_3_bgf_0_4'].a_final()):.3g}"
-                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})")),
+                                       f" (‖a‖ = {np.linalg.norm(A_TRUE):.3g})"),
+                    rule="very similar"),
               Claim("actuator dynamics, P = 0.2 I: TEB has poor results (errors above 2° after 1 s)",
                     lambda R: max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)) > 2.0,
-                    measure=_m(("TEB max |q̃| after 1 s", "s7_3_teb_0_2_actuator", _late))),
-              Claim("actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
-                    lambda R: max(R["s7_3_cg_0_2_actuator_commanded"].peak(j, t_min=1.0) for j in (0, 1))
-                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)),
+                    measure=_m(("TEB max |q̃| after 1 s", "s7_3_teb_0_2_actuator", _late)),
+                    rule="poor"),
+              Claim("actuator dynamics: 'further increase of the adaptation gain will lead to instability' of TEB "
+                    "(P = 0.3 I, the next gain up: the run crashes)",
+                    lambda R: R["s7_3_teb_0_3_actuator"].diverged,
+                    measure=lambda R: _div(R["s7_3_teb_0_3_actuator"]),
+                    rule="crashes"),
+              Claim("(ours) actuator dynamics: TEB at P = 0.2 I (the gain below the one that crashes) stays bounded "
+                    "when run for 10 s instead of 3 s",
+                    lambda R: not R["s7_3_teb_0_2_actuator_10s"].diverged,
+                    measure=lambda R: _div(R["s7_3_teb_0_2_actuator_10s"]) + "; over the thesis's 3 s: "
+                    + _div(R["s7_3_teb_0_2_actuator"]),
+                    why_not=lambda R: (
+                        f"it diverges at t = {R['s7_3_teb_0_2_actuator_10s'].metrics['diverged_at']:.2f} s: the "
+                        "'poor results' of Fig. 7-7's 3 s are the start of an instability, so in our model P = 0.2 I "
+                        "is already past TEB's stability limit with 30 rad/s actuators, not below it")),
+              Claim("actuator dynamics, P = 0.2 I, commanded τ: CG 'much better' than TEB (max |q̃| after 1 s at most half TEB's)",
+                    lambda R: _late(R["s7_3_cg_0_2_actuator_commanded"]) <= 0.5 * _late(R["s7_3_teb_0_2_actuator"]),
                     why_not=lambda R: _N_CMD(R),
                     measure=_m(("CG commanded τ, after 1 s", "s7_3_cg_0_2_actuator_commanded", _late),
                                ("TEB", "s7_3_teb_0_2_actuator", _late),
-                               ("CG commanded τ with 100 rad/s actuators", "s7_3_cg_0_2_actuator100_commanded", _late))),
-              Claim("actuator dynamics, P = 0.2 I, delivered τ: CG better than TEB (after 1 s)",
-                    lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1))
-                    < max(R["s7_3_teb_0_2_actuator"].peak(j, t_min=1.0) for j in (0, 1)),
+                               ("CG commanded τ with 100 rad/s actuators", "s7_3_cg_0_2_actuator100_commanded", _late)),
+                    rule="much"),
+              Claim("actuator dynamics, P = 0.2 I, delivered τ: CG 'much better' than TEB (max |q̃| after 1 s at most half TEB's)",
+                    lambda R: _late(R["s7_3_cg_0_2_actuator_delivered"]) <= 0.5 * _late(R["s7_3_teb_0_2_actuator"]),
                     measure=_m(("CG delivered τ, after 1 s", "s7_3_cg_0_2_actuator_delivered", _late),
-                               ("TEB", "s7_3_teb_0_2_actuator", _late))),
+                               ("TEB", "s7_3_teb_0_2_actuator", _late)),
+                    rule="much"),
               Claim("actuator dynamics, delivered τ: CG errors within 1° after the initial adaptation",
                     lambda R: max(R["s7_3_cg_0_2_actuator_delivered"].peak(j, t_min=1.0) for j in (0, 1)) < 1.0,
                     measure=_m(("CG delivered τ, after 1 s", "s7_3_cg_0_2_actuator_delivered", _late))),
@@ -905,7 +944,8 @@ STUDIES: list[Study] = [
                     lambda R: R["s7_3_cg_0_2_actuator_delivered"].a_err() < min(0.2 * np.linalg.norm(A_TRUE),
                                                                                R["s7_3_teb_0_2_actuator"].a_err()),
                     measure=lambda R: (f"‖â − a‖ {_fmt(R['s7_3_cg_0_2_actuator_delivered'].a_err())} "
-                                       f"(‖a‖ = {np.linalg.norm(A_TRUE):.3g}); TEB {_fmt(R['s7_3_teb_0_2_actuator'].a_err())}")),
+                                       f"(‖a‖ = {np.linalg.norm(A_TRUE):.3g}); TEB {_fmt(R['s7_3_teb_0_2_actuator'].a_err())}"),
+                    rule="close"),
               Claim("actuator dynamics, delivered τ: BGF 'similar to but somewhat better than' CG (max |q̃| after 1 s "
                     "within 25 % and smaller by ≥ 2 %)",
                     lambda R: 0.75 <= _late(R["s7_3_bgf_0_2_actuator_delivered"]) / _late(R["s7_3_cg_0_2_actuator_delivered"])
@@ -918,11 +958,13 @@ STUDIES: list[Study] = [
                         f"CG's {_fmt(_late(R['s7_3_cg_0_2_actuator_delivered']))}°: "
                         f"{100 * (_late(R['s7_3_bgf_0_2_actuator_delivered']) / _late(R['s7_3_cg_0_2_actuator_delivered']) - 1):+.0f} %,"
                         " i.e. not better")),
-              Claim("actuator dynamics, delivered τ: CF again similar to BGF (after 1 s within 20 %)",
+              Claim("actuator dynamics, delivered τ: 'the CF controller again is found to have very similar results' to BGF "
+                    "(max |q̃| after 1 s within 10 %)",
                     lambda R: abs(_late(R["s7_3_cf_0_2_actuator_delivered"]) - _late(R["s7_3_bgf_0_2_actuator_delivered"]))
-                    <= 0.2 * _late(R["s7_3_bgf_0_2_actuator_delivered"]),
+                    <= 0.1 * _late(R["s7_3_bgf_0_2_actuator_delivered"]),
                     measure=_m(("CF delivered τ, after 1 s", "s7_3_cf_0_2_actuator_delivered", _late),
-                               ("BGF", "s7_3_bgf_0_2_actuator_delivered", _late))),
+                               ("BGF", "s7_3_bgf_0_2_actuator_delivered", _late)),
+                    rule="very similar"),
           ],
           readings=["The simulations run at 1 kHz (see §3.4.4-rates); at 200 Hz the 30 rad/s actuator lag plus "
                     "sampling destabilises TEB and CG at P = 0.2 I.",

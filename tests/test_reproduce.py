@@ -26,19 +26,30 @@ KNOWN_DIFFERENCES = {
     "Λ = 20: 'the estimated parameters are somewhat worse' (‖â − a‖ larger by ≥ 2 % at 2 s and at 3 s)",
     "Λ = 5 (a smaller Λ): 'converse effects' — worse tracking (peak |q̃|, each joint) and better "
     "estimates (‖â − a‖ at 3 s smaller) than Fig. 3-6",
-    "§5.4: adaptive max error no larger than computed torque's on joint 2",
+    "§5.3: without stiction compensation 'the transient errors would be basically the same' "
+    "(max |q̃| within 10 %, each joint)",
+    "§5.4: adaptive max error smaller than computed torque's on joint 2",
     "§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, 2.0° vs 4.7°)",
     "§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
     "§5.5: the second run's maximum errors stay within 1° on both joints",
-    "actuator dynamics, P = 0.2 I, commanded τ: CG better than TEB (after 1 s)",
+    "actuator dynamics, P = 0.2 I, commanded τ: CG 'much better' than TEB (max |q̃| after 1 s at most half TEB's)",
+    "(ours) actuator dynamics: TEB at P = 0.2 I (the gain below the one that crashes) stays bounded "
+    "when run for 10 s instead of 3 s",
 }
-OVERRIDES = {"*": {"duration_scale": 0.3}, "s3_4_4_adaptive_10khz": {"max_duration": 1.0}}
+#: The 10-s TEB run is the point of its claim (it diverges after the thesis's 3 s): not shortened.
+OVERRIDES = {"*": {"duration_scale": 0.3}, "s3_4_4_adaptive_10khz": {"max_duration": 1.0},
+             "s7_3_teb_0_2_actuator_10s": {}}
 
 
 @pytest.fixture(scope="module")
-def runs():
+def runs(tmp_path_factory):
     names = sorted({r for s in STUDIES for r in s.runs})
-    return run_all(names, OVERRIDES, workers=2)
+    R = run_all(names, OVERRIDES, workers=2)
+    out = tmp_path_factory.mktemp("computed")
+    for st in STUDIES:          # computed studies (the §5 repetitions): their results feed the claims too
+        if st.compute is not None:
+            R.update({k: v for k, v in st.compute(out, False, None).items() if not k.startswith("_")})
+    return R
 
 
 @pytest.mark.parametrize("study", [s for s in STUDIES if s.claims], ids=lambda s: s.key)
@@ -102,12 +113,40 @@ def test_every_difference_is_explained(runs):
 
 def test_the_premises_of_the_section_5_explanations(runs):
     """The §5 explanations rest on facts about our runs; assert them, so that a stale reason
-    fails: the 9 N·m limit is active in the large-load adaptive run and removing it lowers the
-    errors; our PD error is larger than the thesis's (the move is harder for our model)."""
+    fails.  Our PD error is larger than the thesis's (the move is harder for our model).  The
+    9 N·m limit is active and removing it lowers the errors, but it is not the cause of the three
+    §5.5 failures: without it they still fail.  The cause of the second-run failure is the
+    tachometer filter's lag: from the true a the errors stay above 1°, without the filter they
+    are below 0.3°, and with an ideal tachometer the second run is within 1°; the repetitions do not
+    bring â closer to a.  Computed torque's small joint-1 error is two errors of opposite sign
+    cancelling.  The load raises a₁ and the ideal-tachometer joint-1 peak comes before 0.25 s."""
     r, free = runs["s5_5_adaptive_load"], runs["s5_5_adaptive_load_no_saturation"]
+    ct = runs["s5_5_computed_torque_load"]
     assert np.abs(r.log["tau"] - r.log["tau_delivered"]).max() > 1.0
     assert all(free.peak(j) < r.peak(j) for j in (0, 1))
     assert runs["s5_3_pd"].peak(0) > 1.2 * 6.57
+    # the limit is not the cause: without it, adaptive joint 1 is still above computed torque's,
+    # above 1.1 x the §5.4 error, and the first run is above 1°
+    assert free.peak(0) > ct.peak(0) and free.peak(0) > 1.1 * runs["s5_4_adaptive"].peak(0)
+    assert max(free.peak(j) for j in (0, 1)) > 1.0
+    # the tachometer lag's floor
+    ex, exi = runs["s5_5_adaptive_load_exact_estimates"], runs["s5_5_adaptive_load_exact_estimates_ideal_tachometer"]
+    assert np.allclose(ex.log["a_hat"][0], ex.log["a_true"], atol=1e-6)       # it does start from the true a
+    assert max(ex.peak(j) for j in (0, 1)) > 1.0 > 0.3 > max(exi.peak(j) for j in (0, 1))
+    assert max(runs["s5_5_computed_torque_load_exact"].peak(j) for j in (0, 1)) > 1.0
+    assert max(runs["s5_5_adaptive_load_second_run_ideal_tachometer"].peak(j) for j in (0, 1)) < 1.0
+    rep = runs["s5_5_repeats"]
+    assert rep[-1].a_err() >= 0.9 * rep[0].a_err() and all(max(x.peak(j) for j in (0, 1)) > 1.0 for x in rep)
+    # computed torque: rough estimates alone lag (negative), the tachometer lag alone leads (positive)
+    e = lambda n: runs[n].err()[:, 0][np.argmax(np.abs(runs[n].err()[:, 0]))]  # noqa: E731
+    neg, pos, both = (e(n) for n in ("s5_5_computed_torque_load_ideal_tachometer", "s5_5_computed_torque_load_exact",
+                                     "s5_5_computed_torque_load"))
+    assert neg < 0 < pos and abs(both) < min(abs(neg), pos)
+    # the load raises a1; the ideal-tachometer adaptive joint-1 peak comes before adaptation has acted
+    assert r.log["a_true"][0] > runs["s5_4_adaptive"].log["a_true"][0] + 0.03
+    idl = runs["s5_5_adaptive_load_ideal_tachometer"]
+    assert idl.t()[np.argmax(np.abs(idl.err()[:, 0]))] < 0.25
+    assert idl.peak(0) > runs["s5_5_computed_torque_load_ideal_tachometer"].peak(0)
     pd, pd_free = runs["s5_5_pd_load"], runs["s5_5_pd_load_no_saturation"]
     assert pd_free.peak(0) < pd.peak(0)
     # note 11 of docs/thesis-notes.md: the commanded-torque CG run is bounded when the actuators are fast
@@ -144,3 +183,44 @@ def test_computed_study_is_reported(tmp_path, monkeypatch):
     assert "| v | 2  | +4.000  | differs |" in report and "[Fig. X](x.png)" in report
     assert [c["holds"] for c in summary["studies"]["9.1"]["claims"]] == [True, False]
     assert json.loads((tmp_path / "metrics.json").read_text())["computed"]["9.1"] == {"v": 4.0}
+
+
+def test_tachometer_lag_floor():
+    """Note 14 of docs/thesis-notes.md: the four-pole 50 Hz filter of the sensor model delays a
+    ramp by 4/(2π·50) s = 12.7 ms and lags 1 Hz by about 5° (the thesis's figure); the floor
+    lag_floor_deg() derives from it (12.7 ms × the quintic's max |q̈_d| / λ) is above 1° on both
+    joints of the §5 move, measured here on the filter itself, independently of the closed loop."""
+    from roboadapt.runtime.sensors import Tachometer
+    from roboadapt.runtime.studies import lag_floor_deg
+    h, slope = 1e-5, 2.0
+    tach = Tachometer(1, 0.0, 4, 50.0)
+    t = np.arange(0, 0.3, h)
+    out = []
+    for tk in t:
+        tach.update(np.array([slope * tk]), h)
+        out.append(tach.read()[0])
+    delay = (slope * t[-1] - out[-1]) / slope
+    assert delay == pytest.approx(4 / (2 * np.pi * 50), rel=0.01)
+    assert np.degrees(4 * np.arctan(1 / 50)) == pytest.approx(4.6, abs=0.1)     # "about 5 degrees at 1 Hz"
+    qdd = np.radians([80, 70]) * 10 * np.sqrt(3) / 3 / 0.5 ** 2                  # quintic over 0.5 s
+    assert np.allclose(lag_floor_deg(), np.degrees(delay * qdd / np.array([20, 15])), rtol=0.01)
+    assert min(lag_floor_deg()) > 1.0
+
+
+def test_signed_peaks_and_rules():
+    """A §5 peak of the opposite sign does not match (verdict keeps signs), and every claim's rule
+    is a WORDING key."""
+    from roboadapt.runtime.verdicts import WORDING, verdict
+    assert verdict(+2.0, -2.0) == "differs" and verdict(-2.05, -2.0) == "matches"
+    assert verdict(-2.6, -2.0) == "qualitatively matches"
+    assert all(c.rule in WORDING for s in STUDIES for c in s.claims if c.rule)
+
+
+def test_repeated_runs_are_back_to_back(runs):
+    """Each §5 repetition starts from the previous run's final estimates (the log's first row is
+    after the first sample's update, hence the tolerance: far below the 0.001–0.1 a run moves â)."""
+    for key in ("s5_3_repeats", "s5_5_repeats", "s5_5_repeats_ideal_tachometer"):
+        rep = runs[key]
+        assert len(rep) >= 5
+        for prev, nxt in zip(rep, rep[1:]):
+            assert np.abs(nxt.log["a_hat"][0] - prev.a_final()).max() < 1e-4
