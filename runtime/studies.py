@@ -566,6 +566,10 @@ STUDIES: list[Study] = [
                     note=_sign_note("s5_3_adaptive", 0, -2.12, "s5_3_adaptive_ideal_tachometer")),
               Quote("§5.3 adaptive max error, joint 2 (signed)", -2.0, _q("s5_3_adaptive", _sp(1)),
                     note=_sign_note("s5_3_adaptive", 1, -2.0, "s5_3_adaptive_ideal_tachometer")),
+              Quote("§5.3 adaptive errors stop growing at 'roughly t = 0.15 second' (joint-1 peak time, first 0.5 s)", 0.15,
+                    _q("s5_3_adaptive", lambda r: _peak_time(r, 0)), "s",
+                    note="the thesis reads the time off its plot ('roughly'); ours is the sample of the largest "
+                         "joint-1 error"),
               Quote("§5.3 adaptive error at t = 0.5 s, joint 1", -0.4, _q("s5_3_adaptive", lambda r: r.at(0, 0.5)),
                     note=_N_END),
               Quote("§5.3 adaptive error at t = 0.5 s, joint 2", -0.4, _q("s5_3_adaptive", lambda r: r.at(1, 0.5)),
@@ -842,7 +846,7 @@ STUDIES: list[Study] = [
           claims=[
               Claim("CG (P0 = 0.03 I): tracking and parameter errors converge better than TEB at the same gain",
                     lambda R: R["s7_3_cg_0_03"].a_err() < R["s3_4_4_adaptive"].a_err()
-                    and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) <= max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)) + 0.02,
+                    and max(R["s7_3_cg_0_03"].window(j, 1.0) for j in (0, 1)) < max(R["s3_4_4_adaptive"].window(j, 1.0) for j in (0, 1)),
                     measure=_m(("‖â − a‖ CG", "s7_3_cg_0_03", _ae()), ("TEB", "s3_4_4_adaptive", _ae()),
                                ("last 1 s max |q̃| CG", "s7_3_cg_0_03", lambda r: max(r.window(j, 1.0) for j in (0, 1))), ("TEB", "s3_4_4_adaptive", lambda r: max(r.window(j, 1.0) for j in (0, 1)))),
                     rule="smaller"),
@@ -896,11 +900,15 @@ STUDIES: list[Study] = [
                     lambda R: R["s7_3_cg_0_4"].oscillation() < R["s3_4_5_gamma_0_4"].oscillation(),
                     measure=_m(("oscillation CG", "s7_3_cg_0_4", _osc), ("TEB", "s3_4_5_gamma_0_4", _osc)),
                     rule="less oscillation"),
-              Claim("BGF (k0 = 0.4): smooth convergence and ‖P‖ ≤ k0",
+              Claim("BGF (k0 = 0.4): 'smooth convergence clearly seen' (less oscillation than TEB at the same gain, "
+                    "‖â − a‖ at 3 s below k0 = 0.03's) and ‖P‖ ≤ k0",
                     lambda R: R["s7_3_bgf_0_4"].log["gain_norm"].max() <= 0.4 * (1 + 1e-9)
+                    and R["s7_3_bgf_0_4"].oscillation() < R["s3_4_5_gamma_0_4"].oscillation()
                     and R["s7_3_bgf_0_4"].a_err() < R["s7_3_bgf_0_03"].a_err(),
-                    measure=_m(("max ‖P‖", "s7_3_bgf_0_4", _gn), ("‖â − a‖ k0=0.4", "s7_3_bgf_0_4", _ae()),
-                               ("k0=0.03", "s7_3_bgf_0_03", _ae()))),
+                    measure=_m(("max ‖P‖", "s7_3_bgf_0_4", _gn), ("oscillation", "s7_3_bgf_0_4", _osc),
+                               ("TEB γ=0.4", "s3_4_5_gamma_0_4", _osc), ("‖â − a‖ k0=0.4", "s7_3_bgf_0_4", _ae()),
+                               ("k0=0.03", "s7_3_bgf_0_03", _ae())),
+                    rule="less oscillation"),
               Claim("CF (K0 = 0.4 I): 'the results ... are very similar' to BGF (k0 = 0.4) (final estimates within 10 % of ‖a‖)",
                     lambda R: np.linalg.norm(R["s7_3_cf_0_4"].a_final() - R["s7_3_bgf_0_4"].a_final()) < 0.10 * np.linalg.norm(A_TRUE),
                     measure=lambda R: (f"‖â_CF − â_BGF‖ {np.linalg.norm(R['s7_3_cf_0_4'].a_final() - R['s7_3_bgf_0_4'].a_final()):.3g}"
@@ -971,6 +979,8 @@ STUDIES: list[Study] = [
                     "Note 11 (docs/thesis-notes.md): §7.3.3 is run twice, with the torque the controller commanded and with the "
                     "torque the actuators delivered feeding the prediction error; both are reported.",
                     "The BGF/CF composite laws use Y (not Y_m, §7.2.2's proof device) so that only the gain update "
-                    "differs from CG; K_d, Λ as in Fig. 3-6; λ_f = 30 rad/s."]),
+                    "differs from CG; K_d, Λ as in Fig. 3-6; λ_f = 30 rad/s.",
+                    "Note 17 (docs/thesis-notes.md): 'further increase of the adaptation gain' is run as TEB at "
+                    "P = 0.3 I; Fig. 7-7's case is also run for 10 s (`s7_3_teb_0_2_actuator_10s`)."]),
 ]
 
