@@ -156,9 +156,13 @@ def repeated_runs(out, figures, say) -> dict:
     repetition"; "long-term parameter drift was found to be virtually absent"), and §5.5 repeated
     with an ideal tachometer (note 14); the per-run maxima and ‖â − a‖ go into metrics.json and a
     figure."""
-    res = {"s5_3_repeats": _repeat("s5_3_adaptive", REPEATS_5_3),
-           "s5_5_repeats": _repeat("s5_5_adaptive_load", REPEATS_5_5),
-           "s5_5_repeats_ideal_tachometer": _repeat("s5_5_adaptive_load_ideal_tachometer", REPEATS_5_5_IDEAL)}
+    from concurrent.futures import ProcessPoolExecutor
+    jobs = {"s5_3_repeats": ("s5_3_adaptive", REPEATS_5_3), "s5_5_repeats": ("s5_5_adaptive_load", REPEATS_5_5),
+            "s5_5_repeats_ideal_tachometer": ("s5_5_adaptive_load_ideal_tachometer", REPEATS_5_5_IDEAL)}
+    with ProcessPoolExecutor(max_workers=2) as ex:      # the series are independent; each is sequential
+        futures = {k: ex.submit(_repeat, *v) for k, v in jobs.items()}
+        res = {k: f.result() for k, f in futures.items()}
+    say(f"study §5.3-5.5: {sum(len(v) for v in res.values())} repeated runs")
     res["_metrics"] = {k: _series(v) for k, v in res.items()}
     res["_figures"] = []
     if figures:
@@ -606,11 +610,23 @@ STUDIES: list[Study] = [
                     note=lambda R: _N_CT_SIGN(R) + "; in magnitude, our computed torque's joint-1 error is small because "
                                    "two errors of opposite sign cancel: " + _N_CT_CANCEL(R)),
               Quote("§5.5 computed torque max error, joint 2 (signed)", -4.7, _q("s5_5_computed_torque_load", _sp(1))),
+              Quote("§5.5 computed torque: increase of the max |error| over §5.4, joint 1", 0.9,
+                    lambda R: R["s5_5_computed_torque_load"].peak(0) - R["s5_4_computed_torque"].peak(0),
+                    note=lambda R: "our load lowers it: " + _N_CT_CANCEL(R)),
+              Quote("§5.5 computed torque: increase of the max |error| over §5.4, joint 2", 2.2,
+                    lambda R: R["s5_5_computed_torque_load"].peak(1) - R["s5_4_computed_torque"].peak(1),
+                    note=lambda R: f"with the load ours is {_fmt(R['s5_5_computed_torque_load'].peak(1))}° as in the "
+                                   f"thesis, but our §5.4 baseline is {_fmt(R['s5_4_computed_torque'].peak(1))}° "
+                                   "against 2.5° (see the §5.4 row)"),
               Quote("§5.5 adaptive max error, joint 1 (signed)", 0.9, _q("s5_5_adaptive_load", _sp(0)),
                     note=lambda R: _sign_note("s5_5_adaptive_load", 0, 0.9, "s5_5_adaptive_load_ideal_tachometer")(R)
                     + "; " + _N_LOAD1(R)),
               Quote("§5.5 adaptive max error, joint 2 (signed)", -2.0, _q("s5_5_adaptive_load", _sp(1)),
                     note=_sign_note("s5_5_adaptive_load", 1, -2.0, "s5_5_adaptive_load_ideal_tachometer")),
+              Quote("§5.5 adaptive: increase of the max |error| over §5.4, joint 2", 1.04,
+                    lambda R: R["s5_5_adaptive_load"].peak(1) - R["s5_4_adaptive"].peak(1),
+                    note=lambda R: "both maxima are above the thesis's and carry the tachometer lag's floor (note 14): "
+                                   f"§5.4 {_fmt(R['s5_4_adaptive'].peak(1))}°, §5.5 {_fmt(R['s5_5_adaptive_load'].peak(1))}°"),
               Quote("§5.5 second run, max |error| (within 1°)", 1.0,
                     _q("s5_5_adaptive_load_second_run", lambda r: max(r.peak(j) for j in (0, 1))), kind="less",
                     note=lambda R: _N_LAG(R)),
