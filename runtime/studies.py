@@ -162,7 +162,8 @@ def repeated_runs(out, figures, say) -> dict:
     with ProcessPoolExecutor(max_workers=2) as ex:      # the series are independent; each is sequential
         futures = {k: ex.submit(_repeat, *v) for k, v in jobs.items()}
         res = {k: f.result() for k, f in futures.items()}
-    say(f"study §5.3-5.5: {sum(len(v) for v in res.values())} repeated runs")
+    if say:
+        say(f"study §5.3-5.5: {sum(len(v) for v in res.values())} repeated runs")
     res["_metrics"] = {k: _series(v) for k, v in res.items()}
     res["_figures"] = []
     if figures:
