@@ -178,6 +178,9 @@ def repeated_runs(out, figures, say) -> dict:
             for j in (0, 1):
                 ax[0].plot(k, m[:, j], style, label=f"{key}, joint {j + 1}", ms=4)
             ax[1].plot(k, s["a_err"], style, label=key, ms=4)
+        from matplotlib.ticker import MaxNLocator
+        for a_ in ax:
+            a_.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax[0].axhline(1.0, color="k", lw=0.8, ls=":")
         ax[0].set(xlabel="run", ylabel="max |q̃| (deg)", title="max error per run")
         ax[1].set(xlabel="run", ylabel="‖â − a‖ (kg·m²)", title="parameter error at the end of each run")
