@@ -118,20 +118,20 @@ def lag_floor_deg(name: str = "s5_5_adaptive_load") -> list[float]:
 
 def _repeat(name: str, count: int) -> list:
     """``count`` runs of a §5 scenario back to back: each restarts the move from A at rest with the
-    previous run's final estimates (the first as the file says) and the next noise seed (note 16)."""
+    previous run's final estimates (the first as the file says) and the next noise seed (note 16).
+    Like the other chapter 5 runs, each is the compiled loop at the hardware's rate."""
     from . import scenario
-    from .simulate import run
-    from .study_runs import Run
-    from roboadapt.symbolic.model import build_model
+    from .compiled_loop import run_compiled
+    from .study_runs import Run, _library, _model
     keep = ("t", "q", "q_d", "tau", "tau_delivered", "a_hat", "a_true", "gain_norm")
-    out, a, model = [], None, None
+    out, a = [], None
     for k in range(count):
         scn = scenario.load(SCEN / f"{name}.yaml")
-        model = model or build_model(scn.robot)
+        model = _model(scn.robot)
         if a is not None:
             scn.doc.initial_estimates = [float(x) for x in a]
         scn.doc.seed = scn.doc.seed + k
-        res = run(scn, model=model)
+        res = run_compiled(scn, model, lib=_library(model, scn.law, scn.adaptation))
         out.append(Run(f"{name} #{k + 1}", res.metrics, {key: res.log[key] for key in keep}))
         a = res.log["a_hat"][-1]
     return out
