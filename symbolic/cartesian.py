@@ -1,0 +1,330 @@
+"""Cartesian-space adaptive control (thesis §3.7): task maps, H_c, C_c, g_c, exact proofs, laws.
+
+**Task.**  A task is a point of one body, given in that body's frame (:class:`Task`,
+``--task BODY:x,y[,z]``).  Its world position is the task coordinate x: x ∈ R² (the x, y of the
+plane) for a planar robot, x ∈ R³ for a spatial one.  ẋ = J(q) q̇ (eq. 3-38) with J = ∂x/∂q.
+Position plus orientation (6-DOF arms) is not implemented (see docs/cartesian.md).
+
+**Variant A** (eq. 3-37–3-41): q̇_r = J⁻¹[ẋ_d − Λx̃] with x̃ = x − x_d (eq. 3-37 prints
+"x − x_r": the error is x − x_d, as eq. 3-39 shows), q̈_r = d/dt q̇_r, and the joint-space
+Slotine–Li law τ = Y(q, q̇, q̇_r, q̈_r)â − K_d s, ȧ = −ΓYᵀs with s = q̇ − q̇_r, unchanged.
+**Variant B** (eq. 3-42–3-48): x are the generalized coordinates; H_c = J⁻ᵀHJ⁻¹ and
+
+    C_c = J⁻ᵀ (C − H J⁻¹ J̇) J⁻¹,   g_c = J⁻ᵀ g,   f_c = J⁻ᵀ F(q̇)  (joint friction, §2.1)
+
+so that H_c ẍ + C_c ẋ + g_c + f_c = J⁻ᵀτ (eq. 3-42).  This C_c *is* eq. 2-4 written in x: the
+Christoffel symbols of the first kind transform as Γ'_ijk = Σ J⁻¹_ai J⁻¹_bj J⁻¹_ck Γ_abc +
+Σ H_ab J⁻¹_ai ∂²q_b/∂x_j∂x_k, and contracting with ẋ_k gives J⁻ᵀCJ⁻¹ + J⁻ᵀH d/dt(J⁻¹) with
+d/dt(J⁻¹) = −J⁻¹J̇J⁻¹ (the tests also check C_c ẋ against Ḣ_c ẋ − ∂T/∂x numerically).
+With ẋ_r = ẋ_d − Λx̃ (eq. 3-45), s = ẋ − ẋ_r (eq. 3-46):
+
+    F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c − K_d s  (eq. 3-44),   ȧ = −Γ Y_cᵀ s  (eq. 3-47),   τ = JᵀF (eq. 3-48).
+
+The implementation does not form H_c: Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c = J⁻ᵀ τ̂(q, q̇, q̇_r, q̈_r)
+with q̇_r = J⁻¹ẋ_r, q̈_r = J⁻¹(ẍ_r − J̇ q̇_r) (the joint-space Newton–Euler torque at the
+estimates), hence τ = τ̂(q, q̇, q̇_r, q̈_r) − JᵀK_d s and Y_cᵀs = Yᵀ(J⁻¹s).  That this equals the
+thesis form is proved exactly (:func:`prove`, ``cartesian_law_equals_Hc_Cc_gc``).
+
+**Exact proofs** (:func:`prove`).  J⁻¹ = adj(J)/d with d = det J, so H_c = P/d², C_c = Q/d³ with
+the polynomials P = adjᵀ H adj, Q = d adjᵀ C adj − adjᵀ H adj J̇ adj.  Then
+d³(Ḣ_c − 2C_c) = d Ṗ − 2ḋP − 2Q, and the skew property is the identity
+(dṖ − 2ḋP − 2Q) + (…)ᵀ ≡ 0, decided in the ring of trigonometric polynomials as ``roboadapt check``
+decides Ḣ − 2C (:mod:`roboadapt.symbolic.trigpoly`; no sampling).  The coordinate ring of the
+torus is an integral domain and d ≢ 0 (proved too), so the identity times d⁻³ holds wherever J
+is invertible.
+
+**Singularities and redundancy (beyond the thesis).**  J⁻¹ is replaced by the weighted, damped
+pseudo-inverse J^# = W⁻¹Jᵀ(JW⁻¹Jᵀ + μ²I)⁻¹ (W = diag(w), W⁻¹ given as ``winv``), which is J⁻¹
+for a square J when μ = 0.  With the manipulability w_J = √det(JW⁻¹Jᵀ) and a threshold w_min,
+μ² = μ₀²(1 − w_J²/w_min²)² when w_J < w_min, else 0 (continuously differentiable in q; no
+square root, so defined at the singularity itself).  ‖J^#‖ ≤ 1/(2μ) bounds q̇_r there.  Inside
+the damped region the tracking guarantee of eq. 3-40 does not hold (J^# is not J⁻¹): the
+generated code reports it by a status code.  For a redundant arm (n > k) variant A adds the
+null-space posture term q̇_r += (I − J^#J)(−k_n(q − q_n)); since the joint-space law only needs
+q̈_r = d/dt q̇_r (§3.6), q̈_r is the exact time derivative of this q̇_r (forward-mode
+differentiation through q, x_d, ẋ_d), so s → 0 still holds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .model import Model
+
+VARIANTS = ("a", "b")
+
+
+class TaskError(ValueError):
+    """A task specification that cannot be used; the message names the field and the reason."""
+
+
+@dataclass(frozen=True)
+class Task:
+    body: str
+    point: tuple[float, float, float]
+
+    @property
+    def spec(self) -> str:
+        return f"{self.body}:" + ",".join(repr(float(v)) for v in self.point)
+
+
+def parse_task(robot, spec: str) -> Task:
+    """``BODY:x,y[,z]`` (a point in BODY's frame, metres; z = 0 implied for a planar robot) or
+    ``BODY`` (its frame origin)."""
+    if not isinstance(spec, str) or not spec.strip():
+        raise TaskError("--task: empty (expected BODY:x,y[,z], e.g. link2:1,0)")
+    body, _, pt = spec.strip().partition(":")
+    names = [b.name for b in robot.bodies]
+    if body not in names:
+        raise TaskError(f"--task: unknown body {body!r} (bodies of {robot.name}: {', '.join(names)})")
+    vals = []
+    if pt.strip():
+        for i, tok in enumerate(pt.split(",")):
+            try:
+                v = float(tok)
+            except ValueError:
+                raise TaskError(f"--task: point component {i + 1} {tok.strip()!r} is not a number") from None
+            if not np.isfinite(v) or abs(v) > 1e4:
+                raise TaskError(f"--task: point component {i + 1} {tok.strip()!r} is not a finite length ≤ 1e4 m")
+            vals.append(v)
+    else:
+        vals = [0.0, 0.0, 0.0]
+    if len(vals) == 2 and robot.planar:
+        vals.append(0.0)
+    if len(vals) != 3:
+        need = "2 or 3" if robot.planar else "3"
+        raise TaskError(f"--task: the point has {len(vals)} component(s), expected {need}")
+    if robot.planar and vals[2] != 0.0:
+        raise TaskError("--task: a planar robot's task point has z = 0")
+    return Task(body, tuple(vals))
+
+
+# ------------------------------------------------------------------------------ helpers
+
+
+def adjugate(A: ca.SX) -> ca.SX:
+    """adj(A) (cofactor transpose), polynomial in A's entries, k ≤ 4."""
+    k = A.shape[0]
+    if k == 1:
+        return ca.SX.ones(1, 1)
+    out = ca.SX.zeros(k, k)
+    for i in range(k):
+        for j in range(k):
+            rows = [r for r in range(k) if r != i]
+            cols = [c for c in range(k) if c != j]
+            out[j, i] = (-1) ** (i + j) * ca.det(A[rows, cols])
+    return out
+
+
+def _mat_rate(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """Ṁ = Σ ∂M/∂q_k q̇_k."""
+    r, c = M.shape
+    return ca.reshape(ca.jtimes(ca.reshape(M, r * c, 1), q, qd), r, c)
+
+
+def _inverse(A: ca.SX) -> ca.SX:
+    k = A.shape[0]
+    if k <= 3:
+        return adjugate(A) / ca.det(A)
+    return ca.solve(A, ca.SX.eye(k))
+
+
+# ------------------------------------------------------------------------------ the model
+
+
+class CartesianModel:
+    """Task map x(q), J, and the Cartesian dynamics of a :class:`Model` for one :class:`Task`."""
+
+    def __init__(self, model: Model, task: Task):
+        robot = model.robot
+        if task.body not in model.kin.p:
+            raise TaskError(f"--task: unknown body {task.body!r}")
+        self.model, self.task = model, task
+        kin = model.kin
+        pos = kin.p[task.body] + ca.mtimes(kin.R[task.body], ca.DM(list(task.point)))
+        self.x = pos[:2] if robot.planar else pos
+        self.k = int(self.x.shape[0])
+        self.J = ca.jacobian(self.x, model.q)
+        self.Jdot = _mat_rate(self.J, model.q, model.qd)
+        self.n = model.n
+        self._f: dict = {}
+
+    @property
+    def square(self) -> bool:
+        return self.k == self.n
+
+    def numeric(self, e):
+        return self.model.numeric(e)
+
+    def _fn(self, name, ins, names, outs, onames):
+        if name not in self._f:
+            self._f[name] = ca.Function(f"{self.model.robot.name}_cart_{name}", ins, [self.numeric(o) for o in outs],
+                                        names, onames)
+        return self._f[name]
+
+    def kinematics(self) -> ca.Function:
+        """(q, qd) -> x (k), J (k×n), J̇q̇ (k)."""
+        m = self.model
+        return self._fn("kinematics", [m.q, m.qd], ["q", "qd"],
+                        [self.x, self.J, ca.mtimes(self.Jdot, m.qd)], ["x", "J", "Jdot_qd"])
+
+    # -- variant B's dynamics (square J only) -------------------------------------------
+    def _need_square(self, what: str):
+        if not self.square:
+            raise TaskError(f"{what}: needs a non-redundant task (task dimension {self.k} = number of "
+                            f"coordinates {self.n}); {self.model.robot.name} has n = {self.n}")
+
+    def polynomial_forms(self, C_override: ca.SX | None = None) -> dict:
+        """d = det J, adj = adj J, P = adjᵀHadj (H_c = P/d²), Q (C_c = Q/d³), G = adjᵀg (g_c = G/d),
+        Fc = adjᵀF (f_c = Fc/d): polynomials in (cos, sin, q̇, π, κ) for the exact proofs.
+        ``C_override`` replaces C_c's numerator (to show that a wrong C_c is caught)."""
+        self._need_square("H_c = J⁻ᵀHJ⁻¹")
+        m = self.model
+        d = ca.det(self.J)
+        adj = adjugate(self.J)
+        P = ca.mtimes([adj.T, m.H, adj])
+        Q = d * ca.mtimes([adj.T, m.C, adj]) - ca.mtimes([adj.T, m.H, adj, self.Jdot, adj])
+        if C_override is not None:
+            Q = C_override
+        return {"d": d, "adj": adj, "P": P, "Q": Q, "G": ca.mtimes(adj.T, m.g), "Fc": ca.mtimes(adj.T, m.F)}
+
+    def dynamics(self) -> ca.Function:
+        """(q, qd, pi) -> H_c (k×k), C_c (k×k), g_c (k), f_c (k): eq. 3-42 (rational forms of
+        :meth:`polynomial_forms`, the expressions the proofs decide)."""
+        if "dynamics" not in self._f:
+            m = self.model
+            p = self.polynomial_forms()
+            d = p["d"]
+            self._fn("dynamics", [m.q, m.qd, m.pi], ["q", "qd", "pi"],
+                     [p["P"] / d ** 2, p["Q"] / d ** 3, p["G"] / d, p["Fc"] / d], ["Hc", "Cc", "gc", "fc"])
+        return self._f["dynamics"]
+
+    # -- the laws -----------------------------------------------------------------------
+    def law_expressions(self, variant: str, null_space: bool | None = None) -> dict:
+        """Symbolic law of variant ``a`` or ``b`` (see the module docstring).
+
+        Inputs: q, qd (n), xd, vd, ad (k: x_d, ẋ_d, ẍ_d), a (m), Lambda (k×k), Kd (n×n for A,
+        k×k for B), mu0, wmin (damping), winv (n, the diagonal of W⁻¹), kn, qn (null-space
+        posture gain and posture; only for a redundant arm in variant A).
+        Outputs: tau (n), Yts (m: the adaptation direction Yᵀs_q, ȧ = −Γ·Yts), s (n for A, k for B),
+        xt (x̃, k), w2 (w_J² = det(JW⁻¹Jᵀ)), mu2 (μ²)."""
+        if variant not in VARIANTS:
+            raise TaskError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
+        m, n, k = self.model, self.n, self.k
+        if variant == "b":
+            self._need_square("variant B (Cartesian coordinates as generalized coordinates, §3.7B)")
+        if null_space is None:
+            null_space = variant == "a" and n > k
+        q, qd = m.q, m.qd
+        xd, vd, ad = ca.SX.sym("xd", k), ca.SX.sym("vd", k), ca.SX.sym("ad", k)
+        a = ca.SX.sym("a", m.m)
+        Lam, Kd = ca.SX.sym("Lambda", k, k), ca.SX.sym("Kd", (n, n) if variant == "a" else (k, k))
+        mu0, wmin, winv = ca.SX.sym("mu0"), ca.SX.sym("wmin"), ca.SX.sym("winv", n)
+        kn, qn = ca.SX.sym("kn"), ca.SX.sym("qn", n)
+        J, x = self.J, self.x
+        JW = J * ca.repmat(winv.T, k, 1)                    # J W⁻¹
+        A0 = ca.mtimes(JW, J.T)
+        w2 = ca.det(A0)
+        u = 1 - w2 / (wmin * wmin)
+        mu2 = ca.if_else(w2 < wmin * wmin, mu0 * mu0 * u * u, 0)
+        Jp = ca.mtimes(JW.T, _inverse(A0 + mu2 * ca.SX.eye(k)))   # J^# (n×k)
+        xt = x - xd
+        xdr = vd - ca.mtimes(Lam, xt)                        # eq. 3-45 (and 3-37's bracket)
+        tau_hat, Yts = m.function("tau_hat"), m.function("Yts")
+        if variant == "a":
+            qdr = ca.mtimes(Jp, xdr)                          # eq. 3-37
+            if null_space:
+                qdr = qdr + ca.mtimes(ca.SX.eye(n) - ca.mtimes(Jp, J), -kn * (q - qn))
+            # q̈_r = d/dt q̇_r exactly (q̇_r depends on q, x_d, ẋ_d)
+            qddr = ca.jtimes(qdr, q, qd) + ca.jtimes(qdr, xd, vd) + ca.jtimes(qdr, vd, ad)
+            s = qd - qdr                                      # eq. 3-39
+            tau = tau_hat(q, qd, qdr, qddr, a) - ca.mtimes(Kd, s)
+            yts = Yts(q, qd, qdr, qddr, s)
+            s_out = s
+        else:
+            xdot = ca.mtimes(J, qd)
+            sx = xdot - xdr                                   # eq. 3-46
+            xddr = ad - ca.mtimes(Lam, xdot - vd)
+            qdr = ca.mtimes(Jp, xdr)
+            qddr = ca.mtimes(Jp, xddr - ca.mtimes(self.Jdot, qdr))
+            # F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c − K_d s (3-44) and τ = JᵀF (3-48)
+            tau = tau_hat(q, qd, qdr, qddr, a) - ca.mtimes(J.T, ca.mtimes(Kd, sx))
+            yts = Yts(q, qd, qdr, qddr, ca.mtimes(Jp, sx))    # Y_cᵀs = Yᵀ J⁻¹ s (3-47)
+            s_out = sx
+        ins = [q, qd, xd, vd, ad, a, Lam, Kd, mu0, wmin, winv]
+        names = ["q", "qd", "xd", "vd", "ad", "a", "Lambda", "Kd", "mu0", "wmin", "winv"]
+        if null_space:
+            ins += [kn, qn]
+            names += ["kn", "qn"]
+        return {"ins": ins, "in_names": names,
+                "outs": [tau, yts, s_out, xt, w2, mu2], "out_names": ["tau", "Yts", "s", "xt", "w2", "mu2"],
+                "null_space": null_space}
+
+    def law(self, variant: str, null_space: bool | None = None) -> ca.Function:
+        key = f"law_{variant}_{null_space}"
+        if key not in self._f:
+            e = self.law_expressions(variant, null_space)
+            self._fn(key, e["ins"], e["in_names"], e["outs"], e["out_names"])
+        return self._f[key]
+
+
+# ------------------------------------------------------------------------------ proofs
+
+
+def prove(cm: CartesianModel, C_override: ca.SX | None = None, budgets=None) -> list:
+    """Exact checks of variant B's dynamics (list of :class:`roboadapt.symbolic.checks.CheckResult`):
+
+    * ``cartesian_det_J_not_identically_zero`` — d ≢ 0 in the ring (so the cleared identities
+      below imply the rational ones wherever J is invertible);
+    * ``cartesian_Hc_symmetric`` — P − Pᵀ ≡ 0;
+    * ``cartesian_Hcdot_minus_2Cc_skew_symmetric`` — d³(Ḣ_c − 2C_c) + (…)ᵀ ≡ 0 (§3.7B);
+    * ``cartesian_dynamics_equal_joint_dynamics`` — d³[H_c ẍ + C_c ẋ + g_c + f_c − J⁻ᵀ(Hq̈ + Cq̇ + g + F)]
+      ≡ 0 with ẍ = Jq̈ + J̇q̇ (eq. 3-42);
+    * ``cartesian_law_equals_Hc_Cc_gc`` — the implemented J⁻ᵀ τ̂(q, q̇, J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r))
+      (Newton–Euler form when the model has one) equals H_c ẍ_r + C_c ẋ_r + g_c + f_c, cleared by d³.
+
+    Needs a model with the Lagrangian H, C (n ≤ 4); past the budgets a check is sampled and says so."""
+    from .checks import _Checker
+    m = cm.model
+    if not m.lagrangian:
+        raise TaskError(f"exact Cartesian proofs need the Lagrangian model (n ≤ 4); {m.robot.name} has n = {m.n}")
+    p = cm.polynomial_forms(C_override)
+    d, adj, P, Q, G, Fc = p["d"], p["adj"], p["P"], p["Q"], p["G"], p["Fc"]
+    q, qd, qdd, pi = m.q, m.qd, m.qdd, m.pi
+    ck = _Checker(m, budgets=budgets)
+    out = []
+    k = cm.k
+    ddot = ca.jtimes(d, q, qd)
+    Pdot = _mat_rate(P, q, qd)
+    N3 = d * Pdot - 2 * ddot * P - 2 * Q
+    # d ≢ 0: its normal form is not the zero polynomial
+    r = ck.exact_or_sampled("cartesian_det_J", [q], ["q"], [d])
+    holds = (not r.holds) if r.method == "exact" else None
+    from .checks import CheckResult
+    out.append(CheckResult("cartesian_det_J_not_identically_zero", holds, r.method,
+                           "det J has a nonzero normal form" if holds else r.detail))
+    out.append(ck.exact_or_sampled("cartesian_Hc_symmetric", [q, pi], ["q", "pi"], [P - P.T]))
+    out.append(ck.exact_or_sampled("cartesian_Hcdot_minus_2Cc_skew_symmetric", [q, qd, pi], ["q", "qd", "pi"],
+                                   [N3 + N3.T]))
+    xdd = ca.mtimes(cm.J, qdd) + ca.mtimes(cm.Jdot, qd)
+    xdot = ca.mtimes(cm.J, qd)
+    lhs = d * ca.mtimes(P, xdd) + ca.mtimes(Q, xdot) + d * d * (G + Fc)
+    rhs = d * d * ca.mtimes(adj.T, ca.mtimes(m.H, qdd) + ca.mtimes(m.C, qd) + m.g + m.F)
+    out.append(ck.exact_or_sampled("cartesian_dynamics_equal_joint_dynamics", [q, qd, qdd, pi],
+                                   ["q", "qd", "qdd", "pi"], [lhs - rhs]))
+    # the implemented form: τ̂ is affine in (q̇_r, q̈_r); with r0 = τ̂(q, q̇, 0, 0) and
+    # L(u, v) = τ̂(q, q̇, u, v) − r0, d²L(J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r)) = L(d·adj ẋ_r, adj(dẍ_r − J̇ adj ẋ_r))
+    xr1, xr2 = ca.SX.sym("xdr", k), ca.SX.sym("xddr", k)
+    torque = m.rnea if m.rnea is not None else (ca.mtimes(m.H, m.qddr) + ca.mtimes(m.C, m.qdr) + m.g + m.F)
+    zero = ca.SX.zeros(m.n, 1)
+    r0 = ca.substitute(torque, ca.vertcat(m.qdr, m.qddr), ca.vertcat(zero, zero))
+    u = d * ca.mtimes(adj, xr1)
+    v = ca.mtimes(adj, d * xr2 - ca.mtimes(cm.Jdot, ca.mtimes(adj, xr1)))
+    L = ca.substitute(torque, ca.vertcat(m.qdr, m.qddr), ca.vertcat(u, v)) - r0
+    impl = ca.mtimes(adj.T, L + d * d * r0)                    # d³ J⁻ᵀ τ̂
+    thesis = d * ca.mtimes(P, xr2) + ca.mtimes(Q, xr1) + d * d * (G + Fc)
+    out.append(ck.exact_or_sampled("cartesian_law_equals_Hc_Cc_gc", [q, qd, xr1, xr2, pi],
+                                   ["q", "qd", "xdr", "xddr", "pi"], [impl - thesis]))
+    return out
