@@ -1,0 +1,340 @@
+"""Cartesian-space adaptive control at run time (thesis §3.7): the Python reference of the generated
+controller, its ctypes binding, a circle in task space, and a closed loop on the joint-space plant.
+
+* :class:`ReferenceCartesian` performs, in numpy with the same CasADi law
+  (:func:`roboadapt.codegen.cartesian_c.kernel_function`), exactly the sampled algorithm of the
+  generated ``<robot>_cartesian_<a|b>.c``: validation, status codes, τ, then â ← â − Δ·Γ·Yᵀs.
+  The tests require the compiled C to agree with it to ~1e-12.
+* :class:`CompiledCartesian` steps the compiled C through ctypes (same interface).
+* :func:`closed_loop` runs either against the robot's *joint-space* dynamics H(q, π)q̈ +
+  C q̇ + g + F = τ with the plant's true parameters π (the model's ``plant_H``/``plant_bias``
+  functions, the same expressions as the generated C plant), integrated by RK4 with
+  ``substeps`` substeps per controller sample (zero-order hold on τ).  The controller only ever
+  sees q, q̇ and the task-space reference.
+"""
+from __future__ import annotations
+
+import ctypes
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from roboadapt.codegen.cartesian_c import (INIT_CODES, STEP_CODES, SYM_RTOL, cartesian_sources, kernel_function,
+                                           prefix, variant_of)
+from roboadapt.symbolic.cartesian import CartesianModel
+
+STATUS = {n: v for n, v, _ in STEP_CODES}
+INIT = {n: v for n, v, _, _ in INIT_CODES}
+
+
+def _spd(A) -> bool:
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return True
+    amax = np.abs(A).max()
+    if np.any(np.abs(A - A.T) > SYM_RTOL * amax):
+        return False
+    try:
+        np.linalg.cholesky(0.5 * (A + A.T))
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def default_config(cm: CartesianModel, law: str, dt=1e-3, lam=10.0, kd=20.0, gamma=1.0, mu0=0.05, w_min=0.05,
+                   k_null=0.0, q_null=None) -> dict:
+    """A configuration dict (the fields of ``<P>_config``; matrices as 2-D arrays)."""
+    n, k, m = cm.n, cm.k, cm.model.m
+    kdim = n if variant_of(law) == "a" else k
+    g = np.asarray(gamma, dtype=float)
+    return {"dt": dt, "Lambda": lam * np.eye(k), "Kd": kd * np.eye(kdim),
+            "Gamma": np.diag(g * np.ones(max(m, 1))) if g.ndim <= 1 else g,
+            "mu0": mu0, "w_min": w_min, "winv": np.ones(n), "k_null": k_null,
+            "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float)}
+
+
+def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
+    """The code ``<P>_init`` returns (the same checks in the same order)."""
+    n, k, m = cm.n, cm.k, cm.model.m
+    dt = float(cfg["dt"])
+    if not (np.isfinite(dt) and dt > 0):
+        return INIT["EINIT_DT"]
+    vals = [cfg["Lambda"], cfg["Kd"], cfg["Gamma"], cfg["mu0"], cfg["w_min"], cfg["winv"], cfg["k_null"],
+            cfg["q_null"]] + ([a0] if a0 is not None else [])
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals):
+        return INIT["EINIT_NONFINITE"]
+    if not _spd(cfg["Lambda"]):
+        return INIT["EINIT_LAMBDA"]
+    if not _spd(cfg["Kd"]):
+        return INIT["EINIT_KD"]
+    if m > 0 and not _spd(np.asarray(cfg["Gamma"], dtype=float)[:m, :m]):
+        return INIT["EINIT_GAMMA"]
+    if cfg["mu0"] < 0 or cfg["w_min"] < 0:
+        return INIT["EINIT_DAMPING"]
+    if not np.all(np.asarray(cfg["winv"], dtype=float) > 0):
+        return INIT["EINIT_WINV"]
+    if cfg["k_null"] < 0:
+        return INIT["EINIT_NULL"]
+    return INIT["INIT_OK"]
+
+
+class ReferenceCartesian:
+    """The generated algorithm in Python (see the module docstring)."""
+
+    def __init__(self, cm: CartesianModel, law: str, cfg: dict, a0=None):
+        code = init_code(cm, law, cfg, a0)
+        if code != 0:
+            name = next(nm for nm, v, _, _ in INIT_CODES if v == code)
+            raise ValueError(f"config refused: {name} ({code})")
+        self.cm, self.law, self.cfg = cm, law, dict(cfg)
+        self.fn = kernel_function(cm, law)
+        self.n, self.k, self.m = cm.n, cm.k, cm.model.m
+        self.a = np.zeros(self.m) if a0 is None else np.array(a0, dtype=float)
+        self.tau_last = np.zeros(self.n)
+        self.status = 0
+        self.s = self.xt = None
+        self.w2 = self.mu2 = 0.0
+
+    def step(self, q, qd, xd, vd, ad) -> np.ndarray:
+        c = self.cfg
+        if not all(np.all(np.isfinite(v)) for v in (q, qd, xd, vd, ad)):
+            self.status = STATUS["ERR_INPUT"]
+            return self.tau_last.copy()
+        out = self.fn(q, qd, xd, vd, ad, self.a, c["Lambda"], c["Kd"], c["mu0"], c["w_min"], c["winv"],
+                      c["k_null"], c["q_null"])
+        tau, yts, s, xt, w2, mu2 = (np.array(o, dtype=float).ravel() for o in out)
+        G = np.asarray(c["Gamma"], dtype=float)[:self.m, :self.m]
+        anew = self.a - c["dt"] * (G @ yts)
+        if not all(np.all(np.isfinite(v)) for v in (tau, yts, anew, s, xt, w2, mu2)):
+            self.status = STATUS["ERR_OUTPUT"]
+            return self.tau_last.copy()
+        self.a, self.tau_last, self.s, self.xt = anew, tau, s, xt
+        self.w2, self.mu2 = float(w2[0]), float(mu2[0])
+        self.status = STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else STATUS["OK"]
+        return tau.copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(np.sqrt(max(self.w2, 0.0)))
+
+
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+def build_library(cm: CartesianModel, laws=("cartesian-a", "cartesian-b")):
+    """Write the controllers' C into a temporary folder, compile with the strict flags, load."""
+    from .build import build_shared, load
+    with tempfile.TemporaryDirectory() as tmp:
+        for law in laws:
+            for name, text in cartesian_sources(cm, law).items():
+                Path(tmp, name).write_text(text)
+        lib = build_shared(Path(tmp), f"{cm.model.robot.name}_cartesian")
+    return load(lib)
+
+
+class CompiledCartesian:
+    """The compiled ``<P>_step`` with the interface of :class:`ReferenceCartesian`."""
+
+    def __init__(self, lib, cm: CartesianModel, law: str, cfg: dict, a0=None):
+        P = prefix(cm.model.robot.name, law)
+        f = lambda nm: getattr(lib, f"{P}_{nm}")  # noqa: E731
+        for nm in ("n", "k", "m", "sdim"):
+            f(nm).restype = ctypes.c_int
+        self.n, self.k, self.m, self.sdim = f("n")(), f("k")(), f("m")(), f("sdim")()
+        mm = max(self.m, 1)
+        kd = self.n if variant_of(law) == "a" else self.k
+        fields = [("dt", ctypes.c_double), ("Lambda", ctypes.c_double * (self.k * self.k)),
+                  ("Kd", ctypes.c_double * (kd * kd)), ("Gamma", ctypes.c_double * (mm * mm)),
+                  ("mu0", ctypes.c_double), ("w_min", ctypes.c_double), ("winv", ctypes.c_double * self.n),
+                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n)]
+        Config = type(f"CartConfig_{P}", (ctypes.Structure,), {"_fields_": fields})
+        f("config_size").restype = ctypes.c_ulong
+        f("state_size").restype = ctypes.c_ulong
+        if ctypes.sizeof(Config) != f("config_size")():
+            raise RuntimeError("config struct layout mismatch between Python and C")
+        self.cfgs = Config()
+        for name, _ in fields:
+            v = np.asarray(cfg[name], dtype=float).ravel()
+            if v.size == 1 and name in ("dt", "mu0", "w_min", "k_null"):
+                setattr(self.cfgs, name, float(v[0]))
+            else:
+                tgt = getattr(self.cfgs, name)
+                if name == "Gamma":
+                    G = np.zeros((mm, mm))
+                    G[:self.m, :self.m] = np.asarray(cfg["Gamma"], dtype=float)[:self.m, :self.m]
+                    v = G.ravel()
+                for i, x in enumerate(v):
+                    tgt[i] = x
+        self.state = ctypes.create_string_buffer(f("state_size")())
+        self._step = f("step")
+        self._step.argtypes = [ctypes.c_void_p] + [_DP] * 6
+        self._step.restype = ctypes.c_int
+        f("init").argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP]
+        f("init").restype = ctypes.c_int
+        self._a0 = None if a0 is None else np.ascontiguousarray(a0, dtype=float)
+        code = f("init")(self.state, ctypes.byref(self.cfgs),
+                         self._a0.ctypes.data_as(_DP) if self._a0 is not None else None)
+        self.init_code = code
+        if code != 0:
+            name = next(nm for nm, v, _, _ in INIT_CODES if v == code)
+            raise ValueError(f"config refused: {name} ({code})")
+        self._getters = {}
+        for nm in ("estimates", "s", "task_error"):
+            g = f(nm)
+            g.argtypes = [ctypes.c_void_p]
+            g.restype = _DP
+            self._getters[nm] = g
+        for nm in ("manipulability", "damping"):
+            g = f(nm)
+            g.argtypes = [ctypes.c_void_p]
+            g.restype = ctypes.c_double
+            self._getters[nm] = g
+        self.tau = np.zeros(self.n)
+        self.status = 0
+
+    def step(self, q, qd, xd, vd, ad) -> np.ndarray:
+        args = [np.ascontiguousarray(v, dtype=float) for v in (q, qd, xd, vd, ad)]
+        self.status = self._step(self.state, *[a.ctypes.data_as(_DP) for a in args],
+                                 self.tau.ctypes.data_as(_DP))
+        return self.tau.copy()
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["s"](self.state), (self.sdim,)).copy()
+
+    @property
+    def xt(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["task_error"](self.state), (self.k,)).copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(self._getters["manipulability"](self.state))
+
+
+# ------------------------------------------------------------------------------ task trajectories
+
+
+@dataclass
+class Circle:
+    """x_d(t) = c + r(cos φ(t) e₁ + sin φ(t) e₂), φ = φ₀ + ωt (e₁, e₂: the first two task axes
+    unless ``plane`` gives two orthonormal vectors).  Constant speed rω from t = 0."""
+    center: np.ndarray
+    radius: float
+    omega: float
+    phase: float = 0.0
+    plane: np.ndarray | None = None
+
+    def __call__(self, t: float):
+        c = np.asarray(self.center, dtype=float)
+        k = c.size
+        E = np.eye(k)[:, :2] if self.plane is None else np.asarray(self.plane, dtype=float).T
+        ph = self.phase + self.omega * t
+        r, w = self.radius, self.omega
+        u = np.array([np.cos(ph), np.sin(ph)])
+        du = np.array([-np.sin(ph), np.cos(ph)])
+        return c + r * E @ u, r * w * E @ du, -r * w * w * E @ u
+
+
+def inverse_kinematics(cm: CartesianModel, x_target, q_seed, iters: int = 200, tol: float = 1e-12):
+    """q with x(q) = x_target by damped Newton from q_seed (for the initial state only)."""
+    kin = cm.kinematics()
+    q = np.array(q_seed, dtype=float)
+    for _ in range(iters):
+        x, J, _ = (np.array(v, dtype=float) for v in kin(q, np.zeros(cm.n)))
+        e = x.ravel() - np.asarray(x_target, dtype=float)
+        if np.linalg.norm(e) < tol:
+            return q
+        q = q - J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(cm.k), e)
+    raise RuntimeError(f"inverse kinematics did not converge (|x − x_target| = {np.linalg.norm(e):.3g})")
+
+
+# ------------------------------------------------------------------------------ closed loop
+
+
+@dataclass
+class LoopLog:
+    t: np.ndarray
+    q: np.ndarray
+    x_err: np.ndarray
+    tau: np.ndarray
+    a_hat: np.ndarray
+    status: np.ndarray
+    manip: np.ndarray
+    a_true: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+
+def true_base(cm: CartesianModel, pi_true) -> np.ndarray:
+    """a = K π_U of the plant's standard parameters (the values â should reach)."""
+    m = cm.model
+    return m.base.K_array() @ np.asarray(pi_true, dtype=float)[m.base.unknown] if m.m else np.zeros(0)
+
+
+_PLANTS: dict = {}
+
+
+def plant_step(model, dt: float, substeps: int):
+    """(q, q̇, τ, π) -> (q, q̇) one sample later: RK4 with ``substeps`` substeps, τ held, q̈ =
+    H⁻¹(τ − C q̇ − g − F) from the model's ``plant_H``/``plant_bias`` (one CasADi MX call per sample)."""
+    import casadi as ca
+    key = (id(model), dt, substeps)
+    if key not in _PLANTS:
+        n, npi = model.n, len(model.params)
+        H, bias = model.function("plant_H"), model.function("plant_bias")
+        q, qd, tau, pi = (ca.MX.sym(nm, k) for nm, k in (("q", n), ("qd", n), ("tau", n), ("pi", npi)))
+
+        def acc(q_, v_):
+            return ca.solve(H(q_, pi), tau - bias(q_, v_, pi))
+        h = dt / substeps
+        qq, vv = q, qd
+        for _ in range(substeps):
+            k1q, k1v = vv, acc(qq, vv)
+            k2q, k2v = vv + 0.5 * h * k1v, acc(qq + 0.5 * h * k1q, vv + 0.5 * h * k1v)
+            k3q, k3v = vv + 0.5 * h * k2v, acc(qq + 0.5 * h * k2q, vv + 0.5 * h * k2v)
+            k4q, k4v = vv + h * k3v, acc(qq + h * k3q, vv + h * k3v)
+            qq = qq + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            vv = vv + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        _PLANTS[key] = (model, ca.Function("cartesian_plant_step", [q, qd, tau, pi], [qq, vv]))
+    return _PLANTS[key][1]
+
+
+def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: float, dt: float,
+                q0=None, substeps: int = 4, every: int = 10) -> LoopLog:
+    """The controller against the joint-space plant (see the module docstring).  Initial state:
+    zero task error, q(0) from inverse kinematics seeded by ``q0``, q̇(0) = J^+ ẋ_d(0)."""
+    kin = cm.kinematics()
+    pi_true = np.asarray(pi_true, dtype=float)
+    xd0, vd0, _ = trajectory(0.0)
+    q = inverse_kinematics(cm, xd0, q0 if q0 is not None else np.zeros(cm.n))
+    _, J, _ = (np.array(v, dtype=float) for v in kin(q, np.zeros(cm.n)))
+    qd = np.linalg.pinv(J) @ vd0
+    plant = plant_step(cm.model, dt, substeps)
+    steps = int(round(duration / dt))
+    rows = {k: [] for k in ("t", "q", "x_err", "tau", "a_hat", "status", "manip")}
+    for i in range(steps + 1):
+        t = i * dt
+        xd, vd, ad = trajectory(t)
+        tau = controller.step(q, qd, xd, vd, ad)
+        if i % every == 0 or controller.status != 0:
+            x = np.array(kin(q, qd)[0]).ravel()
+            rows["t"].append(t)
+            rows["q"].append(q.copy())
+            rows["x_err"].append(x - xd)
+            rows["tau"].append(tau)
+            rows["a_hat"].append(np.array(controller.a, dtype=float))
+            rows["status"].append(controller.status)
+            rows["manip"].append(controller.manipulability)
+        if i == steps:
+            break
+        q, qd = (np.array(v, dtype=float).ravel() for v in plant(q, qd, tau, pi_true))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise FloatingPointError(f"the plant diverged at t = {t:.3f} s")
+    arr = {k: np.array(v) for k, v in rows.items()}
+    return LoopLog(arr["t"], arr["q"], arr["x_err"], arr["tau"], arr["a_hat"], arr["status"], arr["manip"],
+                   true_base(cm, pi_true))
