@@ -150,10 +150,10 @@ def parameters_header(model: Model, laws) -> str:
     return "\n".join(lines)
 
 
-def library_files(model: Model, laws) -> tuple[list[str], list[str]]:
+def library_files(model: Model, laws, extra_stems=()) -> tuple[list[str], list[str]]:
     """(C sources, headers) of the library, in the order the Makefile's wildcard sorts them."""
     r = model.robot.name
-    stems = [f"{r}_kernels", f"{r}_plant"] + [c_name(r, law, a) for law, a in laws]
+    stems = [f"{r}_kernels", f"{r}_plant"] + [c_name(r, law, a) for law, a in laws] + list(extra_stems)
     return sorted(f"{s}.c" for s in stems), sorted([f"{s}.h" for s in stems] + [f"{r}_parameters.h"])
 
 
@@ -374,11 +374,12 @@ def example_law(laws) -> tuple[str, str]:
     return laws[0]
 
 
-def deploy_sources(model: Model, laws, cflags: str) -> dict[str, str]:
-    """Name (relative to the generated folder) -> text of the deployment kit."""
+def deploy_sources(model: Model, laws, cflags: str, extra_stems=()) -> dict[str, str]:
+    """Name (relative to the generated folder) -> text of the deployment kit (``extra_stems``:
+    further ``<stem>.c/.h`` pairs of the library, listed in CMakeLists.txt)."""
     laws = list(laws)
     r = model.robot.name
-    sources, headers = library_files(model, laws)
+    sources, headers = library_files(model, laws, extra_stems)
     law, adaptation = example_law(laws)
     P = c_name(r, law, adaptation)
     amp = "{" + ", ".join("0.05" if c.type == "prismatic" else "0.3" for c in model.robot.coordinates) + "}"

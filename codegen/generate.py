@@ -167,7 +167,7 @@ def _written_files(folder: Path) -> list[str]:
 _EXAMPLE_PRODUCT = "example/example_main"
 
 
-def _manifest_text(robot: str, laws, folder: Path, source) -> str:
+def _manifest_text(robot: str, laws, folder: Path, source, extra_lines=()) -> str:
     files = _written_files(folder)
     products = sorted({f"{Path(f).stem}.o" for f in files if f.endswith(".c") and "/" not in f}
                       | {f"lib{robot}.a", f"lib{robot}.so"}
@@ -176,6 +176,7 @@ def _manifest_text(robot: str, laws, folder: Path, source) -> str:
              f"generator {generator_hash()} (roboadapt symbolic/ and codegen/ sources, casadi {ca.__version__})",
              *description_lines(source),
              *(f"controller {c_name(robot, l, a)}: law {l}, adaptation {a}" for l, a in laws),
+             *extra_lines,
              *(f"file {sha256_file(folder / f)} {f}" for f in files),
              *(f"build-product {f}" for f in products)]
     return "\n".join(lines) + "\n"
@@ -396,9 +397,11 @@ def check_out_dir(out_dir: Path) -> Path:
     return out_dir
 
 
-def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path]:
+def write_sources(model: Model, laws, out_dir: Path, progress=None, extra=None) -> list[Path]:
     """Generate into ``out_dir`` (replaced atomically, see the module docstring); returns the
-    files written.  ``progress(stage)`` (optional) is called once per stage."""
+    files written.  ``progress(stage)`` (optional) is called once per stage.  ``extra`` (optional)
+    is a callable returning ``(files, manifest_lines)``: more sources of the library (e.g. the
+    Cartesian controllers of :mod:`roboadapt.codegen.cartesian_c`) and their manifest lines."""
     say = progress or (lambda stage: None)
     for law, adaptation in laws:
         check_combination(law, adaptation)
@@ -424,13 +427,17 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
             for law, adaptation in laws:
                 say(f"controller {c_name(robot, law, adaptation)}")
                 files.update(controller_sources(robot, law, adaptation, model.n, model.m, sizes))
-            files.update(deploy_sources(model, laws, CFLAGS))   # Makefile, CMake, pkg-config, parameters.h, example/
+            extra_files, extra_lines = extra() if extra is not None else ({}, [])
+            files.update(extra_files)
+            files.update(deploy_sources(model, laws, CFLAGS,   # Makefile, CMake, pkg-config, parameters.h, example/
+                                        extra_stems=sorted({Path(f).stem for f in extra_files if f.endswith(".c")})))
             say("writing files")
             for name, text in files.items():
                 (tmp / name).parent.mkdir(exist_ok=True)
                 (tmp / name).write_text(text)
             say("manifest")
-            (tmp / MANIFEST).write_text(_manifest_text(robot, laws, tmp, getattr(model.robot, "source", "")))
+            (tmp / MANIFEST).write_text(_manifest_text(robot, laws, tmp, getattr(model.robot, "source", ""),
+                                                       extra_lines))
             (tmp / PARTIAL_MARKER).unlink()  # from here on the verifying manifest marks it as ours
             umask = os.umask(0)
             os.umask(umask)

@@ -252,6 +252,10 @@ def _check_code(results) -> int:
 def _generate(args) -> int:
     from roboadapt.codegen.laws import check_combination
 
+    if args.law in ("cartesian-a", "cartesian-b"):
+        return _generate_cartesian(args)
+    if args.task is not None:
+        raise UsageError(f"--task: only the Cartesian laws (cartesian-a, cartesian-b) take a task, not {args.law!r}")
     check_combination(args.law, args.adaptation)
     if args.bundled:
         return _generate_bundled(args)
@@ -276,6 +280,52 @@ def _generate(args) -> int:
     if in_out:
         print("note: the current directory was replaced (renamed aside, then removed); "
               "run `cd .` to see the new files", file=sys.stderr)
+    return 0
+
+
+def _generate_cartesian(args) -> int:
+    """``--law cartesian-a|cartesian-b --task BODY:x,y[,z]`` (thesis §3.7): the folder holds the usual
+    kernels, plant and the joint-space slotine-li/gradient controller (the Makefile's example),
+    plus ``<robot>_cartesian_<a|b>`` (see docs/cartesian.md)."""
+    from roboadapt.codegen.cartesian_c import cartesian_sources, prefix
+    from roboadapt.codegen.generate import check_out_dir, write_sources
+    from roboadapt.symbolic.cartesian import CartesianModel, TaskError, parse_task
+    from roboadapt.symbolic.description import load
+    from roboadapt.symbolic.model import build_model
+
+    if args.bundled:
+        raise UsageError("--bundled: regenerates the joint-space laws only; give ROBOT.yaml with a Cartesian law")
+    if args.adaptation not in ("none", "gradient"):
+        raise UsageError(f"--adaptation: the Cartesian laws adapt by the gradient law ȧ = −ΓY_cᵀs (eq. 3-47); "
+                         f"{args.adaptation!r} is not available (give gradient, or none: the same code, Γ = 0 "
+                         "holds â)")
+    if args.task is None:
+        raise UsageError(f"--task: required by --law {args.law} (BODY:x,y[,z], a point in BODY's frame, e.g. link2:1,0)")
+    say = _Progress(args.quiet)
+    path = resolve_input(args.robot, "robot")
+    robot = load(path)
+    _print_warnings(robot)
+    try:
+        task = parse_task(robot, args.task)
+    except TaskError as err:
+        raise UsageError(str(err)) from None
+    out = Path(args.out) if args.out else Path("generated") / robot.name
+    check_out_dir(out)
+    say(f"generate {path}: deriving the dynamics of {robot.name}")
+    model = build_model(robot)
+    try:
+        cm = CartesianModel(model, task)
+        if args.law == "cartesian-b":
+            cm.polynomial_forms() if cm.square else cm._need_square("--law cartesian-b")
+    except TaskError as err:
+        raise UsageError(str(err)) from None
+
+    def extra():
+        return cartesian_sources(cm, args.law), [f"cartesian-controller {prefix(robot.name, args.law)}: law "
+                                                 f"{args.law}, task {task.spec}"]
+    files = write_sources(model, [("slotine-li", "gradient")], out, progress=lambda s: say(f"generating: {s}"),
+                          extra=extra)
+    print(f"wrote {len(files)} files to {out}")
     return 0
 
 
@@ -474,7 +524,9 @@ def _parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", parents=[common],
                        help="emit C for a control law (and adaptation) into generated/<robot>/")
     g.add_argument("robot", nargs="?", help="robot description (YAML, or bundled:NAME)")
-    g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS))
+    g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS)
+                   + ", cartesian-a, cartesian-b (thesis §3.7, with --task)")
+    g.add_argument("--task", help="Cartesian laws: the task point BODY:x,y[,z] in BODY's frame (e.g. link2:1,0)")
     g.add_argument("--adaptation", default="none", help="one of: " + ", ".join(ADAPTATIONS))
     g.add_argument("--out", help="output directory (default generated/<robot>); replaced only if roboadapt wrote it")
     g.add_argument("--bundled", action="store_true",

@@ -173,8 +173,9 @@ class CartesianModel:
     # -- variant B's dynamics (square J only) -------------------------------------------
     def _need_square(self, what: str):
         if not self.square:
-            raise TaskError(f"{what}: needs a non-redundant task (task dimension {self.k} = number of "
-                            f"coordinates {self.n}); {self.model.robot.name} has n = {self.n}")
+            raise TaskError(f"{what}: needs a non-redundant task (task dimension = number of coordinates); "
+                            f"this task has dimension {self.k}, {self.model.robot.name} has n = {self.n} "
+                            "coordinates (use cartesian-a, which handles redundancy)")
 
     def polynomial_forms(self, C_override: ca.SX | None = None) -> dict:
         """d = det J, adj = adj J, P = adjᵀHadj (H_c = P/d²), Q (C_c = Q/d³), G = adjᵀg (g_c = G/d),
