@@ -27,8 +27,8 @@ STEP_CODES = [
                   "eq. 3-40 is suspended (near a singularity; the caller should slow down or stop)"),
     ("ERR_INPUT", -1, "a non-finite input: tau = the last good torque (zero before the first), "
                       "state untouched"),
-    ("ERR_OUTPUT", -2, "τ, Yᵀs or â came out non-finite (e.g. at an exact singularity with "
-                       "mu0 = 0): tau = the last good torque, state untouched"),
+    ("ERR_OUTPUT", -2, "τ, Yᵀs or â came out non-finite (e.g. finite inputs so large that the "
+                       "arithmetic overflows): tau = the last good torque, state untouched"),
 ]
 #: init codes (suffix, value, field, meaning)
 INIT_CODES = [
@@ -38,7 +38,7 @@ INIT_CODES = [
     ("EINIT_LAMBDA", -3, "Lambda", "not symmetric positive definite"),
     ("EINIT_KD", -4, "Kd", "not symmetric positive definite"),
     ("EINIT_GAMMA", -5, "Gamma", "not symmetric positive definite"),
-    ("EINIT_DAMPING", -6, "mu0/w_min", "negative"),
+    ("EINIT_DAMPING", -6, "mu0/w_min", "not > 0 (without damping, τ grows like 1/w_J near a singularity)"),
     ("EINIT_WINV", -7, "winv", "not > 0 (W⁻¹ = diag(winv) must be positive definite)"),
     ("EINIT_NULL", -8, "k_null", "negative"),
 ]
@@ -77,8 +77,8 @@ HEADER = r"""/* @P@.h — Cartesian-space adaptive controller, thesis §3.7 vari
  * Singularities: w_J = √det(JW⁻¹Jᵀ) (the manipulability, in m^@K@ for revolute arms);
  * μ² = mu0²(1 − w_J²/w_min²)² while w_J < w_min, else 0 (damped least squares, continuously
  * differentiable; ‖J^#‖ ≤ 1/(2μ) bounds q̇_r).  Inside that region the step returns
- * @PU@_DAMPED (1) and eq. 3-40's guarantee does not hold.  mu0 = 0 disables the damping: an
- * exact singularity then gives @PU@_ERR_OUTPUT, never a huge or NaN torque.
+ * @PU@_DAMPED (1) and eq. 3-40's guarantee does not hold.  mu0 > 0 and w_min > 0 are required:
+ * then ‖J^#‖ is bounded over every configuration and no torque grows like 1/det J.
  *
  * API.  All state lives in the caller-owned @P@_state; nothing is allocated or written globally.
  *   @P@_init(&st, &cfg, a0)   validate and copy cfg, â = a0 (NULL: zeros), last torque = 0.
@@ -206,7 +206,7 @@ static int validate(const @P@_config *c, const double *a0) {
   if (!spd(c->Lambda, KK)) return @PU@_EINIT_LAMBDA;
   if (!spd(c->Kd, KD)) return @PU@_EINIT_KD;
   if (MREAL > 0 && !spd(c->Gamma, MREAL)) return @PU@_EINIT_GAMMA;
-  if (c->mu0 < 0.0 || c->w_min < 0.0) return @PU@_EINIT_DAMPING;
+  if (!(c->mu0 > 0.0) || !(c->w_min > 0.0)) return @PU@_EINIT_DAMPING;
   for (i = 0; i < NN; ++i) if (!(c->winv[i] > 0.0)) return @PU@_EINIT_WINV;
   if (c->k_null < 0.0) return @PU@_EINIT_NULL;
   return @PU@_INIT_OK;

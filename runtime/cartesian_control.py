@@ -71,7 +71,7 @@ def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
         return INIT["EINIT_KD"]
     if m > 0 and not _spd(np.asarray(cfg["Gamma"], dtype=float)[:m, :m]):
         return INIT["EINIT_GAMMA"]
-    if cfg["mu0"] < 0 or cfg["w_min"] < 0:
+    if not (cfg["mu0"] > 0 and cfg["w_min"] > 0):
         return INIT["EINIT_DAMPING"]
     if not np.all(np.asarray(cfg["winv"], dtype=float) > 0):
         return INIT["EINIT_WINV"]
