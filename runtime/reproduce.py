@@ -46,7 +46,7 @@ def _text(x, R) -> str:
 
 #: Modules that add studies (each defines ``STUDIES: list[Study]``), after the scenario studies of
 #: :mod:`.studies`, in report order.
-STUDY_MODULES: tuple[str, ...] = ()
+STUDY_MODULES: tuple[str, ...] = ("studies_cartesian",)
 
 
 def all_studies() -> list:
