@@ -311,7 +311,8 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
     kin = cm.kinematics()
     pi_true = np.asarray(pi_true, dtype=float)
     xd0, vd0, _ = trajectory(0.0)
-    q = inverse_kinematics(cm, xd0, q0 if q0 is not None else np.zeros(cm.n))
+    q = (np.array(q0, dtype=float) if cm.orientation   # a pose task starts where q0 puts it
+         else inverse_kinematics(cm, xd0, q0 if q0 is not None else np.zeros(cm.n)))
     _, J, _ = (np.array(v, dtype=float) for v in kin(q, np.zeros(cm.n)))
     qd = np.linalg.pinv(J) @ vd0
     plant = plant_step(cm.model, dt, substeps)
@@ -325,7 +326,8 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
             x = np.array(kin(q, qd)[0]).ravel()
             rows["t"].append(t)
             rows["q"].append(q.copy())
-            rows["x_err"].append(x - xd)
+            # the task error: x − x_d; with orientation, the controller's (x − x_d, e_o)
+            rows["x_err"].append(np.array(controller.xt, dtype=float) if cm.orientation else x - xd)
             rows["tau"].append(tau)
             rows["a_hat"].append(np.array(controller.a, dtype=float))
             rows["status"].append(controller.status)

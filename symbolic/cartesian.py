@@ -3,7 +3,9 @@
 **Task.**  A task is a point of one body, given in that body's frame (:class:`Task`,
 ``--task BODY:x,y[,z]``).  Its world position is the task coordinate x: x ∈ R² (the x, y of the
 plane) for a planar robot, x ∈ R³ for a spatial one.  ẋ = J(q) q̇ (eq. 3-38) with J = ∂x/∂q.
-Position plus orientation (6-DOF arms) is not implemented (see docs/cartesian.md).
+With ``:pose`` (spatial robots, variant A only) the orientation R of the body's frame joins the
+task: the velocity is (ẋ, ω) = J q̇ with the geometric J = [∂x/∂q; J_ω], the error
+x̃ = (x − x_d, e_o) with e_o of :func:`orientation_error`.
 
 **Variant A** (eq. 3-37–3-41): q̇_r = J⁻¹[ẋ_d − Λx̃] with x̃ = x − x_d (eq. 3-37 prints
 "x − x_r": the error is x − x_d, as eq. 3-39 shows), q̈_r = d/dt q̇_r, and the joint-space
@@ -64,18 +66,26 @@ class TaskError(ValueError):
 class Task:
     body: str
     point: tuple[float, float, float]
+    orientation: bool = False      # position plus orientation of BODY's frame (spatial robots)
 
     @property
     def spec(self) -> str:
-        return f"{self.body}:" + ",".join(repr(float(v)) for v in self.point)
+        return f"{self.body}:" + ",".join(repr(float(v)) for v in self.point) + (":pose" if self.orientation else "")
 
 
 def parse_task(robot, spec: str) -> Task:
     """``BODY:x,y[,z]`` (a point in BODY's frame, metres; z = 0 implied for a planar robot) or
-    ``BODY`` (its frame origin)."""
+    ``BODY`` (its frame origin); a suffix ``:pose`` (spatial robots) adds the orientation of BODY's
+    frame to the task (x ∈ R³ × SO(3), velocity (ẋ, ω) ∈ R⁶)."""
     if not isinstance(spec, str) or not spec.strip():
         raise TaskError("--task: empty (expected BODY:x,y[,z], e.g. link2:1,0)")
-    body, _, pt = spec.strip().partition(":")
+    text = spec.strip()
+    orientation = False
+    if text.endswith(":pose"):
+        orientation, text = True, text[:-len(":pose")]
+        if robot.planar:
+            raise TaskError("--task: ':pose' needs a spatial robot (a planar task is the position x, y)")
+    body, _, pt = text.partition(":")
     names = [b.name for b in robot.bodies]
     if body not in names:
         raise TaskError(f"--task: unknown body {body!r} (bodies of {robot.name}: {', '.join(names)})")
@@ -98,7 +108,45 @@ def parse_task(robot, spec: str) -> Task:
         raise TaskError(f"--task: the point has {len(vals)} component(s), expected {need}")
     if robot.planar and vals[2] != 0.0:
         raise TaskError("--task: a planar robot's task point has z = 0")
-    return Task(body, tuple(vals))
+    return Task(body, tuple(vals), orientation)
+
+
+def orientation_error(Re: ca.SX) -> ca.SX:
+    """e_o = sin(θ/2)·u, the vector part ε of the unit quaternion (η, ε) of R_e = R R_dᵀ taken with
+    η ≥ 0 (θ ∈ [0, π] the angle, u the axis of R_e).
+
+    Why this formula (§3.7 comment 2): ε is zero only at R = R_d (and at θ = π, the unstable
+    equilibrium where ±u are equally valid), its magnitude sin(θ/2) grows monotonically up to the
+    largest rotation — unlike ½vex(R_e − R_eᵀ) = sin θ·u, whose gain vanishes at 180° — and with
+    ω − ω_d = −λε the error obeys d/dt|ε|² = −λη|ε|² ≤ 0, so every attitude with θ < π converges.
+    Computed by Shepperd's method (the quaternion from the largest of 1 + tr R_e and
+    1 + 2R_ii − tr R_e, so no division by a small number, even at 180°), the sign then chosen to make
+    η ≥ 0."""
+    t = Re[0, 0] + Re[1, 1] + Re[2, 2]
+    d = [Re[0, 0], Re[1, 1], Re[2, 2]]
+    w = [Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]]     # 2 sinθ u
+    cands = []
+    r0 = ca.sqrt(1 + t)                                                     # 2η
+    cands.append((r0 / 2, [w[i] / (2 * r0) for i in range(3)]))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        ri = ca.sqrt(ca.fmax(1 + 2 * d[i] - t, 0))                          # 2|ε_i|
+        eps = [None] * 3
+        eps[i] = ri / 2
+        eps[j] = (Re[i, j] + Re[j, i]) / (2 * ri)
+        eps[k] = (Re[i, k] + Re[k, i]) / (2 * ri)
+        cands.append((w[i] / (2 * ri), eps))
+    keys = [t] + d
+    # pick the candidate with the largest key (ties: the first)
+    eta, eps = cands[3]
+    best = keys[3]
+    for c in (2, 1, 0):
+        take = keys[c] >= best
+        eta = ca.if_else(take, cands[c][0], eta)
+        eps = [ca.if_else(take, cands[c][1][i], eps[i]) for i in range(3)]
+        best = ca.fmax(best, keys[c])
+    sgn = ca.if_else(eta < 0, -1, 1)
+    return sgn * ca.vertcat(*eps)
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -145,8 +193,20 @@ class CartesianModel:
         kin = model.kin
         pos = kin.p[task.body] + ca.mtimes(kin.R[task.body], ca.DM(list(task.point)))
         self.x = pos[:2] if robot.planar else pos
-        self.k = int(self.x.shape[0])
+        self.orientation = task.orientation
         self.J = ca.jacobian(self.x, model.q)
+        if task.orientation:
+            # angular-velocity Jacobian: [ω×] = Ṙ Rᵀ, column i = vex(∂R/∂q_i Rᵀ)
+            Rb = kin.R[task.body]
+            dR = ca.jacobian(ca.reshape(Rb, 9, 1), model.q)
+            cols = []
+            for i in range(model.n):
+                S = ca.mtimes(ca.reshape(dR[:, i], 3, 3), Rb.T)
+                cols.append(ca.vertcat(S[2, 1], S[0, 2], S[1, 0]))
+            self.R = Rb
+            self.J = ca.vertcat(self.J, ca.horzcat(*cols))
+        self.k = int(self.J.shape[0])
+        self.xdim = 12 if task.orientation else self.k      # x_d: position, then R_d row-major
         self.Jdot = _mat_rate(self.J, model.q, model.qd)
         self.n = model.n
         self._f: dict = {}
@@ -165,13 +225,17 @@ class CartesianModel:
         return self._f[name]
 
     def kinematics(self) -> ca.Function:
-        """(q, qd) -> x (k), J (k×n), J̇q̇ (k)."""
+        """(q, qd) -> x (xdim: the position, then for a pose task R row-major), J (k×n), J̇q̇ (k)."""
         m = self.model
+        x = ca.vertcat(self.x, ca.reshape(self.R.T, 9, 1)) if self.orientation else self.x
         return self._fn("kinematics", [m.q, m.qd], ["q", "qd"],
-                        [self.x, self.J, ca.mtimes(self.Jdot, m.qd)], ["x", "J", "Jdot_qd"])
+                        [x, self.J, ca.mtimes(self.Jdot, m.qd)], ["x", "J", "Jdot_qd"])
 
     # -- variant B's dynamics (square J only) -------------------------------------------
     def _need_square(self, what: str):
+        if self.orientation:
+            raise TaskError(f"{what}: needs Cartesian coordinates x, and an orientation has none (ω is not the "
+                            "derivative of any x); use cartesian-a for a position-and-orientation task")
         if not self.square:
             raise TaskError(f"{what}: needs a non-redundant task (task dimension = number of coordinates); "
                             f"this task has dimension {self.k}, {self.model.robot.name} has n = {self.n} "
@@ -219,7 +283,7 @@ class CartesianModel:
         if null_space is None:
             null_space = variant == "a" and n > k
         q, qd = m.q, m.qd
-        xd, vd, ad = ca.SX.sym("xd", k), ca.SX.sym("vd", k), ca.SX.sym("ad", k)
+        xd, vd, ad = ca.SX.sym("xd", self.xdim), ca.SX.sym("vd", k), ca.SX.sym("ad", k)
         a = ca.SX.sym("a", m.m)
         Lam, Kd = ca.SX.sym("Lambda", k, k), ca.SX.sym("Kd", (n, n) if variant == "a" else (k, k))
         mu0, wmin, winv = ca.SX.sym("mu0"), ca.SX.sym("wmin"), ca.SX.sym("winv", n)
@@ -231,7 +295,15 @@ class CartesianModel:
         u = 1 - w2 / (wmin * wmin)
         mu2 = ca.if_else(w2 < wmin * wmin, mu0 * mu0 * u * u, 0)
         Jp = ca.mtimes(JW.T, _inverse(A0 + mu2 * ca.SX.eye(k)))   # J^# (n×k)
-        xt = x - xd
+        if self.orientation:
+            Rd = ca.reshape(xd[3:12], 3, 3).T                  # row-major R_d
+            xt = ca.vertcat(x - xd[:3], orientation_error(ca.mtimes(self.R, Rd.T)))
+            wd = vd[3:6]
+            Wx = ca.vertcat(ca.horzcat(0, -wd[2], wd[1]), ca.horzcat(wd[2], 0, -wd[0]), ca.horzcat(-wd[1], wd[0], 0))
+            xd_rate = ca.vertcat(vd[:3], ca.reshape(ca.mtimes(Wx, Rd).T, 9, 1))   # d/dt x_d: Ṙ_d = [ω_d×]R_d
+        else:
+            xt = x - xd
+            xd_rate = vd
         xdr = vd - ca.mtimes(Lam, xt)                        # eq. 3-45 (and 3-37's bracket)
         tau_hat, Yts = m.function("tau_hat"), m.function("Yts")
         if variant == "a":
@@ -239,7 +311,7 @@ class CartesianModel:
             if null_space:
                 qdr = qdr + ca.mtimes(ca.SX.eye(n) - ca.mtimes(Jp, J), -kn * (q - qn))
             # q̈_r = d/dt q̇_r exactly (q̇_r depends on q, x_d, ẋ_d)
-            qddr = ca.jtimes(qdr, q, qd) + ca.jtimes(qdr, xd, vd) + ca.jtimes(qdr, vd, ad)
+            qddr = ca.jtimes(qdr, q, qd) + ca.jtimes(qdr, xd, xd_rate) + ca.jtimes(qdr, vd, ad)
             s = qd - qdr                                      # eq. 3-39
             tau = tau_hat(q, qd, qdr, qddr, a) - ca.mtimes(Kd, s)
             yts = Yts(q, qd, qdr, qddr, s)
