@@ -57,7 +57,7 @@ def default_config(cm: CartesianModel, law: str, dt=1e-3, lam=10.0, kd=20.0, gam
 
 def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
     """The code ``<P>_init`` returns (the same checks in the same order)."""
-    n, k, m = cm.n, cm.k, cm.model.m
+    m = cm.model.m
     dt = float(cfg["dt"])
     if not (np.isfinite(dt) and dt > 0):
         return INIT["EINIT_DT"]
