@@ -319,6 +319,13 @@ def _generate_cartesian(args) -> int:
             cm.polynomial_forms() if cm.square else cm._need_square("--law cartesian-b")
     except TaskError as err:
         raise UsageError(str(err)) from None
+    if args.law == "cartesian-b" and model.lagrangian:
+        from roboadapt.symbolic.cartesian import prove
+        for res in prove(cm):      # the skew property of §3.7B and the implemented form, exactly
+            verdict = {True: "holds", False: "DOES NOT HOLD", None: "not decided"}[res.holds]
+            say(f"proof {res.name}: {verdict} ({res.method})")
+            if res.holds is not True:
+                raise RuntimeError(f"{res.name}: {verdict} ({res.method}): {res.detail}; nothing written")
 
     def extra():
         return cartesian_sources(cm, args.law), [f"cartesian-controller {prefix(robot.name, args.law)}: law "

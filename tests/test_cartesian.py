@@ -297,6 +297,7 @@ def test_cli_generate_cartesian(tmp_path):
     out = tmp_path / "gen"
     r = _cli("generate", str(ROBOT), "--law", "cartesian-b", "--task", "link2:1,0", "--out", str(out), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
+    assert "proof cartesian_Hcdot_minus_2Cc_skew_symmetric: holds (exact)" in r.stderr
     assert (out / "two_link_payload_cartesian_b.c").is_file()
     assert "cartesian-controller two_link_payload_cartesian_b: law cartesian-b, task link2:1.0,0.0,0.0" in \
         (out / "MANIFEST.txt").read_text()
