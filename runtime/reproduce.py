@@ -53,7 +53,7 @@ def _text(x, R) -> str:
 
 #: Modules that add studies (each defines ``STUDIES: list[Study]``) to the scenario studies of
 #: :mod:`.studies`; the report orders all of them by section number.
-STUDY_MODULES: tuple[str, ...] = ("studies_ch4", "studies_ch8", "studies_contour")
+STUDY_MODULES: tuple[str, ...] = ("studies_cartesian", "studies_ch4", "studies_ch8", "studies_contour")
 
 
 def all_studies() -> list:
