@@ -403,6 +403,30 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
     for law, adaptation in laws:
         check_combination(law, adaptation)
     robot = model.robot.name
+
+    def fill(tmp: Path) -> dict[str, str]:
+        say("kernels (CasADi code generation)")
+        functions = generate_kernels(model, tmp)
+        sizes = work_sizes(functions)
+        say("plant")
+        files = plant_sources(robot, model.n, len(model.params), sizes)
+        for law, adaptation in laws:
+            say(f"controller {c_name(robot, law, adaptation)}")
+            files.update(controller_sources(robot, law, adaptation, model.n, model.m, sizes))
+        files.update(deploy_sources(model, laws, CFLAGS))   # Makefile, CMake, pkg-config, parameters.h, example/
+        say("writing files")
+        return files
+
+    return replace_folder(out_dir, fill,
+                          lambda tmp: _manifest_text(robot, laws, tmp, getattr(model.robot, "source", "")),
+                          say)
+
+
+def replace_folder(out_dir: Path, files, manifest, progress=None) -> list[Path]:
+    """Write ``files`` (name -> text, or a callable ``fill(tmp)`` that may write into the
+    temporary folder itself and returns such a dict) and ``manifest(tmp)`` -> MANIFEST.txt text
+    into ``out_dir``, replaced atomically (module docstring); returns the files written."""
+    say = progress or (lambda stage: None)
     out_dir = check_out_dir(out_dir)
     parent = out_dir.parent
     parent.mkdir(parents=True, exist_ok=True)
@@ -416,21 +440,13 @@ def write_sources(model: Model, laws, out_dir: Path, progress=None) -> list[Path
         try:
             tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-", dir=parent))
             (tmp / PARTIAL_MARKER).write_text(f"{_PARTIAL_TEXT}{os.getpid()}\n")
-            say("kernels (CasADi code generation)")
-            functions = generate_kernels(model, tmp)
-            sizes = work_sizes(functions)
-            say("plant")
-            files = plant_sources(robot, model.n, len(model.params), sizes)
-            for law, adaptation in laws:
-                say(f"controller {c_name(robot, law, adaptation)}")
-                files.update(controller_sources(robot, law, adaptation, model.n, model.m, sizes))
-            files.update(deploy_sources(model, laws, CFLAGS))   # Makefile, CMake, pkg-config, parameters.h, example/
-            say("writing files")
+            if callable(files):
+                files = files(tmp)
             for name, text in files.items():
                 (tmp / name).parent.mkdir(exist_ok=True)
                 (tmp / name).write_text(text)
             say("manifest")
-            (tmp / MANIFEST).write_text(_manifest_text(robot, laws, tmp, getattr(model.robot, "source", "")))
+            (tmp / MANIFEST).write_text(manifest(tmp))
             (tmp / PARTIAL_MARKER).unlink()  # from here on the verifying manifest marks it as ours
             umask = os.umask(0)
             os.umask(umask)

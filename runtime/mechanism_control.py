@@ -108,6 +108,26 @@ class ThetaModel:
         thd = np.linalg.lstsq(Z, np.asarray(qd, float), rcond=None)[0]
         return th, thd, Z
 
+    def project(self, q_seed, th, max_iter: int = 20, tol: float = 1e-10):
+        """Newton on the closure Φ(q, θ) = 0 in q at fixed θ (eq. 8-1 solved at run time):
+        q ← q − Φ_q⁻¹Φ from ``q_seed``, at most ``max_iter`` steps, converged when ‖Φ‖∞ ≤ ``tol``.
+        Returns (q, converged, iterations)."""
+        q = np.array(q_seed, float)
+        f, fj = self.im.function("closure"), self.im.function("closure_jac")
+        for k in range(max_iter):
+            phi = np.array(f(q, th)).ravel()
+            if not np.all(np.isfinite(phi)):
+                return q, False, k
+            if np.abs(phi).max() <= tol:
+                return q, True, k
+            Pq = np.array(fj(q, th)[0]).reshape(self.n, self.n)
+            try:
+                q = q - np.linalg.solve(Pq, phi)
+            except np.linalg.LinAlgError:
+                return q, False, k
+        phi = np.array(f(q, th)).ravel()
+        return q, bool(np.all(np.isfinite(phi)) and np.abs(phi).max() <= tol), max_iter
+
     def dynamics(self, q, th, thd, pi):
         """(M, C_θ, g_θ, F_θ) at (q, θ, θ̇) for the parameters π (eq. 8-3, 8-4)."""
         n1 = self.n1
@@ -155,11 +175,12 @@ class AdaptiveTheta:
 
     â the base parameters of the integrated model (``im.base``: for a crank with a known arm,
     a = (I_c)); τ₀ the known parameters' part of Y a.  Forward Euler at the controller period
-    (module docstring); optional bounds ``a_min``/``a_max``."""
+    (module docstring); optional bounds ``a_min``/``a_max``; optional dead zone ``deadzone``
+    (per coordinate: components of s with |s_i| < deadzone_i are zeroed in the adaptation only, §5.3)."""
 
     name = "adaptive"
 
-    def __init__(self, tm: ThetaModel, Lambda, Kd, Gamma, a0=None, a_min=None, a_max=None):
+    def __init__(self, tm: ThetaModel, Lambda, Kd, Gamma, a0=None, a_min=None, a_max=None, deadzone=None):
         self.tm = tm
         n1 = tm.n1
         m = tm.im.base["rank"]
@@ -169,6 +190,7 @@ class AdaptiveTheta:
         self.a_min = None if a_min is None else np.asarray(a_min, float)
         self.a_max = None if a_max is None else np.asarray(a_max, float)
         self.s = np.zeros(n1)
+        self.deadzone = np.zeros(n1) if deadzone is None else np.broadcast_to(np.asarray(deadzone, float), (n1,))
 
     def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):
         """F of eq. 8-9 with â_k, then â_{k+1} = â_k − T Γ Yᵀ s (eq. 8-10, forward Euler)."""
@@ -179,7 +201,8 @@ class AdaptiveTheta:
         self.s = s
         Y, t0 = self.tm.regressor(q, th, thd, thdr, thddr)
         F = Y @ self.a + t0 - self.Kd @ s
-        adot = -self.Gamma @ (Y.T @ s)
+        s_dz = np.where(np.abs(s) < self.deadzone, 0.0, s)     # dead zone on s (§5.3)
+        adot = -self.Gamma @ (Y.T @ s_dz)
         if self.a_min is not None or self.a_max is not None:
             lo = -np.inf if self.a_min is None else self.a_min
             hi = np.inf if self.a_max is None else self.a_max
@@ -193,18 +216,37 @@ class AdaptiveTheta:
 class MechanismController:
     """One sample of the θ-space controller: measure (θ, θ̇, Z), motion input F, resolution τ (eq. 8-12).
 
-    ``c``: the torque-limit weights (default: the robots' ``torque_limit`` values)."""
+    ``c``: the torque-limit weights (default: the robots' ``torque_limit`` values).
 
-    def __init__(self, tm: ThetaModel, law, dt: float, c=None):
+    ``project=True``: the measured q is replaced by the solution of the closure Φ(q, θ) = 0 at the
+    measured θ, by Newton (:meth:`ThetaModel.project`) seeded by the previous sample's solution
+    (the measured q on the first sample); RuntimeError if it does not converge.  The generated C
+    (:mod:`roboadapt.codegen.mechanism_c`) does exactly this with ``cfg.project = 1``."""
+
+    def __init__(self, tm: ThetaModel, law, dt: float, c=None, project: bool = False,
+                 newton_max_iter: int = 20, newton_tol: float = 1e-10):
         self.tm, self.law, self.dt = tm, law, float(dt)
         self.c = torque_weights(tm.im) if c is None else np.asarray(c, float)
+        self.project, self.newton_max_iter, self.newton_tol = bool(project), int(newton_max_iter), float(newton_tol)
         self.theta = None
+        self.q_model = None
         self.F = self.Z = self.thd = None
 
     def step(self, q, qd, th_d, thd_d, thdd_d):
-        th, thd, Z = self.tm.measure(q, qd, self.theta)
-        self.theta, self.thd, self.Z = th, thd, Z
-        F = self.law.motion_input(np.asarray(q, float), th, thd, np.atleast_1d(thd_d), np.atleast_1d(thdd_d),
+        q = np.asarray(q, float)
+        if self.project:
+            th = self.tm.im.theta_of_q(q, self.theta)
+            seed = q if self.q_model is None else self.q_model
+            qm, ok, iters = self.tm.project(seed, th, self.newton_max_iter, self.newton_tol)
+            if not ok:
+                raise RuntimeError(f"closure not solved at theta = {th} within {self.newton_max_iter} Newton iterations")
+            Z = self.tm.Z(qm, th)
+            thd = np.linalg.lstsq(Z, np.asarray(qd, float), rcond=None)[0]
+            q = qm
+        else:
+            th, thd, Z = self.tm.measure(q, qd, self.theta)
+        self.theta, self.thd, self.Z, self.q_model = th, thd, Z, q
+        F = self.law.motion_input(q, th, thd, np.atleast_1d(thd_d), np.atleast_1d(thdd_d),
                                   np.atleast_1d(th_d), self.dt)
         self.F = F
         return resolve_torque(Z, F, self.c)

@@ -62,6 +62,7 @@ generalized coordinates in document order, π as above):
 name           inputs                               outputs
 =============  ===================================  ===========================================
 ``closure``    q, theta                             Φ (2 per robot)
+``closure_jac`` q, theta                            ∂Φ/∂q (n × n), ∂Φ/∂θ (n × n₁)
 ``Z``          q, theta                             Z = ∂q/∂θ (n × n₁)
 ``Zdot``       q, theta, thd                        Ż along the closure
 ``M``          q, theta, pi                         M(θ) (n₁ × n₁), eq. 8-3
@@ -212,6 +213,8 @@ class IntegratedModel:
         return {
             "Z_normal": ([q, th], ["q", "theta"], [Zy], ["Z_normal"]),
             "closure": ([q, th], ["q", "theta"], [phi], ["phi"]),
+            "closure_jac": ([q, th], ["q", "theta"], [ca.densify(ca.jacobian(phi, q)), ca.densify(ca.jacobian(phi, th))],
+                            ["Phi_q", "Phi_theta"]),
             "Z": ([q, th], ["q", "theta"], [Z], ["Z"]),
             "Zdot": ([q, th, self.thd], ["q", "theta", "thd"], [Zd], ["Zdot"]),
             "M": ([q, th, pi], ["q", "theta", "pi"], [self.M], ["M"]),
