@@ -881,9 +881,10 @@ def default_laws(im) -> list[tuple[str, str]]:
     return out
 
 
-def write_mechanism(mech_path, laws, out_dir, progress=None) -> list[Path]:
+def write_mechanism(mech_path, laws, out_dir, progress=None, mech=None) -> list[Path]:
     """Generate a mechanism's controllers into ``out_dir`` (atomic replacement and manifest as
-    :func:`roboadapt.codegen.generate.write_sources`)."""
+    :func:`roboadapt.codegen.generate.write_sources`); ``laws`` None: :func:`default_laws`;
+    ``mech``: the already loaded mechanism of ``mech_path``."""
     from roboadapt.symbolic.integrated import build_integrated
     from roboadapt.symbolic.mechanism import load
 
@@ -892,7 +893,11 @@ def write_mechanism(mech_path, laws, out_dir, progress=None) -> list[Path]:
     say = progress or (lambda stage: None)
     out_dir = check_out_dir(Path(out_dir))
     say("integrated model")
-    mech = load(mech_path)
+    mech = load(mech_path) if mech is None else mech
+    for i, k in enumerate(mech.constraints):      # before the (long) derivation
+        if k.kind != "crank":
+            raise MechanismCodegenError(f"constraints[{i}] ({k.name}): a {k.kind}; the generated θ-space C "
+                                        "supports cranks only (contour force specification is not generated)")
     im = build_integrated(mech)
     laws = list(laws) if laws else default_laws(im)
     for law, adaptation in laws:

@@ -252,15 +252,19 @@ def _check_code(results) -> int:
 def _generate(args) -> int:
     from roboadapt.codegen.laws import check_combination
 
-    check_combination(args.law, args.adaptation)
     if args.bundled:
+        check_combination(args.law, args.adaptation)
         return _generate_bundled(args)
     from roboadapt.codegen.generate import check_out_dir, write_sources
     from roboadapt.symbolic.description import load
+    from roboadapt.symbolic.mechanism import is_mechanism_document
     from roboadapt.symbolic.model import build_model
 
     say = _Progress(args.quiet)
     path = resolve_input(args.robot, "robot")
+    if is_mechanism_document(path):   # a crank mechanism: the θ-space laws (thesis §8.2–8.3)
+        return _generate_mechanism(args, path, say)
+    check_combination(args.law, args.adaptation)
     robot = load(path)
     _print_warnings(robot)
     out = Path(args.out) if args.out else Path("generated") / robot.name
@@ -272,6 +276,36 @@ def _generate(args) -> int:
     say(f"generate {path}: deriving the dynamics of {robot.name}")
     model = build_model(robot)
     files = write_sources(model, [(args.law, args.adaptation)], out, progress=lambda s: say(f"generating: {s}"))
+    print(f"wrote {len(files)} files to {out}")
+    if in_out:
+        print("note: the current directory was replaced (renamed aside, then removed); "
+              "run `cd .` to see the new files", file=sys.stderr)
+    return 0
+
+
+def _generate_mechanism(args, path: Path, say) -> int:
+    """``generate MECHANISM.yaml --law theta-adaptive|theta-computed-torque``: the generated C of
+    :mod:`roboadapt.codegen.mechanism_c` into ``--out`` (default generated/<mechanism>)."""
+    from roboadapt.codegen.generate import check_out_dir
+    from roboadapt.codegen.mechanism_c import THETA_LAWS, MechanismCodegenError, write_mechanism
+    from roboadapt.symbolic.mechanism import load
+
+    if args.law not in THETA_LAWS:
+        raise MechanismCodegenError(f"--law: {args.law!r} is a free-motion law; {path.name} is a mechanism "
+                                    f"(choose from: {', '.join(THETA_LAWS)})")
+    if args.adaptation not in THETA_LAWS[args.law]:
+        raise MechanismCodegenError(f"--adaptation: {args.adaptation!r} is not available with {args.law} "
+                                    f"(choose from: {', '.join(THETA_LAWS[args.law])})")
+    mech = load(path)
+    out = Path(args.out) if args.out else Path("generated") / mech.name
+    out_abs = check_out_dir(out)   # refuse before the derivation
+    try:
+        in_out = Path(os.getcwd()) == out_abs
+    except OSError:
+        in_out = False
+    say(f"generate {path}: the integrated model of {mech.name}")
+    files = write_mechanism(path, [(args.law, args.adaptation)], out, progress=lambda s: say(f"generating: {s}"),
+                            mech=mech)
     print(f"wrote {len(files)} files to {out}")
     if in_out:
         print("note: the current directory was replaced (renamed aside, then removed); "
@@ -296,6 +330,17 @@ def _generate_bundled(args) -> int:
         files = write_sources(build_model(robot), BUNDLED_LAWS, root / "generated" / robot.name,
                               progress=lambda s, r=robot.name: say(f"{r}: {s}"))
         print(f"{robot.name}: {len(files)} files")
+    from roboadapt.codegen.mechanism_c import write_mechanism
+    from roboadapt.symbolic.mechanism import load as load_mechanism
+
+    for path in sorted((root / "robots" / "mechanisms").glob("*.yaml")):
+        mech = load_mechanism(path)
+        if any(k.kind != "crank" for k in mech.constraints):
+            continue                   # contours: no generated θ-space C (docs/mechanism-c.md)
+        say(f"generate --bundled: mechanisms/{path.name}")
+        files = write_mechanism(path, None, root / "generated" / mech.name,
+                                progress=lambda s, r=mech.name: say(f"{r}: {s}"), mech=mech)
+        print(f"{mech.name}: {len(files)} files")
     return 0
 
 
@@ -474,8 +519,10 @@ def _parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", parents=[common],
                        help="emit C for a control law (and adaptation) into generated/<robot>/")
     g.add_argument("robot", nargs="?", help="robot description (YAML, or bundled:NAME)")
-    g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS))
-    g.add_argument("--adaptation", default="none", help="one of: " + ", ".join(ADAPTATIONS))
+    g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS)
+                   + "; for a MECHANISM.yaml (a crank): theta-adaptive, theta-computed-torque")
+    g.add_argument("--adaptation", default="none", help="one of: " + ", ".join(ADAPTATIONS)
+                   + " (theta-adaptive: gradient or none)")
     g.add_argument("--out", help="output directory (default generated/<robot>); replaced only if roboadapt wrote it")
     g.add_argument("--bundled", action="store_true",
                    help="regenerate generated/ for every robot in robots/ (the committed set)")
@@ -514,8 +561,10 @@ def _error_lines(err: BaseException) -> tuple[int, list[str]]:
 
     gen = sys.modules.get("roboadapt.codegen.generate")  # only loaded modules can have raised
     laws = sys.modules.get("roboadapt.codegen.laws")
+    mech_c = sys.modules.get("roboadapt.codegen.mechanism_c")
     bad_input = tuple(c for c in (UsageError, getattr(gen, "OutputError", None), getattr(gen, "ProvenanceError", None),
-                                  getattr(laws, "LawError", None)) if c is not None)
+                                  getattr(laws, "LawError", None), getattr(mech_c, "MechanismCodegenError", None))
+                      if c is not None)
     if isinstance(err, KeyboardInterrupt):
         return 130, ["interrupted (partial output removed)"]
     if isinstance(err, Terminated):

@@ -77,7 +77,8 @@ class MechanismRun:
 def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, duration: float = 10.0,
                   rate: float = 500.0, substeps: int | None = None, theta0=None, thetad0=None,
                   pi_controller=None, env_true: dict | None = None, c=None, tail: float = 1.0,
-                  certify_every: int = 10, plant_options: dict | None = None) -> MechanismRun:
+                  certify_every: int = 10, plant_options: dict | None = None, engine: str = "python",
+                  controller_options: dict | None = None) -> MechanismRun:
     """Closed loop of the θ-space ``law`` against MuJoCo (module docstring).
 
     ``law``: "adaptive" (gains Lambda, Kd, Gamma, optional a0, a_min, a_max; eq. 8-8–8-10) or
@@ -88,6 +89,10 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
     velocity θ̇0 (default θ̇_d(0)), on the constraint.  ``substeps``: MuJoCo steps per sample
     (default: the fewest that keep the step at most half the constraints' 1 ms time constant).
     ``plant_options``: passed to :class:`MujocoMechanism` (e.g. ``solimp``).
+    ``engine``: "python" (the reference :class:`MechanismController`) or "c" (the generated C
+    of :mod:`roboadapt.codegen.mechanism_c` through :class:`MechanismControllerC`, the same law
+    and gains; a rejected C sample holds the last good torque, ``metrics["c_rejected"]`` counts
+    them).  ``controller_options``: passed to the controller (e.g. ``project=True``).
 
     Metrics (``run.metrics``): θ̃ peak / RMS / final and max |θ̃| over the last ``tail`` seconds,
     the final estimate Î_c, the peak |τᵢ| per joint and peak |τᵢ|/cᵢ, the max handle force, the
@@ -110,15 +115,25 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
     th_d0, thd_d0, _ = theta_d(0.0)
     th0 = np.atleast_1d(th_d0 if theta0 is None else theta0).astype(float)
     thd0 = np.atleast_1d(thd_d0 if thetad0 is None else thetad0).astype(float)
-    plant = MujocoMechanism(im, theta0=th0, thetad0=thd0, env=env, **(plant_options or {}))
-    if law == "adaptive":
-        ctl_law = AdaptiveTheta(tm, gains["Lambda"], gains["Kd"], gains["Gamma"], gains.get("a0"),
-                                gains.get("a_min"), gains.get("a_max"))
-    elif law == "computed-torque":
-        ctl_law = ComputedTorqueTheta(tm, gains["K1"], gains["K2"], pi_true if pi_controller is None else pi_controller)
-    else:
+    if engine not in ("python", "c"):
+        raise ValueError(f"engine: {engine!r} is not one of 'python', 'c'")
+    if law not in ("adaptive", "computed-torque"):
         raise ValueError(f"law: {law!r} is not one of 'adaptive', 'computed-torque'")
-    ctl = MechanismController(tm, ctl_law, T, c)
+    plant = MujocoMechanism(im, theta0=th0, thetad0=thd0, env=env, **(plant_options or {}))
+    copts = dict(controller_options or {})
+    if engine == "c":
+        from roboadapt.runtime.mechanism_binding import MechanismControllerC
+        ctl = MechanismControllerC(im, law, gains, T, c,
+                                   pi=(pi_true if pi_controller is None else pi_controller), **copts)
+        ctl_law = ctl.law
+    elif law == "adaptive":
+        ctl_law = AdaptiveTheta(tm, gains["Lambda"], gains["Kd"], gains["Gamma"], gains.get("a0"),
+                                gains.get("a_min"), gains.get("a_max"), gains.get("deadzone"))
+    else:
+        ctl_law = ComputedTorqueTheta(tm, gains["K1"], gains["K2"], pi_true if pi_controller is None else pi_controller)
+    if engine == "python":
+        ctl = MechanismController(tm, ctl_law, T, c, **copts)
+    rejected = 0
     steps = int(round(duration * rate))
     rec = {k: [] for k in ("t", "theta", "theta_plant", "theta_d", "tau", "F", "a", "hf", "qdd", "q", "qd", "viol", "loop")}
     certs = []
@@ -127,6 +142,10 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
         q, qd = plant.q, plant.qd
         thd_, thdd_d, thddd = theta_d(t)
         tau = ctl.step(q, qd, thd_, thdd_d, thddd)
+        if engine == "c" and ctl.status < 0:
+            rejected += 1
+            if ctl.theta is None:
+                raise RuntimeError(f"the generated controller rejected the first sample ({ctl.status})")
         plant.forward(tau)
         rec["t"].append(t)
         rec["theta"].append(ctl.theta.copy())
@@ -160,7 +179,9 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
          "min_norm_residual_max": max(c_["residual"] for c_ in certs),
          "min_norm_kkt_max": max(c_["kkt"] for c_ in certs),
          "min_norm_increase_min": min(c_["min_increase"] for c_ in certs),
-         "substeps": nsub, "rate": rate}
+         "substeps": nsub, "rate": rate, "engine": engine}
+    if engine == "c":
+        m["c_rejected"] = rejected
     if law == "adaptive" and run.a_hat.shape[1]:
         try:
             j = crank_inertia_index(im)
