@@ -492,6 +492,7 @@ static double max_abs(const double *x, int k)
   return m;
 }
 
+@GRIPFN@
 /* step 1: θ from the grip points (unwrapped towards `guess`) */
 static int measure_theta(@P@_state *st, const double *q, const double *guess, double *th)
 {
@@ -499,7 +500,7 @@ static int measure_theta(@P@_state *st, const double *q, const double *guess, do
   int j;
   for (j = 0; j < N1; ++j) {
     double a;
-    if (kcall(st, GRIP[j], q, 0, 0, 0, 0, p, 0) != 0) return -1;
+    if (grip(st, j, q, p) != 0) return -1;
     a = atan2(p[1] - PIVOT_Y[j], p[0] - PIVOT_X[j]);
     th[j] = a + TWO_PI * floor((guess[j] - a) / TWO_PI + 0.5);
   }
@@ -800,8 +801,11 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         body = _LAW_AD.replace("@ADAPT@", _ADAPT_GRADIENT if adaptation == "gradient" else "")
     else:
         body = _LAW_CT
-    grip_table = ("static const kernel_fn GRIP[N1] = {" + ", ".join(f"{mech.name}_grip{j}" for j in range(sz["N1"]))
-                  + "};\n")
+    grip_fn = ("/* world position of coordinate j's first grip point */\n"
+               f"static int grip({P}_state *st, int j, const double *q, double *p)\n{{\n  switch (j) {{\n"
+               + "".join(f"  case {j}: return kcall(st, {mech.name}_grip{j}, q, 0, 0, 0, 0, p, 0);\n"
+                         for j in range(sz["N1"]))
+               + "  default: return -1;\n  }\n}\n")
     reps = {
         "@LAW@": body, "@CHECKS@": _init_checks(law, adaptation),
         "@ANOM@": ", ".join(_f(v) for v in anom), "@PX@": ", ".join(map(_f, px)), "@PY@": ", ".join(map(_f, py)),
@@ -813,7 +817,7 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         "@AEXPR@": ", ".join(im.base["expressions"]) or "none",
         "@ENUMS@": _enums(PU), "@CONFIG@": _config_c(sz),
     }
-    src = _SOURCE.replace("static const double A_NOMINAL", grip_table + "static const double A_NOMINAL")
+    src = _SOURCE.replace("@GRIPFN@", grip_fn)
     src = src.replace("@LAW@", reps.pop("@LAW@")).replace("@CHECKS@", reps.pop("@CHECKS@"))
     hdr = _HEADER.replace("@LAW@", law)
     for k in sorted(reps, key=len, reverse=True):
