@@ -43,7 +43,7 @@ import numpy as np
 from .kernels import _silence_unused
 
 #: the θ-space laws and the adaptations each accepts
-THETA_LAWS = {"theta-computed-torque": ("none",), "theta-adaptive": ("gradient", "none")}
+THETA_LAWS = {"theta-computed-torque": ("none",), "theta-adaptive": ("gradient", "composite-cg", "none")}
 
 #: status codes of ``<P>_step``: (suffix, value, meaning)
 STEP_CODES = [
@@ -75,6 +75,7 @@ INIT_CODES = [
     ("EINIT_NEWTON_TOL", -12, "newton_tol", "not finite and positive"),
     ("EINIT_SINGULAR_TOL", -13, "singular_tol", "not in (0, 1)"),
     ("EINIT_FLAG", -14, "project/use_bounds", "not 0 or 1"),
+    ("EINIT_LAMBDA_F", -15, "lambda_f", "not finite and positive (composite-cg)"),
 ]
 
 #: config struct: (C type, name, length expression or None, comment); lengths in N (joints),
@@ -84,12 +85,13 @@ CONFIG_FIELDS = [
     ("double", "Lambda", "N1*N1", "theta-adaptive: Λ of s = θ̃̇ + Λθ̃ (SPD)"),
     ("double", "Kd", "N1*N1", "theta-adaptive: K_d (SPD)"),
     ("double", "Gamma", "M*M", "theta-adaptive/gradient: Γ (SPD)"),
+    ("double", "lambda_f", None, "theta-adaptive/composite-cg: prediction-error filter bandwidth, rad/s (> 0)"),
     ("double", "K1", "N1*N1", "theta-computed-torque: velocity gain (SPD)"),
     ("double", "K2", "N1*N1", "theta-computed-torque: position gain (SPD)"),
     ("double", "pi", "NP", "theta-computed-torque: the model's standard parameters π"),
     ("double", "c", "N", "torque weights c_i > 0 of eq. 8-12 (Q = diag(1/c_i²)), e.g. the torque limits"),
-    ("double", "deadzone", "N1", "theta-adaptive/gradient: dead zone on s (>= 0)"),
-    ("int", "use_bounds", None, "theta-adaptive/gradient: 1 = keep â in [a_min, a_max]"),
+    ("double", "deadzone", "N1", "theta-adaptive/gradient, composite-cg: dead zone on s (>= 0)"),
+    ("int", "use_bounds", None, "theta-adaptive/gradient, composite-cg: 1 = keep â in [a_min, a_max]"),
     ("double", "a_min", "M", "lower parameter bounds"),
     ("double", "a_max", "M", "upper parameter bounds"),
     ("int", "project", None, "1 = Newton projection of q onto the closure at the measured θ"),
@@ -103,7 +105,9 @@ DEFAULTS = {"project": 0, "newton_max_iter": 20, "newton_tol": 1e-10, "singular_
 
 SYM_RTOL = 1e-10
 
-KERNELS = ("closure", "closure_jac", "M", "C", "g", "Ffr", "Y")
+KERNELS = ("closure", "closure_jac", "M", "C", "g", "Ffr", "Y", "Yp", "Yb")
+#: kernels that only exist with adapted parameters
+ADAPTED_KERNELS = ("Y", "Yp", "Yb")
 
 
 class MechanismCodegenError(ValueError):
@@ -163,7 +167,7 @@ def kernel_functions(im) -> dict[str, ca.Function]:
     """Name -> dense CasADi Function (``<mech>_<name>``) of every kernel the controllers call."""
     out = {f"grip{j}": _grip_function(im, j) for j in range(im.n1)}
     for k in KERNELS:
-        if k == "Y" and im.base["rank"] == 0:
+        if k in ADAPTED_KERNELS and im.base["rank"] == 0:
             continue
         f = im.function(k)
         outs = [ca.densify(o) for o in f.call(f.sx_in())]
@@ -240,6 +244,7 @@ _HEADER = r"""/* @P@.h
  *   @P@_estimates(&st) â (M)   @P@_theta(&st) θ (N1)   @P@_theta_dot(&st) θ̇ (N1)
  *   @P@_motion_input(&st) F (N1)   @P@_Z(&st) Z (N×N1, row-major)   @P@_s(&st) s (N1)
  *   @P@_q_model(&st) the q the model was evaluated at (projected or measured, N)
+ *   @P@_prediction_error(&st) e = Wâ − y (N1; composite-cg, else zeros)
  *   @P@_newton_iterations(&st)  iterations of the last projection
  *   (the accessors show the last accepted sample.)
  *
@@ -256,10 +261,17 @@ _HEADER = r"""/* @P@.h
  *                              u = θ̈_d − K1 θ̃̇ − K2 θ̃;
  *        theta-adaptive (eq. 8-8–8-10): s = θ̃̇ + Λθ̃, θ̇_r = θ̇_d − Λθ̃, θ̈_r = θ̈_d − Λθ̃̇,
  *                              F = Y(q, θ, θ̇, θ̇_r, θ̈_r)â + τ₀ − K_d s,
- *                              gradient: â̇ = −Γ Yᵀ s_Δ (s_Δ: components |s_i| < deadzone_i zeroed).
+ *                              gradient: â̇ = −Γ Yᵀ s_Δ (s_Δ: components |s_i| < deadzone_i zeroed);
+ *                              composite-cg: â̇ = −Γ(Yᵀs_Δ + Wᵀe), e = Wâ − y, W = λ_f(Y_p − F_f[Y_p])
+ *                              + F_f[Y_b], y = F_f[F] − (λ_f(p0 − F_f[p0]) + F_f[b0]), F_f = λ_f/(p + λ_f),
+ *                              from F = d/dt(Mθ̇) − C_θᵀθ̇ + g_θ + F_θ (Ṁ = C_θ + C_θᵀ).
  *   5. τ = Q⁻¹Z[ZᵀQ⁻¹Z]⁻¹F, Q = diag(1/c_i²) (eq. 8-12): the τ of least Σ(τ_i/c_i)² with Zᵀτ = F.
  *   Discretization: τ of sample k uses â_k; â_{k+1} = â_k + dt·â̇_k (forward Euler); with
  *   use_bounds, a component on a bound whose rate points outward is frozen, then â is clipped.
+ *   composite-cg: the stiff −ΓWᵀWã term implicitly, Δâ = −dt(Γ⁻¹ + dt WᵀW)⁻¹(Yᵀs_Δ + Wᵀe);
+ *   F_f[F] of the held F exact for the hold (x ← αx + (1−α)F, α = e^{−λ_f dt}); F_f[Y_p],
+ *   F_f[Y_b], F_f[p0], F_f[b0] exact for a first-order hold; F_f[Y_p], F_f[p0] start at their
+ *   first samples, F_f[Y_b], F_f[b0], F_f[F] at zero (W(0) = 0, y(0) = 0).
  *   Compile without -ffast-math (the checks use isfinite()).
  */
 #ifndef @PU@_H
@@ -292,6 +304,9 @@ typedef struct {
   double s[@N1@];
   double theta_prev[@N1@];
   double q_prev[@N@];
+  double Ginv[@MM2@];        /* Γ⁻¹ (composite-cg) */
+  double fYp[@NY@], fYb[@NY@], pYp[@NY@], pYb[@NY@];
+  double fp0[@N1@], fb0[@N1@], pp0[@N1@], pb0[@N1@], fF[@N1@], e[@N1@];
   int have_prev;
   int newton_iters;
   long steps;
@@ -312,6 +327,7 @@ const double *@P@_motion_input(const @P@_state *st);
 const double *@P@_Z(const @P@_state *st);
 const double *@P@_s(const @P@_state *st);
 const double *@P@_q_model(const @P@_state *st);
+const double *@P@_prediction_error(const @P@_state *st);
 int @P@_newton_iterations(const @P@_state *st);
 int @P@_n(void);
 int @P@_n1(void);
@@ -390,21 +406,27 @@ static int cholesky(int n, double *A)
   return 0;
 }
 
-/* x = A⁻¹b for SPD A (n <= N1, overwritten by its factor); 0 or -1 */
-static int spd_solve(int n, double *A, const double *b, double *x)
+/* solve L Lᵀ x = b with the Cholesky factor L (lower, row-major) */
+static void chol_solve(int n, const double *L, const double *b, double *x)
 {
   int i, k;
-  if (cholesky(n, A) != 0) return -1;
   for (i = 0; i < n; ++i) {
     double v = b[i];
-    for (k = 0; k < i; ++k) v -= A[i * n + k] * x[k];
-    x[i] = v / A[i * n + i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
   }
   for (i = n - 1; i >= 0; --i) {
     double v = x[i];
-    for (k = i + 1; k < n; ++k) v -= A[k * n + i] * x[k];
-    x[i] = v / A[i * n + i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
   }
+}
+
+/* x = A⁻¹b for SPD A (overwritten by its factor); 0 or -1 */
+static int spd_solve(int n, double *A, const double *b, double *x)
+{
+  if (cholesky(n, A) != 0) return -1;
+  chol_solve(n, A, b, x);
   return 0;
 }
 
@@ -546,6 +568,7 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
   else if (!all_finite(c->Lambda, N1 * N1) || !all_finite(c->Kd, N1 * N1) || !all_finite(c->Gamma, MM * MM) ||
            !all_finite(c->K1, N1 * N1) || !all_finite(c->K2, N1 * N1) || !all_finite(c->pi, NP) ||
            !all_finite(c->c, N) || !all_finite(c->deadzone, N1) || !isfinite(c->newton_tol) ||
+           !isfinite(c->lambda_f) ||
            !isfinite(c->singular_tol) || (a0 && !all_finite(a0, MM)))
     code = @PU@_EINIT_NONFINITE;
   else {
@@ -565,6 +588,7 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0)
     return code;
   }
   st->cfg = *cfg;
+@GINV@
   return @P@_reset(st, a0 ? a0 : A_NOMINAL);
 }
 
@@ -580,6 +604,8 @@ int @P@_reset(@P@_state *st, const double *a0)
   memset(st->q_prev, 0, sizeof st->q_prev);
   st->have_prev = 0;
   st->newton_iters = 0;
+  memset(st->fF, 0, sizeof st->fF);
+  memset(st->e, 0, sizeof st->e);
   st->steps = 0;
   return @PU@_INIT_OK;
 }
@@ -590,6 +616,7 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *th_
   double qm[N], th[N1], Pq[N * N], Pt[N * N1], LU[N * N], Z[N * N1], G[N1 * N1], b[N1], thd[N1];
   double F[N1], s[N1], a_new[MM], t_new[N], col[N], x[N1], zc[N];
   int perm[N], i, j, k, iters = 0, status = @PU@_OK;
+@DECL@
   if (!all_finite(q, N) || !all_finite(qd, N) || !all_finite(th_d, N1) || !all_finite(thd_d, N1) ||
       !all_finite(thdd_d, N1))
     return reject(st, tau, @PU@_ERR_INPUT);
@@ -650,6 +677,7 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *th_
   memcpy(st->F, F, sizeof st->F);
   memcpy(st->Z, Z, sizeof st->Z);
   memcpy(st->s, s, sizeof st->s);
+@COMMIT@
   st->newton_iters = iters;
   st->have_prev = 1;
   st->steps += 1;
@@ -664,6 +692,7 @@ const double *@P@_motion_input(const @P@_state *st) { return st->F; }
 const double *@P@_Z(const @P@_state *st) { return st->Z; }
 const double *@P@_s(const @P@_state *st) { return st->s; }
 const double *@P@_q_model(const @P@_state *st) { return st->q; }
+const double *@P@_prediction_error(const @P@_state *st) { return st->e; }
 int @P@_newton_iterations(const @P@_state *st) { return st->newton_iters; }
 int @P@_n(void) { return N; }
 int @P@_n1(void) { return N1; }
@@ -720,8 +749,87 @@ _LAW_AD = r"""  {
   }
 """
 
-_ADAPT_GRADIENT = r"""    {
-      /* â̇ = −Γ Yᵀ s_Δ (eq. 8-10), forward Euler; dead zone and bounds */
+_RATE_GRADIENT = r"""      /* gradient: â̇ = −Γ Yᵀ s_Δ (eq. 8-10) */
+      for (j = 0; j < MM; ++j) {
+        double v = 0.0;
+        for (k = 0; k < MM; ++k) v -= st->cfg.Gamma[j * MM + k] * ys[k];
+        ad[j] = v;
+      }
+"""
+
+_RATE_COMPOSITE = r"""      /* composite-cg: â̇ = −Γ(Yᵀs_Δ + Wᵀe), the WᵀW term implicit (backward Euler) */
+      {
+        double Yp[N1 * MM], Yb[N1 * MM], p0[N1], b0[N1], W[N1 * MM], yv[N1], A[MM * MM], drive[MM], x[MM];
+        const double lf = st->cfg.lambda_f, dt = st->cfg.dt;
+        const double al = exp(-lf * dt), bn = 1.0 - (1.0 - al) / (lf * dt), bp = (1.0 - al) / (lf * dt) - al;
+        if (kcall(st, @MECH@_Yp, qm, th, thd, 0, 0, Yp, p0) != 0 ||
+            kcall(st, @MECH@_Yb, qm, th, thd, 0, 0, Yb, b0) != 0)
+          return reject(st, tau, @PU@_ERR_OUTPUT);
+        for (i = 0; i < N1 * MM; ++i) {
+          n_fYp[i] = st->steps == 0 ? Yp[i] : al * st->fYp[i] + bn * Yp[i] + bp * st->pYp[i];
+          n_fYb[i] = st->steps == 0 ? 0.0 : al * st->fYb[i] + bn * Yb[i] + bp * st->pYb[i];
+          W[i] = lf * (Yp[i] - n_fYp[i]) + n_fYb[i];
+          n_pYp[i] = Yp[i];
+          n_pYb[i] = Yb[i];
+        }
+        for (i = 0; i < N1; ++i) {
+          double v = 0.0;
+          n_fp0[i] = st->steps == 0 ? p0[i] : al * st->fp0[i] + bn * p0[i] + bp * st->pp0[i];
+          n_fb0[i] = st->steps == 0 ? 0.0 : al * st->fb0[i] + bn * b0[i] + bp * st->pb0[i];
+          n_pp0[i] = p0[i];
+          n_pb0[i] = b0[i];
+          yv[i] = st->fF[i] - (lf * (p0[i] - n_fp0[i]) + n_fb0[i]);
+          for (j = 0; j < @M@; ++j) v += W[i + N1 * j] * st->a[j];
+          n_e[i] = v - yv[i];
+          n_fF[i] = al * st->fF[i] + (1.0 - al) * F[i];
+        }
+        for (j = 0; j < MM; ++j) {
+          double v = ys[j];
+          for (i = 0; i < N1; ++i) v += W[i + N1 * j] * n_e[i];
+          drive[j] = v;
+          for (k = 0; k < MM; ++k) {
+            double w = 0.0;
+            for (i = 0; i < N1; ++i) w += W[i + N1 * j] * W[i + N1 * k];
+            A[j * MM + k] = st->Ginv[j * MM + k] + dt * w;
+          }
+        }
+        if (spd_solve(MM, A, drive, x) != 0) return reject(st, tau, @PU@_ERR_OUTPUT);
+        for (j = 0; j < MM; ++j) ad[j] = -x[j];
+      }
+"""
+
+_DECL_COMPOSITE = """  double n_fYp[N1 * MM], n_fYb[N1 * MM], n_pYp[N1 * MM], n_pYb[N1 * MM];
+  double n_fp0[N1], n_fb0[N1], n_pp0[N1], n_pb0[N1], n_fF[N1], n_e[N1];"""
+
+_COMMIT_COMPOSITE = """  memcpy(st->fYp, n_fYp, sizeof n_fYp);
+  memcpy(st->fYb, n_fYb, sizeof n_fYb);
+  memcpy(st->pYp, n_pYp, sizeof n_pYp);
+  memcpy(st->pYb, n_pYb, sizeof n_pYb);
+  memcpy(st->fp0, n_fp0, sizeof n_fp0);
+  memcpy(st->fb0, n_fb0, sizeof n_fb0);
+  memcpy(st->pp0, n_pp0, sizeof n_pp0);
+  memcpy(st->pb0, n_pb0, sizeof n_pb0);
+  memcpy(st->fF, n_fF, sizeof n_fF);
+  memcpy(st->e, n_e, sizeof n_e);"""
+
+_GINV = """  {
+    /* Γ⁻¹ by Cholesky (Γ was checked SPD above) */
+    double L[MM * MM], col[MM], x[MM];
+    int i, j;
+    for (i = 0; i < MM * MM; ++i) L[i] = 0.5 * (cfg->Gamma[i] + cfg->Gamma[(i % MM) * MM + i / MM]);
+    if (cholesky(MM, L) != 0) {
+      memset(st, 0, sizeof *st);
+      return @PU@_EINIT_GAMMA;
+    }
+    for (j = 0; j < MM; ++j) {
+      for (i = 0; i < MM; ++i) col[i] = (i == j) ? 1.0 : 0.0;
+      chol_solve(MM, L, col, x);
+      for (i = 0; i < MM; ++i) st->Ginv[i * MM + j] = x[i];
+    }
+  }"""
+
+_ADAPT = r"""    {
+      /* adaptation with the dead zone and the bounds; forward Euler */
       double sd[N1], ys[MM], ad[MM];
       for (i = 0; i < N1; ++i) sd[i] = fabs(s[i]) < st->cfg.deadzone[i] ? 0.0 : s[i];
       for (j = 0; j < MM; ++j) {
@@ -729,11 +837,7 @@ _ADAPT_GRADIENT = r"""    {
         for (i = 0; i < N1; ++i) v += Y[i + N1 * j] * sd[i];
         ys[j] = v;
       }
-      for (j = 0; j < MM; ++j) {
-        double v = 0.0;
-        for (k = 0; k < MM; ++k) v -= st->cfg.Gamma[j * MM + k] * ys[k];
-        ad[j] = v;
-      }
+@RATE@
       for (j = 0; j < MM; ++j) {
         if (st->cfg.use_bounds) {
           double lo = st->cfg.a_min[j], hi = st->cfg.a_max[j];
@@ -758,8 +862,10 @@ def _init_checks(law: str, adaptation: str) -> str:
     if law == "theta-adaptive":
         gain("Lambda", "N1", "EINIT_LAMBDA")
         gain("Kd", "N1", "EINIT_KD")
-        if adaptation == "gradient":
+        if adaptation != "none":
             gain("Gamma", "MM", "EINIT_GAMMA")
+            if adaptation == "composite-cg":
+                out.append("    if (code == @PU@_INIT_OK && !(c->lambda_f > 0.0)) code = @PU@_EINIT_LAMBDA_F;")
             out.append("    for (i = 0; i < N1 && code == @PU@_INIT_OK; ++i) "
                        "if (c->deadzone[i] < 0.0) code = @PU@_EINIT_DEADZONE;")
             out.append("    if (code == @PU@_INIT_OK && c->use_bounds != 0 && c->use_bounds != 1) code = @PU@_EINIT_FLAG;")
@@ -775,8 +881,10 @@ def fields_read(law: str, adaptation: str) -> list[str]:
     used = {"dt", "c", "project", "newton_max_iter", "newton_tol", "singular_tol"}
     if law == "theta-adaptive":
         used |= {"Lambda", "Kd"}
-        if adaptation == "gradient":
+        if adaptation != "none":
             used |= {"Gamma", "deadzone", "use_bounds", "a_min", "a_max"}
+        if adaptation == "composite-cg":
+            used |= {"lambda_f"}
     else:
         used |= {"K1", "K2", "pi"}
     return [f[1] for f in CONFIG_FIELDS if f[1] in used]
@@ -797,8 +905,10 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         py.append(float_value(k.pivot[1], mech.constant_values))
         mid.append(0.5 * (co.range[0] + co.range[1]))
     anom = list(np.asarray(im.base["nominal"], float)) if sz["m"] else [0.0]
+    composite = adaptation == "composite-cg"
     if law == "theta-adaptive":
-        body = _LAW_AD.replace("@ADAPT@", _ADAPT_GRADIENT if adaptation == "gradient" else "")
+        rate = _RATE_COMPOSITE if composite else _RATE_GRADIENT
+        body = _LAW_AD.replace("@ADAPT@", "" if adaptation == "none" else _ADAPT.replace("@RATE@", rate))
     else:
         body = _LAW_CT
     grip_fn = ("/* world position of coordinate j's first grip point */\n"
@@ -811,7 +921,7 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         "@ANOM@": ", ".join(_f(v) for v in anom), "@PX@": ", ".join(map(_f, px)), "@PY@": ", ".join(map(_f, py)),
         "@MID@": ", ".join(map(_f, mid)), "@SYM@": "1e-10", "@GMAX@": str(max(sz["N1"], sz["M"]) ** 2),
         "@P@": P, "@PU@": PU, "@MECH@": mech.name, "@N@": str(sz["N"]), "@N1@": str(sz["N1"]),
-        "@MM@": str(sz["M"]), "@M@": str(sz["m"]), "@NP@": str(sz["NP"]), "@NZ@": str(sz["N"] * sz["N1"]),
+        "@MM@": str(sz["M"]), "@M@": str(sz["m"]), "@MM2@": str(sz["M"] ** 2), "@NY@": str(sz["N1"] * sz["M"]), "@NP@": str(sz["NP"]), "@NZ@": str(sz["N"] * sz["N1"]),
         "@SZA@": str(max(work["arg"], 5)), "@SZR@": str(max(work["res"], 2)), "@SZIW@": str(work["iw"]),
         "@SZW@": str(work["w"]), "@LAWNAME@": law, "@ADAPT@": adaptation,
         "@AEXPR@": ", ".join(im.base["expressions"]) or "none",
@@ -819,6 +929,9 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
     }
     src = _SOURCE.replace("@GRIPFN@", grip_fn)
     src = src.replace("@LAW@", reps.pop("@LAW@")).replace("@CHECKS@", reps.pop("@CHECKS@"))
+    src = (src.replace("@DECL@", _DECL_COMPOSITE if composite else "")
+              .replace("@COMMIT@", _COMMIT_COMPOSITE if composite else "")
+              .replace("@GINV@", _GINV if composite else ""))
     hdr = _HEADER.replace("@LAW@", law)
     for k in sorted(reps, key=len, reverse=True):
         src = src.replace(k, reps[k])
@@ -878,10 +991,10 @@ def mechanism_sources(im, laws, cflags: str) -> dict[str, str]:
 
 def default_laws(im) -> list[tuple[str, str]]:
     """What ``generate --bundled`` writes for a mechanism: computed torque, and adaptive
-    (gradient) when the mechanism has unknown parameters."""
+    (gradient and composite-cg) when the mechanism has unknown parameters."""
     out = [("theta-computed-torque", "none")]
     if im.base["rank"]:
-        out.append(("theta-adaptive", "gradient"))
+        out += [("theta-adaptive", "gradient"), ("theta-adaptive", "composite-cg")]
     return out
 
 

@@ -96,13 +96,18 @@ class _Law:
     def s(self) -> np.ndarray:
         return self._o._read("s", self._o.n1)
 
+    @property
+    def e(self) -> np.ndarray:
+        return self._o.prediction_error
+
 
 class MechanismControllerC:
     """The generated controller of ``law`` ("adaptive" | "computed-torque") for the integrated
     model ``im``, configured like :func:`roboadapt.runtime.mechanism_sim.run_mechanism`'s gains.
 
     gains — adaptive: Lambda, Kd, Gamma (scalars, diagonals or matrices), optional a0, a_min,
-    a_max (use_bounds is set when either is given; a missing side is ∓∞), deadzone;
+    a_max (use_bounds is set when either is given; a missing side is ∓∞), deadzone, and
+    lambda_f (given: composite-cg adaptation with that filter bandwidth, else gradient);
     computed-torque: K1, K2 and ``pi`` (the model's standard parameters; default the document's
     nominal ones).  ``c``: torque weights (default the robots' torque limits).  ``project``,
     ``newton_max_iter``, ``newton_tol``, ``singular_tol``: as in the C config
@@ -116,6 +121,8 @@ class MechanismControllerC:
         if law not in LAW_NAMES:
             raise ValueError(f"law: {law!r} is not one of {', '.join(map(repr, LAW_NAMES))}")
         glaw, adaptation = LAW_NAMES[law]
+        if law == "adaptive" and gains.get("lambda_f") is not None:
+            adaptation = "composite-cg"           # the prediction-error filter bandwidth turns composite on
         self.im, self.dt, self.strict = im, float(dt), strict
         self.lib, self.p = library(im, glaw, adaptation)
         self.sz = mc.sizes(im)
@@ -134,6 +141,8 @@ class MechanismControllerC:
         if law == "adaptive":
             cfg.update(Lambda=_gain(gains["Lambda"], n1, "Lambda"), Kd=_gain(gains["Kd"], n1, "Kd"),
                        Gamma=_gain(gains["Gamma"], self.m, "Gamma"))
+            if adaptation == "composite-cg":
+                cfg["lambda_f"] = float(gains["lambda_f"])
             if gains.get("deadzone") is not None:
                 cfg["deadzone"] = np.broadcast_to(np.asarray(gains["deadzone"], float), (n1,))
             if gains.get("a_min") is not None or gains.get("a_max") is not None:
@@ -163,7 +172,7 @@ class MechanismControllerC:
         self._step = fn("step")
         self._step.argtypes = [ctypes.c_void_p] + [_DP] * 6
         self._step.restype = ctypes.c_int
-        for name in ("estimates", "theta", "theta_dot", "motion_input", "Z", "s", "q_model"):
+        for name in ("estimates", "theta", "theta_dot", "motion_input", "Z", "s", "q_model", "prediction_error"):
             fn(name).restype = _DP
             fn(name).argtypes = [ctypes.c_void_p]
         fn("newton_iterations").restype = ctypes.c_int
@@ -233,6 +242,11 @@ class MechanismControllerC:
     @property
     def newton_iterations(self) -> int:
         return int(self._fn("newton_iterations")(self.state))
+
+    @property
+    def prediction_error(self):
+        """e = Wâ − y of the last accepted sample (composite-cg; zeros otherwise)."""
+        return self._read("prediction_error", self.n1)
 
     @property
     def estimates(self) -> np.ndarray:

@@ -19,6 +19,8 @@ at a bound whose derivative points outward is frozen, and the result is clipped 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from roboadapt.symbolic.integrated import IntegratedModel
@@ -95,7 +97,7 @@ class ThetaModel:
         self.im = im
         self.n = sum(t.model.n for t in im.terms)
         self.n1 = im.n1
-        self.f = {k: im.function(k) for k in ("M", "C", "g", "Ffr", "Z", "Zdot", "Y")}
+        self.f = {k: im.function(k) for k in ("M", "C", "g", "Ffr", "Z", "Zdot", "Y", "Yp", "Yb")}
 
     def Z(self, q, th):
         return np.array(self.f["Z"](q, th)).reshape(self.n, self.n1)
@@ -176,11 +178,24 @@ class AdaptiveTheta:
     â the base parameters of the integrated model (``im.base``: for a crank with a known arm,
     a = (I_c)); τ₀ the known parameters' part of Y a.  Forward Euler at the controller period
     (module docstring); optional bounds ``a_min``/``a_max``; optional dead zone ``deadzone``
-    (per coordinate: components of s with |s_i| < deadzone_i are zeroed in the adaptation only, §5.3)."""
+    (per coordinate: components of s with |s_i| < deadzone_i are zeroed in the adaptation only, §5.3).
+
+    ``lambda_f`` (> 0) turns on **composite adaptation** (eq. 7-1 with the constant gain of 7-3,
+    R = I, carried over to θ): â̇ = −Γ(Yᵀs_Δ + Wᵀe), e = Wâ − y, with the filtered prediction
+    y = W a of the motion input.  In θ the filtered identity is the free-motion one (eq. 7-2)
+    with H q̇ → M θ̇ and the skew property Ṁ = C_θ + C_θᵀ:
+    F = d/dt(Mθ̇) − C_θᵀθ̇ + g_θ + F_θ, so with F_f = λ_f/(p + λ_f)
+    F_f[F] = λ_f(Mθ̇ − F_f[Mθ̇]) + F_f[−C_θᵀθ̇ + g_θ + F_θ] = W a + (known part), W = λ_f(Y_p −
+    F_f[Y_p]) + F_f[Y_b].  F is the motion input this controller commanded (Zᵀτ = F exactly).
+    Discretization as the free-motion composite laws: F_f of the held F exact for the hold,
+    F_f[Y_p], F_f[Y_b], F_f[p0], F_f[b0] exact for a first-order hold, F_f[Y_p] and F_f[p0]
+    starting at their first samples (W(0) = 0, y(0) = 0), and the stiff −ΓWᵀWã term taken
+    implicitly: Δâ = −T(Γ⁻¹ + TWᵀW)⁻¹(Yᵀs_Δ + Wᵀe)."""
 
     name = "adaptive"
 
-    def __init__(self, tm: ThetaModel, Lambda, Kd, Gamma, a0=None, a_min=None, a_max=None, deadzone=None):
+    def __init__(self, tm: ThetaModel, Lambda, Kd, Gamma, a0=None, a_min=None, a_max=None, deadzone=None,
+                 lambda_f=None):
         self.tm = tm
         n1 = tm.n1
         m = tm.im.base["rank"]
@@ -191,6 +206,34 @@ class AdaptiveTheta:
         self.a_max = None if a_max is None else np.asarray(a_max, float)
         self.s = np.zeros(n1)
         self.deadzone = np.zeros(n1) if deadzone is None else np.broadcast_to(np.asarray(deadzone, float), (n1,))
+        self.lf = None if lambda_f is None else float(lambda_f)
+        if self.lf is not None and not self.lf > 0:
+            raise ValueError("gains.lambda_f: the prediction-error filter bandwidth must be positive")
+        self.k = 0
+        self.e = np.zeros(n1)
+        self.fF = np.zeros(n1)
+
+    def _prediction(self, q, th, thd, dt):
+        """(W, y) of the composite law at this sample; advances the regressor filters."""
+        f = self.tm.f
+        Yp, p0 = (np.array(v) for v in f["Yp"](q, th, thd))
+        Yb, b0 = (np.array(v) for v in f["Yb"](q, th, thd))
+        n1 = self.tm.n1
+        Yp, Yb, p0, b0 = Yp.reshape(n1, -1), Yb.reshape(n1, -1), p0.ravel(), b0.ravel()
+        al = math.exp(-self.lf * dt)
+        b_now, b_prev = 1 - (1 - al) / (self.lf * dt), (1 - al) / (self.lf * dt) - al
+        if self.k == 0:
+            self.fYp, self.fp0 = Yp.copy(), p0.copy()
+            self.fYb, self.fb0 = np.zeros_like(Yb), np.zeros_like(b0)
+        else:
+            self.fYp = al * self.fYp + b_now * Yp + b_prev * self.pYp
+            self.fYb = al * self.fYb + b_now * Yb + b_prev * self.pYb
+            self.fp0 = al * self.fp0 + b_now * p0 + b_prev * self.pp0
+            self.fb0 = al * self.fb0 + b_now * b0 + b_prev * self.pb0
+        self.pYp, self.pYb, self.pp0, self.pb0 = Yp, Yb, p0, b0
+        W = self.lf * (Yp - self.fYp) + self.fYb
+        y = self.fF - (self.lf * (p0 - self.fp0) + self.fb0)
+        return W, y, al
 
     def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):
         """F of eq. 8-9 with â_k, then â_{k+1} = â_k − T Γ Yᵀ s (eq. 8-10, forward Euler)."""
@@ -202,7 +245,15 @@ class AdaptiveTheta:
         Y, t0 = self.tm.regressor(q, th, thd, thdr, thddr)
         F = Y @ self.a + t0 - self.Kd @ s
         s_dz = np.where(np.abs(s) < self.deadzone, 0.0, s)     # dead zone on s (§5.3)
-        adot = -self.Gamma @ (Y.T @ s_dz)
+        if self.lf is None:
+            adot = -self.Gamma @ (Y.T @ s_dz)
+        else:
+            W, y, al = self._prediction(q, th, thd, dt)
+            self.e = W @ self.a - y
+            A = np.linalg.inv(self.Gamma) + dt * (W.T @ W)
+            adot = -np.linalg.solve(A, Y.T @ s_dz + W.T @ self.e)
+            self.fF = al * self.fF + (1 - al) * F
+            self.k += 1
         if self.a_min is not None or self.a_max is not None:
             lo = -np.inf if self.a_min is None else self.a_min
             hi = np.inf if self.a_max is None else self.a_max

@@ -81,7 +81,8 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
                   controller_options: dict | None = None) -> MechanismRun:
     """Closed loop of the θ-space ``law`` against MuJoCo (module docstring).
 
-    ``law``: "adaptive" (gains Lambda, Kd, Gamma, optional a0, a_min, a_max; eq. 8-8–8-10) or
+    ``law``: "adaptive" (gains Lambda, Kd, Gamma, optional a0, a_min, a_max, deadzone, and lambda_f
+    for composite adaptation; eq. 8-8–8-10) or
     "computed-torque" (gains K1, K2; eq. 8-7/8-17; the model is ``pi_controller``, default the
     plant's true parameters, i.e. the exact model).  ``theta_d(t)`` → (θ_d, θ̇_d, θ̈_d).
     ``I_c_true``: the plant's crank inertia (default: the document's nominal value);
@@ -128,7 +129,8 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
         ctl_law = ctl.law
     elif law == "adaptive":
         ctl_law = AdaptiveTheta(tm, gains["Lambda"], gains["Kd"], gains["Gamma"], gains.get("a0"),
-                                gains.get("a_min"), gains.get("a_max"), gains.get("deadzone"))
+                                gains.get("a_min"), gains.get("a_max"), gains.get("deadzone"),
+                                gains.get("lambda_f"))
     else:
         ctl_law = ComputedTorqueTheta(tm, gains["K1"], gains["K2"], pi_true if pi_controller is None else pi_controller)
     if engine == "python":

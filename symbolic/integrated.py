@@ -74,6 +74,10 @@ name           inputs                               outputs
                                                     y along the unit normal into free space, §8.4.3)
 ``Y``          q, theta, thd, thdr, thddr           Y (n₁ × m), tau0: M θ̈_r + C_θ θ̇_r + g_θ + F_θ = Y a + tau0
 ``Y1``         q, theta, thd, thdd                  Y₁, tau0: F = Y₁ a + tau0 (eq. 8-6)
+``Yp``         q, theta, thd                        Y_p, p0: M θ̇ = Y_p a + p0 (the momentum, for the
+                                                    prediction error of composite adaptation)
+``Yb``         q, theta, thd                        Y_b, b0: −C_θᵀθ̇ + g_θ + F_θ = Y_b a + b0, so that
+                                                    F = d/dt(Mθ̇) − C_θᵀθ̇ + g_θ + F_θ (Ṁ = C_θ + C_θᵀ)
 =============  ===================================  ===========================================
 """
 from __future__ import annotations
@@ -224,6 +228,10 @@ class IntegratedModel:
             "F": ([q, th, tau], ["q", "theta", "tau"], [self.motion_input(tau)], ["F"]),
             "Y": ([q, th, self.thd, self.thdr, self.thddr], ["q", "theta", "thd", "thdr", "thddr"],
                   list(self.split(self.slotine_li(self.thdr, self.thddr))), ["Y", "tau0"]),
+            "Yp": ([q, th, self.thd], ["q", "theta", "thd"],
+                   list(self.split(ca.mtimes(self.M, self.thd))), ["Yp", "p0"]),
+            "Yb": ([q, th, self.thd], ["q", "theta", "thd"],
+                   list(self.split(-ca.mtimes(self.C.T, self.thd) + self.g + self.Ffr)), ["Yb", "b0"]),
             "Y1": ([q, th, self.thd, self.thdd], ["q", "theta", "thd", "thdd"],
                    list(self.split(self.slotine_li(self.thd, self.thdd))), ["Y1", "tau0"]),
         }

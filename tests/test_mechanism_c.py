@@ -47,7 +47,7 @@ def pair(im, name, law, gains, project=False, pi=None, **opts):
     tm = ThetaModel(im)
     if law == "adaptive":
         py = AdaptiveTheta(tm, gains["Lambda"], gains["Kd"], gains["Gamma"], gains.get("a0"), gains.get("a_min"),
-                           gains.get("a_max"), gains.get("deadzone"))
+                           gains.get("a_max"), gains.get("deadzone"), gains.get("lambda_f"))
     else:
         py = ComputedTorqueTheta(tm, gains["K1"], gains["K2"], im.pi_nominal if pi is None else pi)
     P = MechanismController(tm, py, DT, WEIGHTS[name], project=project, **opts)
@@ -80,13 +80,16 @@ def random_sample(im, rng, off_manifold=0.0):
 # ----------------------------------------------------------------------------- agreement
 
 
-@pytest.mark.parametrize("law", ["adaptive", "computed-torque"])
+@pytest.mark.parametrize("law", ["adaptive", "composite", "computed-torque"])
 @pytest.mark.parametrize("project", [False, True])
 def test_random_states_match_the_python_reference(mech, law, project):
-    """40 consecutive samples at random states (the adaptation carries over between them); with
-    ``project`` the measured q is off the closure by ~1e-3 and both sides run Newton."""
+    """40 consecutive samples at random states (the adaptation and the composite law's filters
+    carry over between them); with ``project`` the measured q is off the closure by ~1e-3 and
+    both sides run Newton."""
     name, im = mech
     gains = dict(ADAPTIVE, a_min=[0.0], a_max=[10.0], deadzone=0.05) if law == "adaptive" else CT
+    if law == "composite":
+        gains, law = dict(ADAPTIVE, lambda_f=20.0, a_min=[-10.0], a_max=[10.0]), "adaptive"
     pi = im.pi_nominal * (1.0 + 0.2 * np.random.default_rng(7).uniform(-1, 1, im.pi_nominal.size))
     P, C = pair(im, name, law, gains, project=project, pi=None if law == "adaptive" else pi)
     rng = np.random.default_rng(3)
@@ -94,6 +97,8 @@ def test_random_states_match_the_python_reference(mech, law, project):
         s = random_sample(im, rng, 1e-3 if project else 0.0)
         tp, tc = P.step(*s), C.step(*s)
         assert_same(P, C, tp, tc)
+        if "lambda_f" in gains:
+            assert rel(P.law.e, C.law.e) < TOL
         if project:
             assert rel(P.q_model, C.q_model) < TOL
             assert np.abs(np.array(im.function("closure")(C.q_model, C.theta))).max() <= mc.DEFAULTS["newton_tol"]
@@ -168,6 +173,36 @@ def test_closed_loop_engine_c(mech, loops):
     with pytest.raises(ValueError, match="engine"):
         run_mechanism(MECHS / f"{name}.yaml", "adaptive", ADAPTIVE, sinusoid(0.0, 1.0, 2.0), duration=0.01,
                       engine="fortran")
+
+
+@pytest.mark.parametrize("name", CRANKS)
+def test_composite_prediction_error_vanishes_at_the_true_parameters(name):
+    """Independent check of the filtered identity the composite law predicts with,
+    F = d/dt(Mθ̇) − C_θᵀθ̇ + g_θ + F_θ: in a closed loop against MuJoCo (the generated controller,
+    Γ ≈ 0 so that â stays where it starts), e = Wâ − y is small when â is the plant's I_c and
+    large when â is half of it.  The residual at the true value is what the zero-order hold
+    (F = Zᵀτ varies within a sample while τ is held) and the plant's soft grips leave: measured
+    ≤ 1e-4 N·m (four-bar) and ≤ 8e-3 N·m (two arms, internal grip forces) against 0.16 and 0.64
+    for the wrong value."""
+    pytest.importorskip("mujoco")
+    from roboadapt.runtime.mechanism_sim import run_mechanism
+
+    im = integrated(MECHS / f"{name}.yaml")
+    I_true = 1.6 * im.pi_nominal[im.param_names.index("I_crank")]
+    ref = sinusoid(0.0, 1.0, 2.0)
+    err = {}
+    for a0 in (I_true, 0.5 * I_true):
+        g = dict(ADAPTIVE, Kd=1.0, Gamma=1e-9, lambda_f=20.0, a0=[a0])
+        run = run_mechanism(MECHS / f"{name}.yaml", "adaptive", g, ref, I_c_true=I_true, duration=0.6, rate=500.0,
+                            theta0=[0.1], c=WEIGHTS[name], engine="c")
+        assert abs(run.a_hat[-1, 0] - a0) < 1e-6 * a0
+        C = MechanismControllerC(im, "adaptive", g, 1 / 500.0, WEIGHTS[name])
+        es = []
+        for k, t in enumerate(run.t):
+            C.step(run.q[k], run.qd[k], *ref(t))
+            es.append(np.abs(C.law.e).max())
+        err[a0] = max(es[100:])           # after the filters' start-up (5/λ_f = 0.25 s)
+    assert err[I_true] < 0.05 * err[0.5 * I_true], err
 
 
 def test_bounds_hold_the_estimate_and_report_at_bound():
@@ -304,6 +339,8 @@ def test_non_finite_input_is_rejected():
     ("adaptive", {"project": 1, "newton_max_iter": 0}, "newton_max_iter"),
     ("adaptive", {"project": 1, "newton_tol": 0.0}, "newton_tol"),
     ("adaptive", {"singular_tol": 1.0}, "singular_tol"),
+    ("composite", {"lambda_f": 0.0}, "lambda_f"),
+    ("composite", {"lambda_f": float("inf")}, "NaN"),
     ("computed-torque", {"K1": -1.0}, "K1"),
     ("computed-torque", {"K2": 0.0}, "K2"),
     ("computed-torque", {"pi": "nan"}, "NaN"),
@@ -311,6 +348,8 @@ def test_non_finite_input_is_rejected():
 def test_init_refuses_bad_configurations(law, change, field):
     im = integrated(MECHS / "fourbar_crank.yaml")
     gains = dict(ADAPTIVE if law == "adaptive" else CT)
+    if law == "composite":
+        law, gains = "adaptive", dict(ADAPTIVE, lambda_f=20.0)
     kw, cfg = {}, {}
     for k, v in change.items():
         if k in gains or k in ("a_min", "a_max", "deadzone"):
@@ -386,6 +425,7 @@ def test_regeneration_is_byte_identical(name, generated, tmp_path):
     names = sorted(p.name for p in again.iterdir())
     assert names == sorted(p.name for p in generated[name].iterdir())
     assert "MANIFEST.txt" in names and f"{name}_theta_adaptive_gradient.c" in names
+    assert f"{name}_theta_adaptive_composite_cg.c" in names and f"{name}_theta_computed_torque.c" in names
     assert [n for n in names if not filecmp.cmp(again / n, generated[name] / n, shallow=False)] == []
     committed = ROOT / "generated" / name
     if committed.is_dir():    # once the lead has run `roboadapt generate --bundled`
@@ -405,7 +445,7 @@ def test_cli_generates_a_mechanism_and_refuses_bad_input(tmp_path, capsys):
     capsys.readouterr()
     cases = [
         (["--law", "slotine-li"], "--law: 'slotine-li' is a free-motion law"),
-        (["--law", "theta-adaptive", "--adaptation", "composite-cg"], "--adaptation: 'composite-cg'"),
+        (["--law", "theta-adaptive", "--adaptation", "composite-bgf"], "--adaptation: 'composite-bgf'"),
         (["--law", "theta-computed-torque", "--adaptation", "gradient"], "--adaptation: 'gradient'"),
     ]
     for extra, message in cases:
