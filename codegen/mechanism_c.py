@@ -248,6 +248,8 @@ _HEADER = r"""/* @P@.h
  *   @P@_newton_iterations(&st)  iterations of the last projection
  *   (the accessors show the last accepted sample.)
  *
+ * Config fields read by this law (the others are ignored): @FIELDS@.
+ *
  * Per sample (see docs/mechanism-c.md):
  *   1. θ_j = atan2 of crank j's first grip point about its pivot, unwrapped to the branch
  *      nearest the previous θ_j (first sample: the middle of the declared range).
@@ -925,7 +927,7 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         "@SZA@": str(max(work["arg"], 5)), "@SZR@": str(max(work["res"], 2)), "@SZIW@": str(work["iw"]),
         "@SZW@": str(work["w"]), "@LAWNAME@": law, "@ADAPT@": adaptation,
         "@AEXPR@": ", ".join(im.base["expressions"]) or "none",
-        "@ENUMS@": _enums(PU), "@CONFIG@": _config_c(sz),
+        "@ENUMS@": _enums(PU), "@CONFIG@": _config_c(sz), "@FIELDS@": ", ".join(fields_read(law, adaptation)),
     }
     src = _SOURCE.replace("@GRIPFN@", grip_fn)
     src = src.replace("@LAW@", reps.pop("@LAW@")).replace("@CHECKS@", reps.pop("@CHECKS@"))

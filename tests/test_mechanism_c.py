@@ -462,3 +462,25 @@ def test_cli_generates_a_mechanism_and_refuses_bad_input(tmp_path, capsys):
                       .replace("../fourbar_arm.yaml", str(ROOT / "robots" / "fourbar_arm.yaml")))
     assert main(["--quiet", "generate", str(broken), "--law", "theta-adaptive", "--out", str(bad)]) == 2
     assert "radius" in capsys.readouterr().err and not bad.exists()
+
+
+def test_generate_bundled_writes_the_crank_mechanisms(tmp_path):
+    """`generate --bundled` on a root with the two robots the cranks place: generated/<mechanism>/
+    for both cranks (computed torque, gradient, composite), identical to write_mechanism's output;
+    the contour mechanisms are skipped."""
+    from roboadapt.runtime.cli import main
+
+    (tmp_path / "robots" / "mechanisms").mkdir(parents=True)
+    for r in ("fourbar_arm", "two_link_gravity"):
+        shutil.copy(ROOT / "robots" / f"{r}.yaml", tmp_path / "robots")
+    for p in MECHS.glob("*.yaml"):
+        shutil.copy(p, tmp_path / "robots" / "mechanisms")
+    assert main(["--quiet", "generate", "--bundled", "--root", str(tmp_path)]) == 0
+    gen = tmp_path / "generated"
+    assert sorted(p.name for p in gen.iterdir()) == sorted(["fourbar_arm", "two_link_gravity", *CRANKS])
+    for name in CRANKS:
+        own = tmp_path / "own" / name
+        mc.write_mechanism(tmp_path / "robots" / "mechanisms" / f"{name}.yaml", None, own)
+        names = sorted(p.name for p in own.iterdir())
+        assert names == sorted(p.name for p in (gen / name).iterdir())
+        assert [n for n in names if not filecmp.cmp(own / n, gen / name / n, shallow=False)] == []
