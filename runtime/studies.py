@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .study_runs import SCEN
 from .verdicts import Claim, Quote, Study, reduction
 
 A_TRUE = np.array([0.15, 0.04, 0.03, 0.025])
