@@ -846,14 +846,16 @@ STUDIES: list[Study] = [
            "s3_4_6_polyrest_adaptive", "s7_3_cg_0_4", "s7_3_bgf_0_4", "s7_3_cf_0_4", "s3_4_5_gamma_0_4",
            "s7_3_teb_0_2_actuator", "s7_3_cg_0_2_actuator_commanded", "s7_3_cg_0_2_actuator_delivered",
            "s7_3_bgf_0_2_actuator_commanded", "s7_3_bgf_0_2_actuator_delivered", "s7_3_cf_0_2_actuator_delivered",
-           "s7_3_cg_0_2_actuator100_commanded", "s7_3_teb_0_2_actuator_10s", "s7_3_teb_0_3_actuator"],
+           "s7_3_cg_0_2_actuator100_commanded", "s7_3_teb_0_2_actuator_10s", "s7_3_teb_0_3_actuator",
+           "s7_3_teb_0_3_actuator_1khz"],
           {"s7_3_cg_0_03": "Fig. 7-1", "s7_3_bgf_0_03": "Fig. 7-2", "s7_3_cf_0_03": "Fig. 7-3",
            "s7_3_bgf_0_03_polyrest": "Fig. 7-4", "s7_3_cg_0_4": "Fig. 7-5", "s7_3_bgf_0_4": "Fig. 7-6",
            "s7_3_cf_0_4": "§7.3.2 CF", "s7_3_teb_0_2_actuator": "Fig. 7-7",
            "s7_3_cg_0_2_actuator_commanded": "Fig. 7-8 (commanded τ)", "s7_3_cg_0_2_actuator_delivered": "Fig. 7-8 (delivered τ)",
            "s7_3_bgf_0_2_actuator_commanded": "Fig. 7-9 (commanded τ)", "s7_3_bgf_0_2_actuator_delivered": "Fig. 7-9 (delivered τ)",
            "s7_3_cf_0_2_actuator_delivered": "§7.3.3 CF (delivered τ)",
-           "s7_3_teb_0_2_actuator_10s": "Fig. 7-7 over 10 s (ours)", "s7_3_teb_0_3_actuator": "§7.3.3 TEB, P = 0.3 I (ours)"},
+           "s7_3_teb_0_2_actuator_10s": "Fig. 7-7 over 10 s (ours)", "s7_3_teb_0_3_actuator": "§7.3.3 TEB, P = 0.3 I (ours)",
+           "s7_3_teb_0_3_actuator_1khz": "§7.3.3 TEB, P = 0.3 I, sampled at 1 kHz (ours)"},
           quotes=[Quote("CG, P = 0.2 I, actuator dynamics, commanded τ: errors after the initial adaptation within (deg)", 1.0,
                         _q("s7_3_cg_0_2_actuator_commanded", lambda r: max(r.peak(j, t_min=1.0) for j in (0, 1))),
                         kind="less", note=lambda R: _N_CMD(R)),
@@ -938,10 +940,17 @@ STUDIES: list[Study] = [
               Claim("actuator dynamics: 'further increase of the adaptation gain will lead to instability' of TEB "
                     "(P = 0.3 I, the next gain up: the run crashes)",
                     lambda R: R["s7_3_teb_0_3_actuator"].diverged,
-                    measure=lambda R: _div(R["s7_3_teb_0_3_actuator"]),
+                    measure=lambda R: _div(R["s7_3_teb_0_3_actuator"]) + "; the same run sampled at 1 kHz: "
+                    + _div(R["s7_3_teb_0_3_actuator_1khz"]),
+                    why_not=lambda R: (
+                        "in continuous time (the thesis's setting) the next gain up does not crash within the 3 s: its "
+                        f"errors are large (max |q̃| after 1 s {_fmt(_late(R['s7_3_teb_0_3_actuator']))}°) but bounded"
+                        + (f"; the same run sampled at 1 kHz crashes at t = "
+                           f"{R['s7_3_teb_0_3_actuator_1khz'].metrics['diverged_at']:.2f} s, so in our model the crash "
+                           "comes with the sampling" if R["s7_3_teb_0_3_actuator_1khz"].diverged else
+                           "; sampled at 1 kHz it stays bounded as well")),
                     rule="crashes"),
-              Claim("(ours) actuator dynamics: TEB at P = 0.2 I (the gain below the one that crashes) stays bounded "
-                    "when run for 10 s instead of 3 s",
+              Claim("(ours) actuator dynamics: TEB at P = 0.2 I stays bounded when run for 10 s instead of 3 s",
                     lambda R: not R["s7_3_teb_0_2_actuator_10s"].diverged,
                     measure=lambda R: _div(R["s7_3_teb_0_2_actuator_10s"]) + "; over the thesis's 3 s: "
                     + _div(R["s7_3_teb_0_2_actuator"]),

@@ -101,6 +101,7 @@ SAMPLED = {
     "s3_4_4_adaptive_10khz": "§3.4.4-rates compares controller rates",
     "s3_4_4_adaptive_1khz": "§3.4.4-rates compares controller rates",
     "s3_4_4_adaptive_200hz": "§3.4.4-rates compares controller rates",
+    "s7_3_teb_0_3_actuator_1khz": "§7.3.3: the sampled loop, to show that the crash comes with sampling",
 }
 
 #: the halving tolerance on the quoted numbers (relative), for both engines

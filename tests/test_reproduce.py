@@ -33,10 +33,10 @@ KNOWN_DIFFERENCES = {
     "§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
     "§5.5: the second run's maximum errors stay within 1° on both joints",
     "actuator dynamics, P = 0.2 I, commanded τ: CG 'much better' than TEB (max |q̃| after 1 s at most half TEB's)",
-    "(ours) actuator dynamics: TEB at P = 0.2 I (the gain below the one that crashes) stays bounded "
-    "when run for 10 s instead of 3 s",
+    "actuator dynamics: 'further increase of the adaptation gain will lead to instability' of TEB "
+    "(P = 0.3 I, the next gain up: the run crashes)",
 }
-#: The 10-s TEB run is the point of its claim (it diverges after the thesis's 3 s): not shortened.
+#: The 10-s TEB run is the point of its claim (bounded beyond the thesis's 3 s): not shortened.
 OVERRIDES = {"*": {"duration_scale": 0.3}, "s3_4_4_adaptive_10khz": {"max_duration": 1.0},
              "s7_3_teb_0_2_actuator_10s": {}}
 

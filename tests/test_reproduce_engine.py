@@ -43,7 +43,7 @@ def test_engine_policy_for_every_thesis_scenario():
         if ch == "5":
             assert (engine, scn.doc.rates.controller_hz) == ("sampled", 200.0) and "200 Hz" in why, name
         elif name in sr.SAMPLED:
-            assert engine == "sampled" and "rates" in why, name
+            assert engine == "sampled" and why == sr.SAMPLED[name], name
         elif ct_problems(scn):
             assert engine == "sampled" and why, name          # the reason is recorded
         else:
@@ -52,13 +52,16 @@ def test_engine_policy_for_every_thesis_scenario():
     for name in ACCEPTANCE + ["s3_4_4_adaptive", "s3_4_4_pd"]:
         assert sr.engine_of(name, load(name))[0] == "continuous", name
     # the rate study keeps one run per rate, sampled
-    assert {n: load(n).doc.rates.controller_hz for n in sr.SAMPLED} == {
+    assert {n: load(n).doc.rates.controller_hz for n in sr.SAMPLED if n.startswith("s3_4_4")} == {
         "s3_4_4_adaptive_10khz": 10000.0, "s3_4_4_adaptive_1khz": 1000.0, "s3_4_4_adaptive_200hz": 200.0}
     same = load("s3_4_4_adaptive_1khz").doc.model_dump()
     assert same.pop("name") == "s3_4_4_adaptive_1khz"
     other = load("s3_4_4_adaptive").doc.model_dump()
     other.pop("name")
     assert same == other                    # the sampled 1 kHz run is the continuous run's scenario
+    # so is the sampled §7.3.3 run the "crashes" claim cites
+    same, other = (load(n).doc.model_dump() for n in ("s7_3_teb_0_3_actuator_1khz", "s7_3_teb_0_3_actuator"))
+    assert same.pop("name") != other.pop("name") and same == other
 
 
 def test_every_study_run_is_a_thesis_scenario():
