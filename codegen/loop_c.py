@@ -7,7 +7,8 @@ accessors) and the generated plant (``<robot>_plant_advance``) and adds, per sam
 (t_k = k·Δ, zero-order hold):
 
 1. the desired trajectory q_d, q̇_d, q̈_d at t_k: the sinusoids of eq. 3-23, the
-   point-to-point quintics with rests (eq. 3-24, erratum 4), or an expression trajectory
+   point-to-point quintics with rests (eq. 3-24, erratum 4), the finite Fourier series of
+   ``roboadapt excite`` (§4.4), or an expression trajectory
    compiled to C separately (:func:`trajectory_sources`), called through a function pointer;
 2. the measurement: encoder quantization q_m = δ·rint(q/δ) and the tachometer (white noise
    added to q̇, then a cascade of first-order filters x ← a·x + (1 − a)·u, a = e^{−ωh},
@@ -45,7 +46,7 @@ import casadi as ca
 
 from .laws import ADAPTATIONS, c_name
 
-TRAJ_SINUSOID, TRAJ_P2P_CLOSED, TRAJ_P2P_OPEN, TRAJ_EXPRESSION = 0, 1, 2, 3
+TRAJ_SINUSOID, TRAJ_P2P_CLOSED, TRAJ_P2P_OPEN, TRAJ_EXPRESSION, TRAJ_FOURIER = 0, 1, 2, 3, 4
 STATUS_RUNNING, STATUS_DIVERGED, STATUS_INDEFINITE, STATUS_CONTROLLER = 0, 1, 2, 3
 
 #: fields of <P>_loop_config (C type, name, array length or None, comment); the ctypes
@@ -61,8 +62,8 @@ LOOP_CONFIG_FIELDS = [
     ("int", "tach_poles", None, "tachometer first-order filters (0: none)"),
     ("double", "tach_a", None, "e^{-ωh} of each filter"),
     ("int", "noise", None, "1: velocity noise from the buffer passed to _run (and _init)"),
-    ("int", "traj", None, "0 sinusoid, 1 point-to-point closed, 2 point-to-point open, 3 expression"),
-    ("double", "offset", "N", "sinusoid: q_d = offset + amplitude (1 - cos ωt)"),
+    ("int", "traj", None, "0 sinusoid, 1 point-to-point closed, 2 point-to-point open, 3 expression, 4 fourier"),
+    ("double", "offset", "N", "sinusoid: q_d = offset + amplitude (1 - cos ωt); fourier: c"),
     ("double", "amplitude", "N", ""),
     ("double", "omega", "N", ""),
     ("const double *", "waypoints", None, "point-to-point: n_waypoints rows of N (caller-owned)"),
@@ -71,6 +72,10 @@ LOOP_CONFIG_FIELDS = [
     ("double", "rest_time", None, ""),
     ("double", "cycle", None, "legs × (move_time + rest_time)"),
     ("double", "duration", None, "cycle × repeat"),
+    ("int", "harmonics", None, "fourier: K"),
+    ("const double *", "kw", None, "fourier: k·ω, k = 1..K (caller-owned, as Python computes it)"),
+    ("const double *", "fsin", None, "fourier: S, N rows of K (caller-owned)"),
+    ("const double *", "fcos", None, "fourier: C, N rows of K (caller-owned)"),
     ("fn", "expr", None, "expression trajectory: int f(double t, double *q, double *qd, double *qdd)"),
     ("int", "decimate", None, "log every decimate-th sample (>= 1), and always the last one"),
     ("long", "last_sample", None, "index of the run's last sample (always logged)"),
@@ -300,6 +305,27 @@ static int trajectory(const @L@_config *c, double t, double *q, double *qd, doub
       hold(c->waypoints + (t >= c->duration ? last : k + 1) * N, q, qd, qdd);
     else
       quintic(c, c->waypoints + k * N, c->waypoints + (k + 1) * N, (0.0 > tl) ? 0.0 : tl, q, qd, qdd);
+    return 0;
+  }
+  if (c->traj == 4) {          /* q_i = c_i + Σ_k S_ik sin(kωt) + C_ik cos(kωt) */
+    const int K = c->harmonics;
+    int k;
+    for (i = 0; i < N; ++i) {
+      const double *S = c->fsin + i * K, *C = c->fcos + i * K;
+      double ss = 0.0, sc = 0.0, ds = 0.0, dc = 0.0, as = 0.0, ac = 0.0;
+      for (k = 0; k < K; ++k) {
+        const double w = c->kw[k], sn = sin(w * t), cs = cos(w * t), w2 = w * w;
+        ss += S[k] * sn;
+        sc += C[k] * cs;
+        ds += S[k] * (w * cs);
+        dc += C[k] * (w * sn);
+        as += S[k] * (w2 * sn);
+        ac += C[k] * (w2 * cs);
+      }
+      q[i] = c->offset[i] + ss + sc;
+      qd[i] = ds - dc;
+      qdd[i] = -(as + ac);
+    }
     return 0;
   }
   return c->expr(t, q, qd, qdd);

@@ -40,7 +40,7 @@ from roboadapt.codegen.generate import write_sources
 from roboadapt.codegen.kernels import kernel_functions, work_sizes
 from roboadapt.codegen.laws import ADAPTATIONS, c_name
 from roboadapt.codegen.loop_c import (CT_LAWS, LOOP_CONFIG_FIELDS, STATUS_CONTROLLER, STATUS_DIVERGED,
-                                      STATUS_INDEFINITE, TRAJ_EXPRESSION, TRAJ_P2P_CLOSED,
+                                      STATUS_INDEFINITE, TRAJ_EXPRESSION, TRAJ_FOURIER, TRAJ_P2P_CLOSED,
                                       TRAJ_P2P_OPEN, TRAJ_SINUSOID, loop_prefix, loop_sources,
                                       trajectory_sources)
 from roboadapt.symbolic.description import DescriptionError
@@ -50,7 +50,7 @@ from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
 from .scenario import Scenario
 from .simulate import Result, _Accumulator, controller_config, log_metadata, metrics, plant_parameters, trajectory_of
-from .trajectories import Expression, PointToPoint, Sinusoid
+from .trajectories import Expression, Fourier, PointToPoint, Sinusoid
 
 _DP = ctypes.POINTER(ctypes.c_double)
 LOG_KEYS = ("t", "q", "qd", "q_d", "qd_d", "tau", "tau_applied", "tau_delivered", "a_hat", "s", "e",
@@ -246,9 +246,15 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         tlib, addr = expression_function(list(doc.trajectory.q), n)
         keep_alive.append(tlib)
         lc.expr = addr
-    else:   # the designed Fourier trajectories (roboadapt excite) are not in the C loop yet
-        raise DescriptionError([("trajectory.type", f"{doc.trajectory.type}: not supported by the compiled loop "
-                                                    "yet (the Python loop, runtime.simulate.run, runs it)")])
+    elif isinstance(traj, Fourier):      # the designed trajectories of roboadapt excite (§4.4)
+        lc.traj = TRAJ_FOURIER
+        kw = np.ascontiguousarray(traj.k * traj.w)       # k·ω exactly as Fourier.__call__ forms it
+        fs, fc = np.ascontiguousarray(traj.S, dtype=float), np.ascontiguousarray(traj.C, dtype=float)
+        keep_alive.extend([kw, fs, fc])
+        lc.offset[:] = list(traj.c)
+        lc.harmonics, lc.kw, lc.fsin, lc.fcos = fs.shape[1], kw.ctypes.data, fs.ctypes.data, fc.ctypes.data
+    else:
+        raise DescriptionError([("trajectory.type", f"{doc.trajectory.type}: not supported by the compiled loop")])
 
     rng = np.random.default_rng(doc.seed)
     tach_work = np.zeros(max(poles, 1) * n)

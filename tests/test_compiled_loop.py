@@ -77,18 +77,18 @@ def variant(**upd):
 def test_bundled_scenarios_bit_identical(path):
     """Both engines on the same library: every signal of every sample is the same double."""
     scn = scenario.load(path)
-    if scn.doc.trajectory.type == "fourier":
-        with pytest.raises(DescriptionError, match="not supported by the compiled loop"):
-            run_compiled(scn)
-        pytest.skip("type: fourier trajectories run in the Python loop only (not in the C loop yet)")
     if not FULL:
         scn.doc.duration = min(scn.doc.duration, 0.3)
     model = model_of(scn)
     lib = loop_library(model, scn.law, scn.adaptation)
     c = run_compiled(scn, model, lib=lib)
     py = run(scn, model, lib=lib)
-    assert differences(py, c) == []
-    assert c.metrics == py.metrics
+    if scn.doc.trajectory.type == "fourier":     # numpy's S @ sin(kωt) sums in BLAS's order
+        assert differences(py, c, rtol=1e-12) == []
+        assert_metrics_close(c.metrics, py.metrics)
+    else:
+        assert differences(py, c) == []
+        assert c.metrics == py.metrics
     if c.metrics["diverged_at"] is None:
         assert len(c.log["t"]) == int(round(scn.doc.duration * scn.doc.rates.controller_hz))
 
@@ -160,6 +160,46 @@ def test_expression_trajectory(tmp_path):
     assert np.allclose(c.log["qd_d"][:, 0], np.cos(2 * t), rtol=0, atol=1e-15)
     qd2 = -1.8 * np.cos(3 * t) * np.sin(3 * t) + np.exp(-t) + (1 - t ** 2) / ((1 + t ** 2) ** 2 + t ** 2)
     assert np.allclose(c.log["qd_d"][:, 1], qd2, rtol=0, atol=1e-14)
+
+
+def assert_metrics_close(c, py, rtol=1e-10, where="metrics"):
+    """The same metric keys (recursively); numbers equal to rtol, strings and None exactly."""
+    if isinstance(py, dict):
+        assert isinstance(c, dict) and set(c) == set(py), where
+        for k in py:
+            assert_metrics_close(c[k], py[k], rtol, f"{where}.{k}")
+        return
+    try:
+        x = np.asarray(py, dtype=float)
+    except (TypeError, ValueError):
+        x = None
+    if x is None or isinstance(py, bool) or py is None:
+        assert c == py, where
+    else:
+        assert np.allclose(np.asarray(c, dtype=float), x, rtol=rtol, atol=1e-12, equal_nan=True), where
+
+
+def test_fourier_trajectory(tmp_path):
+    """type: fourier (the designs of roboadapt excite) in the C loop: the Python loop's log to
+    rounding (numpy forms S·sin(kωt) by a BLAS product whose summation order is the library's,
+    so not bit for bit), and q_d and its derivatives are the series' closed form."""
+    S = [[0.3, -0.1, 0.05], [0.2, 0.0, -0.07]]
+    C = [[-0.2, 0.04, 0.0], [0.1, 0.08, 0.02]]
+    scn = scenario_file(tmp_path, variant(trajectory={"type": "fourier", "period": 2.5, "offset": [0.2, -0.3],
+                                                      "sin": S, "cos": C}, duration=2.0,
+                                          plant={"delay_samples": 0.5}))
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    c, py = run_compiled(scn, model, lib=lib), run(scn, model, lib=lib)
+    assert differences(py, c, rtol=1e-12) == []
+    assert_metrics_close(c.metrics, py.metrics)
+    t = c.log["t"][:, None]
+    w = 2 * np.pi / 2.5 * np.arange(1, 4)
+    S, C = np.array(S), np.array(C)
+    q = np.array([0.2, -0.3]) + np.sin(t * w) @ S.T + np.cos(t * w) @ C.T
+    qd = (np.cos(t * w) * w) @ S.T - (np.sin(t * w) * w) @ C.T
+    assert np.allclose(c.log["q_d"], q, rtol=0, atol=1e-15)
+    assert np.allclose(c.log["qd_d"], qd, rtol=0, atol=1e-14)
 
 
 def test_divergence_inertia_loses_definiteness(tmp_path):
@@ -254,6 +294,7 @@ int main(void)
   @L@_config lc;
   @P@_config cc;
   @R@_plant_config pc;
+  static double kw[3] = {2.0, 4.0, 6.0}, fs[3 * N], fc[3 * N];
   static double wp[3 * N], tach[3 * N], ring[3 * N], noise[50 * 10 * N], noise0[N];
   static double t[2000], q[2000 * N], a_hat[2000 * M], gn[2000];
   @L@_log log;
@@ -262,13 +303,15 @@ int main(void)
   int i, traj, rc;
   for (i = 0; i < 50 * 10 * N; ++i) noise[i] = 0.01 * sin(1.3 * i);
   for (i = 0; i < N; ++i) noise0[i] = 0.001 * i;
-  for (i = 0; i < 3 * N; ++i) wp[i] = 0.3 * (i % 3) - 0.2;
-  for (traj = 0; traj < 3; ++traj) {
+  for (i = 0; i < 3 * N; ++i) { wp[i] = 0.3 * (i % 3) - 0.2; fs[i] = 0.1 * (i % 4); fc[i] = -0.05 * (i % 3); }
+  for (traj = 0; traj < 5; ++traj) {
+    if (traj == 3) continue;     /* the expression type needs its own library */
     memset(&lc, 0, sizeof lc); memset(&cc, 0, sizeof cc); memset(&pc, 0, sizeof pc); memset(&log, 0, sizeof log);
     lc.dt = 0.005; lc.nsub = 10; lc.h = lc.dt / 10; lc.delay_whole = 1; lc.delay_late = 5; lc.delivered = 1;
     lc.enc_delta = 3.14159 / 4096; lc.tach_poles = 2; lc.tach_a = 0.9; lc.noise = 1; lc.traj = traj;
     for (i = 0; i < N; ++i) { lc.offset[i] = 0.5; lc.amplitude[i] = 0.3; lc.omega[i] = 2 + i; }
     lc.waypoints = wp; lc.n_waypoints = 3; lc.move_time = 0.2; lc.rest_time = 0.05; lc.cycle = 0.75; lc.duration = 1.5;
+    lc.harmonics = 3; lc.kw = kw; lc.fsin = fs; lc.fcos = fc;
     lc.decimate = 3; lc.gain_varies = 1;
     cc.dt = lc.dt; cc.lambda_f = 30; cc.lambda0 = 1; cc.k0 = 1; cc.k_end = 1; cc.k_tau = 1;
     for (i = 0; i < N; ++i) { cc.Kd[i * N + i] = 3; cc.Lambda[i * N + i] = 10; cc.deadzone[i] = 1e-3; cc.stiction[i] = 0.01; }
@@ -293,7 +336,7 @@ int main(void)
 def test_loop_under_sanitizers(tmp_path):
     """-fsanitize=address,undefined: the loop with every option on (fractional delay, delivered
     torque, encoder, two filters, noise handed over in six calls, decimation, the three built-in
-    trajectories) and composite BGF on the four-bar, in a C harness: no report, finite logs."""
+    trajectories and the Fourier series) and composite BGF on the four-bar, in a C harness: no report, finite logs."""
     from roboadapt.codegen.generate import CFLAGS, write_sources
     from roboadapt.codegen.laws import c_name
     from roboadapt.codegen.loop_c import loop_sources
@@ -316,7 +359,7 @@ def test_loop_under_sanitizers(tmp_path):
     r = subprocess.run([str(exe)], capture_output=True, text=True, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1"})
     assert r.returncode == 0, r.stdout + r.stderr
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
-    assert [ln.split()[:2] for ln in r.stdout.splitlines()] == [["traj", "0"], ["traj", "1"], ["traj", "2"]]
+    assert [ln.split()[:2] for ln in r.stdout.splitlines()] == [["traj", "0"], ["traj", "1"], ["traj", "2"], ["traj", "4"]]
 
 
 # ---------------------------------------------------------------- continuous-time mode (item 2)
