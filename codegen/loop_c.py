@@ -498,7 +498,8 @@ _CT_C = r"""
 /* ------------------------------------------------------------------ continuous-time mode */
 #define XF (3 * N + MR)            /* offset of the prediction filters' states */
 #define XG (XF@CT_NX_PRED@)       /* offset of the gain's information matrix Q = P⁻¹ */
-#define NX (XG@CT_NX_GAIN@)
+#define XZ (XG@CT_NX_GAIN@)       /* offset of ∫q̃ (integral law) */
+#define NX (XZ@CT_NX_INT@)
 
 static void ct_matvec(const double *A, const double *x, double *y, int n)
 {
@@ -580,13 +581,17 @@ static int ct_spd_solve(const double *Q, const double *b, double *x)
   return 0;
 }
 
-/* the continuous closed loop at (t, x): dx, and the logged signals τ, s, delivered torque.
-   Slotine–Li τ = Y(q, q̇, q̇_r, q̈_r) â − K_d s (eq. 3-11/3-14), q̇_r = q̇_d − Λq̃ (eq. 3-1);
-   TEB â̇ = −Γ Yᵀs_Δ (eq. 3-12) with the dead zone and bounds of §5.3/§5.4;
-   PD τ = −K_p q̃ − K_d q̃̇ (§3.4.4); plant q̈ = H⁻¹(τ_a − C q̇ − g − F) with the plant's
-   saturation and first-order actuators τ̇_a = ω_a(sat τ − τ_a). */
+@CT_YTS@
+
+/* the continuous closed loop at (t, x): dx, and the logged signals τ, s, delivered torque,
+   prediction error e and the estimate in use â (for PI-type adaptation â = â₀ − Γ₁Yᵀs, the
+   state being â₀).  q̇_r = q̇_d − Λq̃ [− Λ₂z], q̈_r = q̈_d − Λq̃̇ [− Λ₂q̃], s = q̇ − q̇_r
+   (eq. 3-1..3-3, 3-36) as the sampled controller forms them for every law; the law (@LAW@)
+   then gives τ, minus the stiction term; the plant q̈ = H⁻¹(τ_a − C q̇ − g − F) with the
+   plant's saturation and first-order actuators τ̇_a = ω_a(sat τ − τ_a); the adaptation
+   (@ADAPT@) gives â̇ (or â̇₀), the filters' and the gain's derivatives. */
 static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double *tau, double *s, double *deliv,
-                   double *e)
+                   double *e, double *ahat)
 {
   const @P@_config *c = &st->ctrl.cfg;
   const @R@_plant_config *pc = &st->plant.cfg;
@@ -596,14 +601,23 @@ static int ct_eval(@L@_state *st, double t, const double *x, double *dx, double 
   double *res[@SZ_RES@];
   int i;
   (void)arg; (void)res; (void)a; (void)qdr; (void)qddr; (void)ct_sgn; (void)ct_lambda_min; (void)ct_spd_solve;
+  (void)ct_yts;
   if (trajectory(&st->cfg, t, qdes, qddes, qdddes) != 0) return -2;
   for (i = 0; i < N; ++i) {
     qt[i] = q[i] - qdes[i];
     qtd[i] = qd[i] - qddes[i];
   }
+  ct_matvec(c->Lambda, qt, tmp, N);
+  for (i = 0; i < N; ++i) qdr[i] = qddes[i] - tmp[i];
+  ct_matvec(c->Lambda, qtd, tmp, N);
+  for (i = 0; i < N; ++i) qddr[i] = qdddes[i] - tmp[i];
+@CT_INTEGRAL@
+  for (i = 0; i < N; ++i) s[i] = qd[i] - qdr[i];
+@CT_ESTIMATE@
 @CT_LAW@
   for (i = 0; i < N; ++i) {
     const double m = pc->tau_max[i];
+    tau[i] -= c->stiction[i] * ct_sgn(s[i]);
     u[i] = tau[i];
     if (m > 0.0 && u[i] > m) u[i] = m;
     if (m > 0.0 && u[i] < -m) u[i] = -m;
@@ -625,7 +639,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
 {
   const @L@_config *c = &st->cfg;
   const double h = c->dt / (double)nct;
-  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], tau[N], s[N], deliv[N], e[N];
+  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], tau[N], s[N], deliv[N], e[N], ahat[MR > 0 ? MR : 1];
   long done;
   int i, j;
   for (i = 0; i < N; ++i) {
@@ -633,12 +647,12 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     x[N + i] = st->plant.qd[i];
     x[2 * N + i] = st->plant.tau_a[i];
   }
-  for (i = 0; i < MR; ++i) x[3 * N + i] = st->ctrl.a[i];
+  for (i = 0; i < MR; ++i) x[3 * N + i] = st->ctrl.@CT_ASTATE@[i];
 @CT_LOAD@
   for (done = 0; done < nsteps && st->status == 0; ++done) {
     const double t0 = (double)st->k * c->dt;
     double qdes[N], qddes[N], qdddes[N];
-    if (ct_eval(st, t0, x, k1, tau, s, deliv, e) != 0) { st->status = 2; st->stop_time = t0; break; }
+    if (ct_eval(st, t0, x, k1, tau, s, deliv, e, ahat) != 0) { st->status = 2; st->stop_time = t0; break; }
     (void)trajectory(c, t0, qdes, qddes, qdddes);
     for (i = 0; i < N; ++i) {
       const double err = x[i] - qdes[i];
@@ -656,7 +670,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
       put(log->tau, r, N, tau);
       put(log->tau_applied, r, N, tau);
       put(log->tau_delivered, r, N, deliv);
-      put(log->a_hat, r, MR, x + 3 * N);
+      put(log->a_hat, r, MR, ahat);
       put(log->s, r, N, s);
       put(log->e, r, N, e);
       if (log->gain_norm) {
@@ -668,13 +682,13 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     }
     for (j = 0; j < nct && st->status == 0; ++j) {
       const double t = t0 + (double)j * h;
-      if ((j > 0 && ct_eval(st, t, x, k1, tau, s, deliv, e) != 0)) { st->status = 2; break; }
+      if ((j > 0 && ct_eval(st, t, x, k1, tau, s, deliv, e, ahat) != 0)) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
-      if (ct_eval(st, t + 0.5 * h, xt, k2, tau, s, deliv, e) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + 0.5 * h, xt, k2, tau, s, deliv, e, ahat) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
-      if (ct_eval(st, t + 0.5 * h, xt, k3, tau, s, deliv, e) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + 0.5 * h, xt, k3, tau, s, deliv, e, ahat) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
-      if (ct_eval(st, t + h, xt, k4, tau, s, deliv, e) != 0) { st->status = 2; break; }
+      if (ct_eval(st, t + h, xt, k4, tau, s, deliv, e, ahat) != 0) { st->status = 2; break; }
       for (i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 @CT_CLAMP@
     }
@@ -695,43 +709,97 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     st->plant.qd[i] = x[N + i];
     st->plant.tau_a[i] = x[2 * N + i];
   }
-  for (i = 0; i < MR; ++i) st->ctrl.a[i] = x[3 * N + i];
+  for (i = 0; i < MR; ++i) st->ctrl.@CT_ASTATE@[i] = x[3 * N + i];
 @CT_STORE@
   return done;
 }
 """
 
+#: the control laws in continuous time (the signals of ct_eval; ``aeff`` the estimate in use)
 _CT_LAW = {
-    "slotine-li": r"""  ct_matvec(c->Lambda, qt, tmp, N);
-  for (i = 0; i < N; ++i) qdr[i] = qddes[i] - tmp[i];
-  ct_matvec(c->Lambda, qtd, tmp, N);
-  for (i = 0; i < N; ++i) {
-    qddr[i] = qdddes[i] - tmp[i];
-    s[i] = qd[i] - qdr[i];
-  }
-  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = a;
+    "slotine-li": r"""  /* τ = Y(q, q̇, q̇_r, q̈_r) â − K_d s (eq. 3-11/3-14) */
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = aeff;
   res[0] = tau;
   (void)@R@_tau_hat(arg, res, st->ctrl.iw, st->ctrl.w, 0);
   ct_matvec(c->Kd, s, tmp, N);
-  for (i = 0; i < N; ++i) tau[i] -= tmp[i] + c->stiction[i] * ct_sgn(s[i]);""",
-    "pd": r"""  ct_matvec(c->Kp, qt, tmp, N);
+  for (i = 0; i < N; ++i) tau[i] -= tmp[i];""",
+    "slotine-li-lambda-h": r"""  /* K_d = λĤ: τ = Y_m(q, q̇, q̇_r, q̈_r, λ) â (eq. 3-32) */
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &c->lambda_h; arg[5] = aeff;
+  res[0] = tau;
+  (void)@R@_tau_hat_m(arg, res, st->ctrl.iw, st->ctrl.w, 0);""",
+    "computed-torque": r"""  /* τ = Ĥ(q̈_d − K_d q̃̇ − K_p q̃) + Ĉq̇ + ĝ + F̂ = Y(q, q̇, q̇, v) â (§5.4) */
+  {
+    double v[N], tmp2[N];
+    ct_matvec(c->Kp, qt, tmp, N);
+    ct_matvec(c->Kd, qtd, tmp2, N);
+    for (i = 0; i < N; ++i) v[i] = qdddes[i] - tmp2[i] - tmp[i];
+    arg[0] = q; arg[1] = qd; arg[2] = qd; arg[3] = v; arg[4] = aeff;
+    res[0] = tau;
+    (void)@R@_tau_hat(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+  }""",
+    "pd": r"""  /* τ = −K_p q̃ − K_d q̃̇ (§3.4.4) */
+  ct_matvec(c->Kp, qt, tmp, N);
   for (i = 0; i < N; ++i) tau[i] = -tmp[i];
   ct_matvec(c->Kd, qtd, tmp, N);
-  for (i = 0; i < N; ++i) {
-    tau[i] -= tmp[i];
-    s[i] = 0.0;
+  for (i = 0; i < N; ++i) tau[i] -= tmp[i];""",
+}
+_CT_LAW["slotine-li-integral"] = _CT_LAW["slotine-li"]
+
+#: Yᵀs (Y_mᵀs for the K_d = λĤ law, eq. 3-33) by the reverse-mode kernel
+_CT_YTS = {
+    "slotine-li-lambda-h": r"""static void ct_yts(@L@_state *st, const double *q, const double *qd, const double *qdr, const double *qddr,
+                   const double *s, double *out)
+{
+  const double *arg[@SZ_ARG@];
+  double *res[@SZ_RES@];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = &st->ctrl.cfg.lambda_h; arg[5] = s;
+  res[0] = out;
+  (void)@R@_Ymts(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+}""",
+    "": r"""static void ct_yts(@L@_state *st, const double *q, const double *qd, const double *qdr, const double *qddr,
+                   const double *s, double *out)
+{
+  const double *arg[@SZ_ARG@];
+  double *res[@SZ_RES@];
+  arg[0] = q; arg[1] = qd; arg[2] = qdr; arg[3] = qddr; arg[4] = s;
+  res[0] = out;
+  (void)@R@_Yts(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+}""",
+}
+
+#: integral law (eq. 3-36): z = ∫q̃ is a state, ż = q̃
+_CT_INTEGRAL = r"""  {
+    const double *z = x + XZ;
+    ct_matvec(c->Lambda2, z, tmp, N);
+    for (i = 0; i < N; ++i) qdr[i] -= tmp[i];
+    ct_matvec(c->Lambda2, qt, tmp, N);
+    for (i = 0; i < N; ++i) {
+      qddr[i] -= tmp[i];
+      dx[XZ + i] = qt[i];
+    }
+  }"""
+
+#: the estimate in use: the state â, or for PI-type adaptation â = â₀ − Γ₁Yᵀs (eq. 3-35)
+_CT_ESTIMATE = {
+    False: "  double *aeff = ahat;\n  for (i = 0; i < MR; ++i) aeff[i] = a[i];",
+    True: r"""  double *aeff = ahat;
+  {
+    double ys[MR > 0 ? MR : 1], g1[MR > 0 ? MR : 1];
+    ct_yts(st, q, qd, qdr, qddr, s, ys);
+    ct_matvec(c->Gamma1, ys, g1, MR);
+    for (i = 0; i < MR; ++i) aeff[i] = a[i] - g1[i];
   }""",
 }
 
+#: â̇ = −P(χ_s Yᵀs_Δ + χ_e Wᵀe) (eq. 3-12, 3-33, 3-35, 6-9, 7-1), the rate zeroed where it points
+#: out of the bounds (§5.4; â is clamped after each RK4 step); s_Δ: the dead zone of §5.3
 _CT_ADAPT = {
     "none": "  for (i = 0; i < MR; ++i) dx[3 * N + i] = 0.0;",
-    "gradient": r"""  {
-    double sd[N], drive[MR > 0 ? MR : 1], g[MR > 0 ? MR : 1];
+    "drive": r"""  {
+    double drive[MR > 0 ? MR : 1], g[MR > 0 ? MR : 1];
 @CT_WDECL@
-    for (i = 0; i < N; ++i) sd[i] = (fabs(s[i]) < c->deadzone[i]) ? 0.0 : s[i];
-    arg[4] = sd;
-    res[0] = drive;
-    (void)@R@_Yts(arg, res, st->ctrl.iw, st->ctrl.w, 0);
+    for (i = 0; i < MR; ++i) drive[i] = 0.0;
+@CT_TRACK@
 @CT_PRED@
 @CT_PTIMES@
     for (i = 0; i < MR; ++i) {
@@ -742,9 +810,15 @@ _CT_ADAPT = {
   }""",
 }
 
-#: composite CG (eq. 7-1 with 7-3, P = Γ): â̇ = −Γ(Yᵀs_Δ + Wᵀe), W = λ_f(Y_p − F[Y_p]) + F[Y_b],
-#: y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]), e = Wâ − y (eq. 7-2), the filters F = λ_f/(p + λ_f) as
-#: states: d/dt F[u] = λ_f(u − F[u])
+_CT_TRACK = r"""    {
+      double sd[N];
+      for (i = 0; i < N; ++i) sd[i] = (fabs(s[i]) < c->deadzone[i]) ? 0.0 : s[i];
+      ct_yts(st, q, qd, qdr, qddr, sd, drive);
+    }"""
+
+#: the prediction error (eq. 6-9, 7-2): W = λ_f(Y_p − F[Y_p]) + F[Y_b],
+#: y = F[τ] − (λ_f(p0 − F[p0]) + F[b0]), e = Wâ − y, the filters F = λ_f/(p + λ_f) as
+#: states: d/dt F[u] = λ_f(u − F[u]); the drive gets Wᵀe
 _CT_PRED = r"""    {
       double Yp[N * MR], p0[N], Yb[N * MR], b0[N];
       const double *fYp = x + XF, *fYb = fYp + N * MR, *fp0 = fYb + N * MR, *fb0 = fp0 + N, *ftau = fb0 + N;
@@ -764,7 +838,7 @@ _CT_PRED = r"""    {
       }
       for (i = 0; i < N; ++i) {
         double ei = -(ftau[i] - (lf * (p0[i] - fp0[i]) + fb0[i]));
-        for (j = 0; j < MR; ++j) ei += W[i + N * j] * a[j];
+        for (j = 0; j < MR; ++j) ei += W[i + N * j] * aeff[j];
         e[i] = ei;
         dfp0[i] = lf * (p0[i] - fp0[i]);
         dfb0[i] = lf * (b0[i] - fb0[i]);
@@ -792,14 +866,14 @@ _CT_LOAD = r"""  if (st->k == 0) {
     x[XF + 2 * N * MR + 2 * N + i] = st->ctrl.ftau[i];
   }"""
 
-#: the gain P of BGF (eq. 6-26, 7-4/7-5) and CF (eq. 6-33, 7-6, 6-36/6-37) in information form
-#: Q = P⁻¹ as states: BGF Q̇ = −λQ + WᵀW, λ = λ₀(1 − ‖P‖/k₀) ≥ 0; CF d/dt(Q − K(t)⁻¹) =
-#: −λ₀(Q − K(t)⁻¹) + WᵀW with K(t) = k(t)K₀, k(t) = k_end + (1 − k_end)e^{−t/k_tau}; â̇ = −P·drive
-_CT_GAIN = {
-    "constant": ("    ct_matvec(c->Gamma, drive, g, MR);", ""),
-    "bgf": (r"""    {
+#: the gain in information form Q = P⁻¹ as states, then g = P·drive by a Cholesky solve:
+#: SLS Q̇ = WᵀW (eq. 6-16); EFLS Q̇ = −λ₀Q + WᵀW (eq. 6-22); BGF the same with
+#: λ = λ₀(1 − ‖P‖/k₀) ≥ 0 (eq. 6-26, 7-4/7-5); CF d/dt(Q − K(t)⁻¹) = −λ₀(Q − K(t)⁻¹) + WᵀW with
+#: K(t) = k(t)K₀, k(t) = k_end + (1 − k_end)e^{−t/k_tau} (eq. 6-33, 7-6, 6-36/6-37);
+#: constant (gradient, CG, the gradient estimator): g = Γ·drive
+_CT_INFO = r"""    {
       const double *Qx = x + XG;
-      double *dQ = dx + XG, lam = c->lambda0 * (1.0 - 1.0 / (ct_lambda_min(Qx) * c->k0));
+      double *dQ = dx + XG, lam = @LAM@;
       int j, k;
       if (lam < 0.0) lam = 0.0;
       if (ct_spd_solve(Qx, drive, g) != 0) return -1;
@@ -810,8 +884,13 @@ _CT_GAIN = {
           dQ[i * MR + j] = -lam * Qx[i * MR + j] + ww;
         }
       st->lambda_ct = lam;
-    }""", ""),
-    "cf": (r"""    {
+    }"""
+_CT_GAIN = {
+    "constant": "    ct_matvec(c->Gamma, drive, g, MR);",
+    "sls": _CT_INFO.replace("@LAM@", "0.0"),
+    "efls": _CT_INFO.replace("@LAM@", "c->lambda0"),
+    "bgf": _CT_INFO.replace("@LAM@", "c->lambda0 * (1.0 - 1.0 / (ct_lambda_min(Qx) * c->k0))"),
+    "cf": r"""    {
       const double *Qx = x + XG;
       double *dQ = dx + XG, kt = 1.0, dinvk = 0.0;
       int j, k;
@@ -829,7 +908,7 @@ _CT_GAIN = {
                            + dinvk * st->ctrl.K0inv[i * MR + j];
         }
       st->lambda_ct = c->lambda0;
-    }""", ""),
+    }""",
 }
 
 _CT_STORE = r"""  for (i = 0; i < N * MR; ++i) { st->ctrl.fYp[i] = x[XF + i]; st->ctrl.fYb[i] = x[XF + N * MR + i]; }
@@ -845,9 +924,22 @@ _CT_CLAMP = r"""      if (st->ctrl.cfg.use_bounds)
           if (x[3 * N + i] < st->ctrl.cfg.a_min[i]) x[3 * N + i] = st->ctrl.cfg.a_min[i];
         }"""
 
-#: (law, adaptation) pairs with a continuous-time mode
-CT_LAWS = (("slotine-li", "none"), ("slotine-li", "gradient"), ("slotine-li", "composite-cg"),
-           ("slotine-li", "composite-bgf"), ("slotine-li", "composite-cf"), ("pd", "none"))
+
+def _ct_pairs() -> tuple[tuple[str, str], ...]:
+    from .laws import CONTROL_LAWS, LawError, check_combination
+    out = []
+    for law in CONTROL_LAWS:
+        for adaptation in ADAPTATIONS:
+            try:
+                check_combination(law, adaptation)
+            except LawError:
+                continue
+            out.append((law, adaptation))
+    return tuple(out)
+
+
+#: (law, adaptation) pairs with a continuous-time mode: every valid combination
+CT_LAWS = _ct_pairs()
 
 
 def loop_prefix(robot: str, law: str, adaptation: str) -> str:
@@ -866,22 +958,35 @@ def loop_sources(robot: str, law: str, adaptation: str, n: int, m: int, sizes: d
     h, c = _H, _C
     if sizes is not None and (law, adaptation) in CT_LAWS:
         h = h.replace("\n#endif", _CT_H + "\n#endif")
-        pred = ADAPTATIONS[adaptation].prediction
-        gain = ADAPTATIONS[adaptation].gain
-        ls = gain in ("bgf", "cf")
-        adapt = (_CT_ADAPT["none" if adaptation == "none" else "gradient"].replace("@CT_PRED@", _CT_PRED if pred else "")
-                 .replace("@CT_WDECL@", "    double W[N * MR];" if pred else "")
-                 .replace("@CT_PTIMES@", _CT_GAIN[gain][0]))
+        ad = ADAPTATIONS[adaptation]
+        pred, gain = ad.prediction, ad.gain
+        ls = pred and gain != "constant"          # the gain is a state (Q = P⁻¹)
+        integral = law == "slotine-li-integral"
+        adapt = _CT_ADAPT["none"] if adaptation == "none" else (
+            _CT_ADAPT["drive"].replace("@CT_TRACK@", _CT_TRACK if ad.tracking else "")
+            .replace("@CT_PRED@", _CT_PRED if pred else "")
+            .replace("@CT_WDECL@", "    double W[N * MR];" if pred else "")
+            .replace("@CT_PTIMES@", _CT_GAIN[gain]))
         gnorm = ("        st->gnorm = 1.0 / ct_lambda_min(x + XG);" if ls else
                  "        if (!st->gnorm_ok) { st->gnorm = @P@_gain_norm(&st->ctrl); st->gnorm_ok = 1; }")
         load = (_CT_LOAD if pred else "") + (
-            "\n  for (i = 0; i < MR * MR; ++i) x[XG + i] = st->ctrl.Q[i];" if ls else "")
+            "\n  for (i = 0; i < MR * MR; ++i) x[XG + i] = st->ctrl.Q[i];" if ls else "") + (
+            "\n  for (i = 0; i < N; ++i) x[XZ + i] = st->ctrl.z[i];" if integral else "")
         store = (_CT_STORE if pred else "") + (
-            "\n  for (i = 0; i < MR * MR; ++i) st->ctrl.Q[i] = x[XG + i];" if ls else "")
+            "\n  for (i = 0; i < MR * MR; ++i) st->ctrl.Q[i] = x[XG + i];" if ls else "") + (
+            "\n  for (i = 0; i < N; ++i) st->ctrl.z[i] = x[XZ + i];" if integral else "")
+        if ad.pi_type:   # the estimate in use at the final state, as the sampled controller keeps it
+            store += ("\n  if (ct_eval(st, (double)st->k * c->dt, x, k1, tau, s, deliv, e, ahat) == 0)"
+                      "\n    for (i = 0; i < MR; ++i) st->ctrl.a[i] = ahat[i];")
         c = c + (_CT_C.replace("@CT_LAW@", _CT_LAW[law]).replace("@CT_ADAPT@", adapt)
+                 .replace("@CT_YTS@", _CT_YTS["slotine-li-lambda-h" if law == "slotine-li-lambda-h" else ""])
+                 .replace("@CT_INTEGRAL@", _CT_INTEGRAL if integral else "")
+                 .replace("@CT_ESTIMATE@", _CT_ESTIMATE[ad.pi_type])
+                 .replace("@CT_ASTATE@", "a0" if ad.pi_type else "a")
                  .replace("@CT_CLAMP@", _CT_CLAMP if adaptation != "none" else "")
                  .replace("@CT_NX_PRED@", " + 2 * N * MR + 3 * N" if pred else "")
                  .replace("@CT_NX_GAIN@", " + MR * MR" if ls else "")
+                 .replace("@CT_NX_INT@", " + N" if integral else "")
                  .replace("@CT_GNORM@", gnorm)
                  .replace("@CT_LAMBDA_LOG@", "st->lambda_ct" if ls else "0.0")
                  .replace("@CT_LOAD@", load).replace("@CT_STORE@", store))

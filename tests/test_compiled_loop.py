@@ -364,41 +364,73 @@ def test_loop_under_sanitizers(tmp_path):
 
 # ---------------------------------------------------------------- continuous-time mode (item 2)
 
-def _reference_ode(scn, model, t_eval):
+def _reference_ode(scn, model, t_eval, estimate=False):
     """The same closed loop written independently in numpy (the law, the adaptation, the
     actuators and the plant's forward dynamics from the model's CasADi functions) and
-    integrated by scipy's adaptive, error-controlled DOP853 at tight tolerances."""
+    integrated by scipy's adaptive, error-controlled DOP853 at tight tolerances.
+
+    State (q, q̇, τ_a, â [â₀ for PI-type], the filters, Q = P⁻¹, ∫q̃); with ``estimate``, also
+    returns the estimate in use at t_eval (â, or â₀ − Γ₁Yᵀs for PI-type adaptation)."""
     from scipy.integrate import solve_ivp
+    from roboadapt.codegen.laws import ADAPTATIONS
     from roboadapt.runtime.simulate import controller_config, plant_parameters, trajectory_of
     cfg, a0 = controller_config(scn, model)
     pi = plant_parameters(model, scn)
     n, m = model.n, model.m
     traj = trajectory_of(scn)
-    f = {k: model.function(k) for k in ("tau_hat", "Yts", "plant_H", "plant_bias", "Yp", "Yb")}
+    f = {k: model.function(k) for k in ("tau_hat", "Yts", "tau_hat_m", "Ymts", "plant_H", "plant_bias", "Yp", "Yb")}
     w = scn.doc.plant.actuator_bandwidth
     law = scn.law
-    composite = scn.adaptation.startswith("composite")
-    gain = scn.adaptation.split("-")[-1]          # cg, bgf or cf
+    ad = ADAPTATIONS[scn.adaptation]
     lf = cfg.get("lambda_f", 0.0)
+    info = ad.prediction and ad.gain != "constant"
+    integral = law == "slotine-li-integral"
+    lam_h = cfg.get("lambda_h", 0.0)
+    zero = np.zeros((n, n))
+    stiction, deadzone = np.asarray(cfg.get("stiction", np.zeros(n))), np.asarray(cfg.get("deadzone", np.zeros(n)))
+    k_info = 3 * n + m + (2 * n * m + 3 * n if ad.prediction else 0)
+    k_int = k_info + (m * m if info else 0)
 
     def vec(x):
         return np.asarray(x, dtype=float).ravel()
 
-    def rhs(t, x):
+    def yts(q, qd, qdr, qddr, s):
+        if law == "slotine-li-lambda-h":
+            return vec(f["Ymts"](q, qd, qdr, qddr, lam_h, s))
+        return vec(f["Yts"](q, qd, qdr, qddr, s))
+
+    def rhs(t, x, want_estimate=False):
         q, qd, ta, a = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:3 * n + m]
         q_d, qd_d, qdd_d = traj(t)
         e, ed = q - q_d, qd - qd_d
+        L = cfg.get("Lambda", zero)
+        qdr, qddr = qd_d - L @ e, qdd_d - L @ ed
+        extra_z = []
+        if integral:          # eq. 3-36
+            z = x[k_int:k_int + n]
+            qdr, qddr = qdr - cfg["Lambda2"] @ z, qddr - cfg["Lambda2"] @ e
+            extra_z = [e]
+        s = qd - qdr
+        ahat = a - cfg["Gamma1"] @ yts(q, qd, qdr, qddr, s) if ad.pi_type else a     # eq. 3-35
+        if want_estimate:
+            return ahat
         if law == "pd":
-            tau, adot = -cfg["Kp"] @ e - cfg["Kd"] @ ed, np.zeros(m)
+            tau = -cfg["Kp"] @ e - cfg["Kd"] @ ed
+        elif law == "computed-torque":
+            tau = vec(f["tau_hat"](q, qd, qd, qdd_d - cfg["Kd"] @ ed - cfg["Kp"] @ e, ahat))
+        elif law == "slotine-li-lambda-h":
+            tau = vec(f["tau_hat_m"](q, qd, qdr, qddr, lam_h, ahat))
         else:
-            qdr, qddr = qd_d - cfg["Lambda"] @ e, qdd_d - cfg["Lambda"] @ ed
-            s = qd - qdr
-            tau = vec(f["tau_hat"](q, qd, qdr, qddr, a)) - cfg["Kd"] @ s
-            drive = vec(f["Yts"](q, qd, qdr, qddr, s)) if scn.adaptation != "none" else np.zeros(m)
+            tau = vec(f["tau_hat"](q, qd, qdr, qddr, ahat)) - cfg["Kd"] @ s
+        tau = tau - stiction * np.sign(s)
+        u = tau if tau_max is None else np.where(tau_max > 0, np.clip(tau, -tau_max, tau_max), tau)
+        drive = np.zeros(m)
+        if ad.tracking:
+            drive = drive + yts(q, qd, qdr, qddr, np.where(np.abs(s) < deadzone, 0.0, s))
         extra = []
-        applied = ta if w > 0 else tau
+        applied = ta if w > 0 else u
         fed = applied if scn.doc.plant.prediction_torque == "delivered" else tau
-        if composite:      # filters F = λ_f/(p + λ_f) of Y_p, Y_b, p0, b0 and τ as states (eq. 7-2)
+        if ad.prediction:      # filters F = λ_f/(p + λ_f) of Y_p, Y_b, p0, b0 and τ as states (eq. 7-2)
             k = 3 * n + m
             fYp = x[k:k + n * m].reshape(n, m)
             fYb = x[k + n * m:k + 2 * n * m].reshape(n, m)
@@ -408,14 +440,18 @@ def _reference_ode(scn, model, t_eval):
             Yb, b0 = (np.asarray(v, dtype=float) for v in f["Yb"](q, qd))
             p0, b0 = p0.ravel(), b0.ravel()
             W = lf * (Yp - fYp) + fYb
-            e = W @ a - (ftau - (lf * (p0 - fp0) + fb0))
-            drive = drive + W.T @ e
+            err = W @ ahat - (ftau - (lf * (p0 - fp0) + fb0))
+            drive = drive + W.T @ err
             extra = [lf * (Yp - fYp).ravel(), lf * (Yb - fYb).ravel(), lf * (p0 - fp0), lf * (b0 - fb0),
                      lf * (fed - ftau)]
-        if composite and gain in ("bgf", "cf"):   # Q = P⁻¹ as a state (eq. 6-26, 6-33)
-            Q = x[3 * n + m + 2 * n * m + 3 * n:].reshape(m, m)
+        if info:               # Q = P⁻¹ as a state (eq. 6-16, 6-22, 6-26, 6-33)
+            Q = x[k_info:k_info + m * m].reshape(m, m)
             WW = W.T @ W
-            if gain == "bgf":
+            if ad.gain == "sls":
+                dQ = WW
+            elif ad.gain == "efls":
+                dQ = -cfg["lambda0"] * Q + WW
+            elif ad.gain == "bgf":
                 lam = max(0.0, cfg["lambda0"] * (1 - 1 / (np.linalg.eigvalsh(Q).min() * cfg["k0"])))
                 dQ = -lam * Q + WW
             else:
@@ -426,44 +462,106 @@ def _reference_ode(scn, model, t_eval):
                 dQ = -cfg["lambda0"] * (Q - K0inv / kt) + WW - dkt / kt ** 2 * K0inv
             extra.append(dQ.ravel())
             adot = -np.linalg.solve(Q, drive)
+        elif scn.adaptation != "none":
+            adot = -cfg["Gamma"] @ drive
         else:
-            adot = -cfg["Gamma"] @ drive if law != "pd" else np.zeros(m)
+            adot = np.zeros(m)
         H = np.asarray(f["plant_H"](q, pi))
         qdd = np.linalg.solve(H, applied - vec(f["plant_bias"](q, qd, pi)))
-        return np.concatenate([qd, qdd, w * (tau - ta) if w > 0 else np.zeros(n), adot, *extra])
+        return np.concatenate([qd, qdd, w * (u - ta) if w > 0 else np.zeros(n), adot, *extra, *extra_z])
 
+    sat = scn.doc.plant.saturation
+    tau_max = (np.array([c.torque_limit or 0.0 for c in scn.robot.coordinates]) if sat is True
+                     else np.asarray(sat, dtype=float) if sat else None)
     q0, qd0, _ = traj(0.0)
+    if scn.doc.initial_state is not None:
+        q0 = np.asarray(scn.doc.initial_state.q if scn.doc.initial_state.q is not None else q0, dtype=float)
+        qd0 = np.asarray(scn.doc.initial_state.qd if scn.doc.initial_state.qd is not None else qd0, dtype=float)
     x0 = np.concatenate([q0, qd0, np.zeros(n), a0[:m]])
-    if composite:
+    if ad.prediction:
         Yp0, p00 = (np.asarray(v, dtype=float) for v in f["Yp"](q0, qd0))
         x0 = np.concatenate([x0, Yp0.ravel(), np.zeros(n * m), p00.ravel(), np.zeros(2 * n)])
-        if gain in ("bgf", "cf"):
-            x0 = np.concatenate([x0, np.linalg.inv(cfg["Gamma"]).ravel()])
+    if info:
+        x0 = np.concatenate([x0, np.linalg.inv(cfg["Gamma"]).ravel()])
+    if integral:
+        x0 = np.concatenate([x0, np.zeros(n)])
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=1e-11, atol=1e-12)
     assert sol.success
+    if estimate:
+        return sol.y.T, np.array([rhs(t, x, True) for t, x in zip(t_eval, sol.y.T)])
     return sol.y.T
 
 
-@pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml",
-                                  "s7_3_cg_0_4.yaml", "s7_3_bgf_0_4.yaml", "s7_3_cf_0_4.yaml"])
-def test_continuous_time_against_an_adaptive_integrator(name):
+def _check_against_reference(scn, model, tol=1e-9, qd_tol=None):
+    """At a 0.1 ms step the compiled mode is the reference ODE's solution to ``tol`` (1e-9 rad;
+    a right-hand side with kinks — saturation, sgn(s), the dead zone — costs fixed-step RK4
+    its order where the solution crosses them); at the default step (chosen by halving) its
+    quoted peak and RMS errors are within 0.1 % (or 1e-6 deg, for errors at rounding level)."""
     from roboadapt.runtime.compiled_loop import run_continuous
-    scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
-    scn.doc.duration = 1.0
-    model = model_of(scn)
     c = run_continuous(scn, model, step=1e-4)      # fine: the ODE itself is the reference's
     assert c.metrics["continuous"]["converged"]
-    ref = _reference_ode(scn, model, c.log["t"])
+    assert c.metrics["diverged_at"] is None
+    ref, ahat = _reference_ode(scn, model, c.log["t"], estimate=True)
     n, m = model.n, model.m
-    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < 1e-9
-    assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < 1e-8
+    assert np.max(np.abs(c.log["q"] - ref[:, :n])) < tol
+    assert np.max(np.abs(c.log["qd"] - ref[:, n:2 * n])) < (qd_tol or 10 * tol)
     if m:
-        assert np.max(np.abs(c.log["a_hat"] - ref[:, 3 * n:3 * n + m])) < 1e-9
-    # the default step (chosen by halving) is within 0.1 % of the reference on the quoted numbers
+        assert np.max(np.abs(c.log["a_hat"] - ahat)) < tol
     d = run_continuous(scn, model)
     err = np.degrees(ref[:, :n] - d.log["q_d"])
-    assert np.allclose(d.metrics["peak_abs_error_deg"], np.abs(err).max(axis=0), rtol=1e-3, atol=0)
-    assert np.allclose(d.metrics["rms_error_deg"], np.sqrt(np.mean(err ** 2, axis=0)), rtol=1e-3, atol=0)
+    assert np.allclose(d.metrics["peak_abs_error_deg"], np.abs(err).max(axis=0), rtol=1e-3, atol=1e-6)
+    assert np.allclose(d.metrics["rms_error_deg"], np.sqrt(np.mean(err ** 2, axis=0)), rtol=1e-3, atol=1e-6)
+    return c, d
+
+
+@pytest.mark.parametrize("name", ["s7_3_teb_0_2_actuator.yaml", "s3_4_4_pd.yaml", "s3_4_5_gamma_0_1.yaml",
+                                  "s7_3_cg_0_4.yaml", "s7_3_bgf_0_4.yaml", "s7_3_cf_0_4.yaml",
+                                  "s6_6_gradient_0_4.yaml", "s6_6_sls_0_4.yaml", "s6_6_bgf_0_4.yaml",
+                                  "s6_6_cf_0_4.yaml"])
+def test_continuous_time_against_an_adaptive_integrator(name):
+    scn = scenario.load(ROOT / "robots" / "scenarios" / "thesis" / name)
+    scn.doc.duration = 1.0
+    _check_against_reference(scn, model_of(scn))
+
+
+#: the laws no bundled thesis study runs in continuous time, on the §3.4.4 sinusoids
+CT_VARIANTS = {
+    "pi_type": {"adaptation": "pi", "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03, "Gamma1": 0.02}},
+    "integral_law": {"law": "slotine-li-integral", "gains": {"Kd": 3, "Lambda": 10, "Lambda2": 20, "Gamma": 0.03}},
+    "integral_law_pi_type": {"law": "slotine-li-integral", "adaptation": "pi",
+                             "gains": {"Kd": 3, "Lambda": 10, "Lambda2": 20, "Gamma": 0.03, "Gamma1": 0.02}},
+    "lambda_h": {"law": "slotine-li-lambda-h", "gains": {"Lambda": 10, "lambda_h": 5, "Gamma": 0.03}},
+    "lambda_h_composite_cg": {"law": "slotine-li-lambda-h", "adaptation": "composite-cg",
+                              "gains": {"Lambda": 10, "lambda_h": 5, "Gamma": 0.1, "lambda_f": 30}},
+    "lambda_h_known_parameters": {"law": "slotine-li-lambda-h", "adaptation": "none",
+                                  "gains": {"Lambda": 10, "lambda_h": 5}, "initial_estimates": "nominal"},
+    "computed_torque": {"law": "computed-torque", "adaptation": "none", "gains": {"omega": 10},
+                        "initial_estimates": "nominal", "plant": {"actuator_bandwidth": 60}},
+    "computed_torque_estimator_sls": {"law": "computed-torque", "adaptation": "estimator-sls",
+                                      "gains": {"omega": 10, "Gamma": 0.03, "lambda_f": 30},
+                                      "initial_estimates": "nominal"},
+    "pd_estimator_efls": {"law": "pd", "adaptation": "estimator-efls",
+                          "gains": {"Kp": 100, "Kd": 20, "Gamma": 0.4, "lambda_f": 30, "lambda0": 2}},
+    "slotine_li_estimator_bgf_saturated": {
+        "adaptation": "estimator-bgf", "plant": {"saturation": [4, 2], "prediction_torque": "delivered"},
+        "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.2, "lambda_f": 30, "lambda0": 1, "k0": 0.5}},
+    "gradient_stiction_deadzone": {"gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03, "stiction": [0.02, 0.01],
+                                             "deadzone": [0.002, 0.002]},
+                                   "initial_state": {"q": [0.85, 0.5], "qd": [0.2, -0.1]}},   # s(0) ≠ 0
+}
+
+
+@pytest.mark.parametrize("name", sorted(CT_VARIANTS))
+def test_continuous_time_other_laws_against_an_adaptive_integrator(name, tmp_path):
+    """PI-type adaptation (eq. 3-35), the integral law (eq. 3-36), K_d = λĤ (eq. 3-32/3-33),
+    computed torque (§5.4), the estimators (gradient, SLS, EFLS, BGF on the filtered W) and
+    the stiction/dead-zone terms, against the DOP853 reference."""
+    scn = scenario_file(tmp_path, variant(**CT_VARIANTS[name]))
+    kinks = "saturated" in name or "stiction" in name
+    # at a kink q̈ jumps: an RK4 step that straddles it is first order in q̇ (h·Δq̈ ~ 1e-6 here)
+    c, _ = _check_against_reference(scn, model_of(scn), tol=1e-7 if kinks else 1e-9, qd_tol=1e-5 if kinks else None)
+    if scn.adaptation == "pi":                # â = â₀ − Γ₁Yᵀs differs from the integral part â₀
+        assert np.max(np.abs(c.log["a_hat"][1:] - c.log["a_hat"][0])) > 1e-4
 
 
 def test_continuous_time_teb_with_actuators_stays_bounded():
@@ -486,9 +584,7 @@ def test_continuous_time_rejects_what_it_does_not_model(tmp_path):
     from roboadapt.runtime.compiled_loop import run_continuous
     for upd, where in (({"sensors": {"velocity_noise": 0.01}}, "sensors"),
                        ({"sensors": {"encoder_bits_per_pi": 12}}, "sensors"),
-                       ({"plant": {"delay_samples": 1}}, "plant.delay_samples"),
-                       ({"adaptation": "pi", "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03, "Gamma1": 0.01}},
-                        "adaptation")):
+                       ({"plant": {"delay_samples": 1}}, "plant.delay_samples")):
         scn = scenario_file(tmp_path, variant(**upd))
         with pytest.raises(DescriptionError) as err:
             run_continuous(scn, model_of(scn))
