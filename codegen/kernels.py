@@ -16,6 +16,8 @@ kernel                 inputs                               outputs
 ``<r>_Yb``             q, qd                                Y_b, b0: −Cᵀq̇ + g + F = Y_b a + b0
 ``<r>_plant_H``        q, pi                                H (n×n)            (plant side)
 ``<r>_plant_bias``     q, qd, pi                            C q̇ + g + F (n)    (plant side)
+``<r>_plant_fd``       q, qd, tau, pi, fv, fc               q̈ (n), Cholesky pivots (n) (plant side,
+                                                            :func:`plant_forward_dynamics`)
 =====================  ===================================  ===========================================
 
 (computed torque calls ``tau_hat`` with q̇_r = q̇ and q̈_r = its commanded acceleration.)
@@ -42,6 +44,54 @@ CONTROLLER_KERNELS = ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")
 PLANT_KERNELS = ("plant_H", "plant_bias")
 
 
+def plant_forward_dynamics(model: Model) -> ca.Function:
+    """The plant's forward dynamics in one kernel: q̈ = H(q, π)⁻¹ (τ − (C q̇ + g + F)(q, q̇, π)
+    − f_v∘q̇ − f_c∘sgn q̇), H = L Lᵀ by Cholesky, then the two triangular solves.
+
+    The operations are those of the C plant before this kernel existed (the same Cholesky on
+    the lower triangle of H, the same summation orders), written as one CasADi expression so
+    that the kinematics H and the bias share are computed once (``casadi.cse``), and the
+    plant makes one call per derivative instead of two plus the solve.  The second output
+    holds the pivots d_j (H_jj − Σ L_jk², before the square root): H is positive definite
+    iff every one is > 0, which the plant checks."""
+    n, npi = model.n, len(model.params)
+    fH, fb = model.function("plant_H"), model.function("plant_bias")
+    q, qd, tau = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("tau", n)
+    pi, fv, fc = ca.SX.sym("pi", npi), ca.SX.sym("fv", n), ca.SX.sym("fc", n)
+    H = ca.densify(fH(q, pi))
+    bias = ca.densify(fb(q, qd, pi))
+    b = [tau[i] - bias[i] - fv[i] * qd[i] - fc[i] * ca.sign(qd[i]) for i in range(n)]
+    L = [[None] * n for _ in range(n)]
+    piv = []
+    for j in range(n):
+        d = H[j, j]
+        for k in range(j):
+            d = d - L[j][k] * L[j][k]
+        piv.append(d)
+        d = ca.sqrt(d)
+        L[j][j] = d
+        for i in range(j + 1, n):
+            v = H[i, j]
+            for k in range(j):
+                v = v - L[i][k] * L[j][k]
+            L[i][j] = v / d
+    y = [None] * n
+    for i in range(n):
+        v = b[i]
+        for k in range(i):
+            v = v - L[i][k] * y[k]
+        y[i] = v / L[i][i]
+    x = [None] * n
+    for i in range(n - 1, -1, -1):
+        v = y[i]
+        for k in range(i + 1, n):
+            v = v - L[k][i] * x[k]
+        x[i] = v / L[i][i]
+    out = ca.cse(ca.vertcat(*x, *piv))
+    return ca.Function(f"{model.robot.name}_plant_fd", [q, qd, tau, pi, fv, fc], [out[:n], out[n:]],
+                       ["q", "qd", "tau", "pi", "fv", "fc"], ["qdd", "pivots"])
+
+
 def kernel_functions(model: Model) -> dict[str, ca.Function]:
     """Name -> dense numeric CasADi Function, named ``<robot>_<kernel>``."""
     r = model.robot.name
@@ -50,6 +100,7 @@ def kernel_functions(model: Model) -> dict[str, ca.Function]:
         f = model.function(k)
         outs = [ca.densify(o) for o in f.call(f.sx_in())]
         out[k] = ca.Function(f"{r}_{k}", f.sx_in(), outs, f.name_in(), f.name_out())
+    out["plant_fd"] = plant_forward_dynamics(model)
     return out
 
 
