@@ -321,6 +321,8 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         acc.peak_abs = np.abs(acc.peak_signed)
         acc.sq = st[n:2 * n] * scale ** 2
         acc.peak_tau = st[2 * n:].copy()
+    else:
+        acc = _full_rate_accumulator(out, scn, n)
     met = metrics(out, model, scn, a_true, acc)
     met["diverged_at"] = None
     if status != 0:
@@ -335,6 +337,28 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     out.update(log_metadata(model, decimate))
     del keep_alive
     return Result(out, met)
+
+
+def _full_rate_accumulator(log: dict, scn: Scenario, n: int) -> _Accumulator | None:
+    """simulate.metrics' per-sample accumulator over a full-rate log, vectorized with the same
+    operations in the same order (so the same doubles): the squared errors summed row after
+    row by ``cumsum`` (sequential, where ``sum`` would be pairwise), the peaks by max and the
+    first row that reaches them (the accumulator keeps a peak until a strictly larger one).
+    None (the caller's per-sample loop) when a value is not finite."""
+    pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
+    err = log["q"] - log["q_d"]
+    if len(err) == 0 or not (np.all(np.isfinite(err)) and np.all(np.isfinite(log["tau"]))):
+        return None
+    e = np.where(pris, err, np.degrees(err))
+    acc = _Accumulator(n, pris)
+    acc.count = len(e)
+    acc.sq = np.cumsum(e * e, axis=0)[-1]
+    a = np.abs(e)
+    acc.peak_abs = a.max(axis=0)
+    first = a.argmax(axis=0)
+    acc.peak_signed = np.where(acc.peak_abs > 0.0, e[first, np.arange(n)], 0.0)
+    acc.peak_tau = np.abs(log["tau"]).max(axis=0)
+    return acc
 
 
 #: the metrics whose change under step halving decides the continuous-time step
