@@ -17,11 +17,13 @@ the regressor stacked at random states (rank by SVD) and marked "sampled".
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from fractions import Fraction
 
 import casadi as ca
+
 import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
@@ -151,8 +153,10 @@ def _numeric_reduction(stack: np.ndarray):
     return pivots, K
 
 
+@functools.lru_cache(maxsize=4096)
 def format_expression(expr: sp.Expr, digits: int = 10) -> str:
-    """Short, readable text of a base-parameter expression."""
+    """Short, readable text of a base-parameter expression (memoized: the logs and metrics of
+    every simulation print the same few expressions, and SymPy's printer costs ~0.5 ms each)."""
     expr = expr.xreplace({n: sp.Float(float(n), digits) for n in expr.atoms(sp.Rational)
                           if not n.is_Integer})
     return sp.sstr(expr, full_prec=False)
