@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -44,6 +45,7 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sign CASADI_PREFIX(sign)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -61,6 +63,8 @@ extern "C" {
 #endif
 
 casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fourbar_arm_kernels__casadi_version(int* major, int* minor, int* patch) {
@@ -1507,6 +1511,292 @@ CASADI_SYMBOL_EXPORT int fourbar_arm_plant_bias_work(casadi_int *sz_arg, casadi_
 CASADI_SYMBOL_EXPORT int fourbar_arm_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fourbar_arm_plant_fd:(q[2],qd[2],tau[2],pi[24],fv[2],fc[2])->(qdd[2],pivots[2]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[3]? arg[3][13] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a03=arg[0]? arg[0][1] : 0;
+  a04=(a02-a03);
+  a05=sin(a04);
+  a06=5.9999999999999998e-02;
+  a07=arg[1]? arg[1][1] : 0;
+  a08=(a06*a07);
+  a09=(a05*a08);
+  a10=arg[1]? arg[1][0] : 0;
+  a11=(a10-a07);
+  a12=(a09*a11);
+  a13=(a01*a12);
+  a14=arg[3]? arg[3][14] : 0;
+  a04=cos(a04);
+  a08=(a04*a08);
+  a11=(a08*a11);
+  a15=(a14*a11);
+  a13=(a13+a15);
+  a15=(a01*a10);
+  a16=arg[3]? arg[3][12] : 0;
+  a17=(a16*a08);
+  a15=(a15-a17);
+  a17=(a09*a15);
+  a09=(a16*a09);
+  a18=(a14*a10);
+  a09=(a09+a18);
+  a08=(a08*a09);
+  a17=(a17+a08);
+  a13=(a13-a17);
+  a03=(a03-a02);
+  a02=sin(a03);
+  a17=3.7000000000000000e-01;
+  a08=(a17*a10);
+  a18=(a02*a08);
+  a19=arg[3]? arg[3][8] : 0;
+  a20=arg[3]? arg[3][16] : 0;
+  a19=(a19+a20);
+  a03=cos(a03);
+  a08=(a03*a08);
+  a21=(a19*a08);
+  a22=arg[3]? arg[3][9] : 0;
+  a23=arg[3]? arg[3][17] : 0;
+  a24=2.9999999999999999e-01;
+  a25=(a24*a20);
+  a25=(a23+a25);
+  a22=(a22+a25);
+  a25=(a22*a07);
+  a21=(a21+a25);
+  a25=(a18*a21);
+  a26=(a19*a18);
+  a27=arg[3]? arg[3][10] : 0;
+  a28=arg[3]? arg[3][18] : 0;
+  a29=-1.7000000000000001e-01;
+  a30=(a29*a20);
+  a30=(a28+a30);
+  a27=(a27+a30);
+  a30=(a27*a07);
+  a26=(a26-a30);
+  a30=(a08*a26);
+  a25=(a25-a30);
+  a30=(a07-a10);
+  a18=(a18*a30);
+  a31=(a22*a18);
+  a08=(a08*a30);
+  a30=(a27*a08);
+  a31=(a31+a30);
+  a25=(a25-a31);
+  a31=(a13-a25);
+  a08=(a19*a08);
+  a21=(a07*a21);
+  a08=(a08-a21);
+  a08=(a02*a08);
+  a26=(a07*a26);
+  a18=(a19*a18);
+  a26=(a26-a18);
+  a26=(a03*a26);
+  a08=(a08+a26);
+  a08=(a17*a08);
+  a08=(a25+a08);
+  a31=(a31+a08);
+  a08=arg[3]? arg[3][20] : 0;
+  a08=(a08*a10);
+  a26=arg[3]? arg[3][21] : 0;
+  a18=casadi_sign(a10);
+  a26=(a26*a18);
+  a08=(a08+a26);
+  a31=(a31+a08);
+  a00=(a00-a31);
+  a31=arg[4]? arg[4][0] : 0;
+  a31=(a31*a10);
+  a00=(a00-a31);
+  a31=arg[5]? arg[5][0] : 0;
+  a31=(a31*a18);
+  a00=(a00-a31);
+  a31=arg[3]? arg[3][15] : 0;
+  a18=(a17*a03);
+  a22=(a22*a18);
+  a08=(a17*a02);
+  a27=(a27*a08);
+  a22=(a22-a27);
+  a27=(a31-a22);
+  a26=arg[3]? arg[3][3] : 0;
+  a08=(a19*a08);
+  a02=(a02*a08);
+  a19=(a19*a18);
+  a03=(a03*a19);
+  a02=(a02+a03);
+  a17=(a17*a02);
+  a17=(a22+a17);
+  a26=(a26+a17);
+  a27=(a27+a26);
+  a26=sqrt(a27);
+  a00=(a00/a26);
+  a22=(a22-a31);
+  a17=(a05*a14);
+  a02=(a04*a01);
+  a17=(a17-a02);
+  a17=(a06*a17);
+  a31=(a31+a17);
+  a22=(a22+a31);
+  a22=(a22/a26);
+  a31=arg[2]? arg[2][1] : 0;
+  a25=(a25-a13);
+  a11=(a16*a11);
+  a15=(a10*a15);
+  a11=(a11+a15);
+  a11=(a05*a11);
+  a12=(a16*a12);
+  a10=(a10*a09);
+  a12=(a12-a10);
+  a12=(a04*a12);
+  a11=(a11-a12);
+  a11=(a06*a11);
+  a13=(a13+a11);
+  a25=(a25+a13);
+  a13=arg[3]? arg[3][22] : 0;
+  a13=(a13*a07);
+  a11=arg[3]? arg[3][23] : 0;
+  a12=casadi_sign(a07);
+  a11=(a11*a12);
+  a13=(a13+a11);
+  a25=(a25+a13);
+  a31=(a31-a25);
+  a25=arg[4]? arg[4][1] : 0;
+  a25=(a25*a07);
+  a31=(a31-a25);
+  a25=arg[5]? arg[5][1] : 0;
+  a25=(a25*a12);
+  a31=(a31-a25);
+  a25=(a22*a00);
+  a31=(a31-a25);
+  a25=arg[3]? arg[3][11] : 0;
+  a12=arg[3]? arg[3][19] : 0;
+  a07=1.1890000000000001e-01;
+  a07=(a07*a20);
+  a12=(a12+a07);
+  a24=(a24*a23);
+  a29=(a29*a28);
+  a24=(a24+a29);
+  a24=(2.*a24);
+  a12=(a12+a24);
+  a25=(a25+a12);
+  a12=(a06*a05);
+  a14=(a14*a12);
+  a24=(a06*a04);
+  a01=(a01*a24);
+  a14=(a14-a01);
+  a25=(a25-a14);
+  a01=arg[3]? arg[3][7] : 0;
+  a12=(a16*a12);
+  a05=(a05*a12);
+  a16=(a16*a24);
+  a04=(a04*a16);
+  a05=(a05+a04);
+  a06=(a06*a05);
+  a14=(a14+a06);
+  a01=(a01+a14);
+  a25=(a25+a01);
+  a01=casadi_sq(a22);
+  a25=(a25-a01);
+  a01=sqrt(a25);
+  a31=(a31/a01);
+  a31=(a31/a01);
+  a22=(a22*a31);
+  a00=(a00-a22);
+  a00=(a00/a26);
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a31;
+  if (res[1]!=0) res[1][0]=a27;
+  if (res[1]!=0) res[1][1]=a25;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fourbar_arm_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fourbar_arm_plant_fd_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fourbar_arm_plant_fd_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fourbar_arm_plant_fd_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fourbar_arm_plant_fd_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fourbar_arm_plant_fd_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int fourbar_arm_plant_fd_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fourbar_arm_plant_fd_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fourbar_arm_plant_fd_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "tau";
+    case 3: return "pi";
+    case 4: return "fv";
+    case 5: return "fc";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fourbar_arm_plant_fd_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdd";
+    case 1: return "pivots";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fourbar_arm_plant_fd_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s4;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fourbar_arm_plant_fd_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fourbar_arm_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fourbar_arm_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sign CASADI_PREFIX(sign)
@@ -800,6 +801,119 @@ CASADI_SYMBOL_EXPORT int one_link_plant_bias_work(casadi_int *sz_arg, casadi_int
 CASADI_SYMBOL_EXPORT int one_link_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* one_link_plant_fd:(q,qd,tau,pi[6],fv,fc)->(qdd,pivots) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2, a3, a4;
+  a0=arg[2]? arg[2][0] : 0;
+  a1=arg[3]? arg[3][4] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a1=(a1*a2);
+  a3=arg[3]? arg[3][5] : 0;
+  a4=casadi_sign(a2);
+  a3=(a3*a4);
+  a1=(a1+a3);
+  a0=(a0-a1);
+  a1=arg[4]? arg[4][0] : 0;
+  a1=(a1*a2);
+  a0=(a0-a1);
+  a1=arg[5]? arg[5][0] : 0;
+  a1=(a1*a4);
+  a0=(a0-a1);
+  a1=arg[3]? arg[3][3] : 0;
+  a4=sqrt(a1);
+  a0=(a0/a4);
+  a0=(a0/a4);
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[1]!=0) res[1][0]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int one_link_plant_fd_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_plant_fd_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void one_link_plant_fd_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void one_link_plant_fd_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_plant_fd_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int one_link_plant_fd_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real one_link_plant_fd_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_plant_fd_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "tau";
+    case 3: return "pi";
+    case 4: return "fv";
+    case 5: return "fc";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* one_link_plant_fd_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdd";
+    case 1: return "pivots";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_plant_fd_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s1;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* one_link_plant_fd_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int one_link_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int one_link_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

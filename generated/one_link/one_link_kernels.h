@@ -161,6 +161,24 @@ int one_link_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casad
 #define one_link_plant_bias_SZ_RES 1
 #define one_link_plant_bias_SZ_IW 0
 #define one_link_plant_bias_SZ_W 0
+int one_link_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int one_link_plant_fd_checkout(void);
+void one_link_plant_fd_release(int mem);
+void one_link_plant_fd_incref(void);
+void one_link_plant_fd_decref(void);
+casadi_int one_link_plant_fd_n_in(void);
+casadi_int one_link_plant_fd_n_out(void);
+casadi_real one_link_plant_fd_default_in(casadi_int i);
+const char* one_link_plant_fd_name_in(casadi_int i);
+const char* one_link_plant_fd_name_out(casadi_int i);
+const casadi_int* one_link_plant_fd_sparsity_in(casadi_int i);
+const casadi_int* one_link_plant_fd_sparsity_out(casadi_int i);
+int one_link_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int one_link_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define one_link_plant_fd_SZ_ARG 6
+#define one_link_plant_fd_SZ_RES 2
+#define one_link_plant_fd_SZ_IW 0
+#define one_link_plant_fd_SZ_W 0
 void one_link_kernels__casadi_version(int* major, int* minor, int* patch);
 int one_link_kernels__casadi_int_size(void);
 int one_link_kernels__casadi_real_size(void);

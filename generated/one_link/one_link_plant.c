@@ -9,45 +9,20 @@
 unsigned long one_link_plant_state_size(void) { return (unsigned long)sizeof(one_link_plant_state); }
 unsigned long one_link_plant_config_size(void) { return (unsigned long)sizeof(one_link_plant_config); }
 
-static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
-
 int one_link_plant_accel(one_link_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd)
 {
+  /* one kernel: H and the bias with their shared terms computed once, the friction, the
+     Cholesky factorization H = L Lᵀ and the two triangular solves (codegen/kernels.py,
+     plant_forward_dynamics); H is positive definite iff every pivot is > 0 */
   const double *arg[6];
   double *res[2];
-  double H[N * N], b[N];
-  int i, j, k;
-  arg[0] = q; arg[1] = st->cfg.pi;
-  res[0] = H;
-  (void)one_link_plant_H(arg, res, st->iw, st->w, 0);
-  arg[0] = q; arg[1] = qd; arg[2] = st->cfg.pi;
-  res[0] = b;
-  (void)one_link_plant_bias(arg, res, st->iw, st->w, 0);
+  double piv[N];
+  int i;
+  arg[0] = q; arg[1] = qd; arg[2] = tau; arg[3] = st->cfg.pi; arg[4] = st->cfg.viscous; arg[5] = st->cfg.coulomb;
+  res[0] = qdd; res[1] = piv;
+  (void)one_link_plant_fd(arg, res, st->iw, st->w, 0);
   for (i = 0; i < N; ++i)
-    b[i] = tau[i] - b[i] - st->cfg.viscous[i] * qd[i] - st->cfg.coulomb[i] * sgn(qd[i]);
-  /* Cholesky H = L Lᵀ (H is symmetric; column-major = row-major) */
-  for (j = 0; j < N; ++j) {
-    double d = H[j * N + j];
-    for (k = 0; k < j; ++k) d -= H[j * N + k] * H[j * N + k];
-    if (!(d > 0.0)) return -1;
-    d = sqrt(d);
-    H[j * N + j] = d;
-    for (i = j + 1; i < N; ++i) {
-      double v = H[i + N * j];
-      for (k = 0; k < j; ++k) v -= H[i * N + k] * H[j * N + k];
-      H[i * N + j] = v / d;
-    }
-  }
-  for (i = 0; i < N; ++i) {
-    double v = b[i];
-    for (k = 0; k < i; ++k) v -= H[i * N + k] * qdd[k];
-    qdd[i] = v / H[i * N + i];
-  }
-  for (i = N - 1; i >= 0; --i) {
-    double v = qdd[i];
-    for (k = i + 1; k < N; ++k) v -= H[k * N + i] * qdd[k];
-    qdd[i] = v / H[i * N + i];
-  }
+    if (!(piv[i] > 0.0)) return -1;
   return 0;
 }
 

@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -44,6 +45,7 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sign CASADI_PREFIX(sign)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -61,6 +63,8 @@ extern "C" {
 #endif
 
 casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void planar_3link_kernels__casadi_version(int* major, int* minor, int* patch) {
@@ -2281,6 +2285,360 @@ CASADI_SYMBOL_EXPORT int planar_3link_plant_bias_work(casadi_int *sz_arg, casadi
 CASADI_SYMBOL_EXPORT int planar_3link_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar_3link_plant_fd:(q[3],qd[3],tau[3],pi[18],fv[3],fc[3])->(qdd[3],pivots[3]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[3]? arg[3][2] : 0;
+  a02=-9.8100000000000005e+00;
+  a03=arg[0]? arg[0][0] : 0;
+  a04=sin(a03);
+  a04=(a02*a04);
+  a01=(a01*a04);
+  a05=arg[3]? arg[3][1] : 0;
+  a03=cos(a03);
+  a02=(a02*a03);
+  a05=(a05*a02);
+  a01=(a01-a05);
+  a05=arg[3]? arg[3][5] : 0;
+  a03=arg[0]? arg[0][1] : 0;
+  a06=sin(a03);
+  a07=(a06*a04);
+  a03=cos(a03);
+  a08=(a03*a02);
+  a07=(a07-a08);
+  a08=5.0000000000000000e-01;
+  a09=arg[1]? arg[1][0] : 0;
+  a10=(a08*a09);
+  a11=(a06*a10);
+  a12=arg[1]? arg[1][1] : 0;
+  a13=(a11*a12);
+  a07=(a07-a13);
+  a13=(a05*a07);
+  a14=arg[3]? arg[3][6] : 0;
+  a10=(a03*a10);
+  a15=(a10*a12);
+  a02=(a06*a02);
+  a04=(a03*a04);
+  a02=(a02+a04);
+  a15=(a15-a02);
+  a02=(a14*a15);
+  a13=(a13-a02);
+  a02=arg[3]? arg[3][4] : 0;
+  a04=(a02*a10);
+  a16=(a09+a12);
+  a17=(a05*a16);
+  a04=(a04+a17);
+  a17=(a11*a04);
+  a18=(a02*a11);
+  a19=(a14*a16);
+  a18=(a18-a19);
+  a19=(a10*a18);
+  a17=(a17-a19);
+  a13=(a13+a17);
+  a17=arg[3]? arg[3][9] : 0;
+  a19=arg[0]? arg[0][2] : 0;
+  a20=cos(a19);
+  a21=(a20*a07);
+  a19=sin(a19);
+  a22=(a19*a15);
+  a21=(a21-a22);
+  a22=(a20*a11);
+  a23=4.0000000000000002e-01;
+  a24=(a23*a16);
+  a10=(a10+a24);
+  a24=(a19*a10);
+  a22=(a22+a24);
+  a24=arg[1]? arg[1][2] : 0;
+  a25=(a22*a24);
+  a21=(a21-a25);
+  a25=(a17*a21);
+  a26=arg[3]? arg[3][10] : 0;
+  a27=(a20*a15);
+  a28=(a19*a07);
+  a27=(a27+a28);
+  a10=(a20*a10);
+  a11=(a19*a11);
+  a10=(a10-a11);
+  a11=(a10*a24);
+  a27=(a27+a11);
+  a11=(a26*a27);
+  a25=(a25-a11);
+  a11=arg[3]? arg[3][8] : 0;
+  a28=(a11*a10);
+  a29=(a16+a24);
+  a30=(a17*a29);
+  a28=(a28+a30);
+  a30=(a22*a28);
+  a22=(a11*a22);
+  a31=(a26*a29);
+  a22=(a22-a31);
+  a10=(a10*a22);
+  a30=(a30-a10);
+  a25=(a25+a30);
+  a27=(a11*a27);
+  a28=(a29*a28);
+  a27=(a27-a28);
+  a28=(a19*a27);
+  a21=(a11*a21);
+  a29=(a29*a22);
+  a21=(a21+a29);
+  a29=(a20*a21);
+  a28=(a28+a29);
+  a29=(a23*a28);
+  a29=(a25+a29);
+  a13=(a13+a29);
+  a15=(a02*a15);
+  a04=(a16*a04);
+  a15=(a15-a04);
+  a27=(a20*a27);
+  a21=(a19*a21);
+  a27=(a27-a21);
+  a15=(a15+a27);
+  a15=(a06*a15);
+  a07=(a02*a07);
+  a16=(a16*a18);
+  a07=(a07+a16);
+  a07=(a07+a28);
+  a07=(a03*a07);
+  a15=(a15+a07);
+  a15=(a08*a15);
+  a15=(a13+a15);
+  a01=(a01+a15);
+  a15=arg[3]? arg[3][12] : 0;
+  a15=(a15*a09);
+  a07=arg[3]? arg[3][13] : 0;
+  a28=casadi_sign(a09);
+  a07=(a07*a28);
+  a15=(a15+a07);
+  a01=(a01+a15);
+  a00=(a00-a01);
+  a01=arg[4]? arg[4][0] : 0;
+  a01=(a01*a09);
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a01=(a01*a28);
+  a00=(a00-a01);
+  a01=arg[3]? arg[3][3] : 0;
+  a28=arg[3]? arg[3][7] : 0;
+  a09=(a08*a03);
+  a15=(a05*a09);
+  a07=(a08*a06);
+  a16=(a14*a07);
+  a15=(a15-a16);
+  a15=(a28+a15);
+  a16=arg[3]? arg[3][11] : 0;
+  a18=(a09+a23);
+  a27=(a20*a18);
+  a21=(a19*a07);
+  a27=(a27-a21);
+  a21=(a17*a27);
+  a04=(a20*a07);
+  a18=(a19*a18);
+  a04=(a04+a18);
+  a18=(a26*a04);
+  a21=(a21-a18);
+  a21=(a16+a21);
+  a04=(a11*a04);
+  a04=(a04-a26);
+  a18=(a19*a04);
+  a27=(a11*a27);
+  a27=(a27+a17);
+  a29=(a20*a27);
+  a18=(a18+a29);
+  a29=(a23*a18);
+  a29=(a21+a29);
+  a15=(a15+a29);
+  a07=(a02*a07);
+  a07=(a07-a14);
+  a04=(a20*a04);
+  a27=(a19*a27);
+  a04=(a04-a27);
+  a07=(a07+a04);
+  a06=(a06*a07);
+  a02=(a02*a09);
+  a02=(a02+a05);
+  a02=(a02+a18);
+  a03=(a03*a02);
+  a06=(a06+a03);
+  a08=(a08*a06);
+  a08=(a15+a08);
+  a01=(a01+a08);
+  a08=sqrt(a01);
+  a00=(a00/a08);
+  a15=(a15/a08);
+  a06=arg[2]? arg[2][1] : 0;
+  a03=arg[3]? arg[3][14] : 0;
+  a03=(a03*a12);
+  a02=arg[3]? arg[3][15] : 0;
+  a18=casadi_sign(a12);
+  a02=(a02*a18);
+  a03=(a03+a02);
+  a13=(a13+a03);
+  a06=(a06-a13);
+  a13=arg[4]? arg[4][1] : 0;
+  a13=(a13*a12);
+  a06=(a06-a13);
+  a13=arg[5]? arg[5][1] : 0;
+  a13=(a13*a18);
+  a06=(a06-a13);
+  a13=(a15*a00);
+  a06=(a06-a13);
+  a13=(a23*a20);
+  a18=(a17*a13);
+  a12=(a23*a19);
+  a03=(a26*a12);
+  a18=(a18-a03);
+  a18=(a16+a18);
+  a12=(a11*a12);
+  a12=(a12-a26);
+  a19=(a19*a12);
+  a11=(a11*a13);
+  a11=(a11+a17);
+  a20=(a20*a11);
+  a19=(a19+a20);
+  a23=(a23*a19);
+  a23=(a18+a23);
+  a28=(a28+a23);
+  a23=casadi_sq(a15);
+  a28=(a28-a23);
+  a23=sqrt(a28);
+  a06=(a06/a23);
+  a21=(a21/a08);
+  a19=(a21*a15);
+  a18=(a18-a19);
+  a18=(a18/a23);
+  a19=arg[2]? arg[2][2] : 0;
+  a20=arg[3]? arg[3][16] : 0;
+  a20=(a20*a24);
+  a11=arg[3]? arg[3][17] : 0;
+  a17=casadi_sign(a24);
+  a11=(a11*a17);
+  a20=(a20+a11);
+  a25=(a25+a20);
+  a19=(a19-a25);
+  a25=arg[4]? arg[4][2] : 0;
+  a25=(a25*a24);
+  a19=(a19-a25);
+  a25=arg[5]? arg[5][2] : 0;
+  a25=(a25*a17);
+  a19=(a19-a25);
+  a25=(a21*a00);
+  a19=(a19-a25);
+  a25=(a18*a06);
+  a19=(a19-a25);
+  a25=casadi_sq(a21);
+  a16=(a16-a25);
+  a25=casadi_sq(a18);
+  a16=(a16-a25);
+  a25=sqrt(a16);
+  a19=(a19/a25);
+  a19=(a19/a25);
+  a18=(a18*a19);
+  a06=(a06-a18);
+  a06=(a06/a23);
+  a15=(a15*a06);
+  a00=(a00-a15);
+  a21=(a21*a19);
+  a00=(a00-a21);
+  a00=(a00/a08);
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a06;
+  if (res[0]!=0) res[0][2]=a19;
+  if (res[1]!=0) res[1][0]=a01;
+  if (res[1]!=0) res[1][1]=a28;
+  if (res[1]!=0) res[1][2]=a16;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar_3link_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar_3link_plant_fd_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar_3link_plant_fd_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void planar_3link_plant_fd_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar_3link_plant_fd_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar_3link_plant_fd_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar_3link_plant_fd_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar_3link_plant_fd_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar_3link_plant_fd_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "tau";
+    case 3: return "pi";
+    case 4: return "fv";
+    case 5: return "fc";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar_3link_plant_fd_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdd";
+    case 1: return "pivots";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar_3link_plant_fd_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s4;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar_3link_plant_fd_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar_3link_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar_3link_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

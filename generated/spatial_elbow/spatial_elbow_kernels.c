@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -44,6 +45,7 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sign CASADI_PREFIX(sign)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -61,6 +63,8 @@ extern "C" {
 #endif
 
 casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void spatial_elbow_kernels__casadi_version(int* major, int* minor, int* patch) {
@@ -4715,6 +4719,682 @@ CASADI_SYMBOL_EXPORT int spatial_elbow_plant_bias_work(casadi_int *sz_arg, casad
 CASADI_SYMBOL_EXPORT int spatial_elbow_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* spatial_elbow_plant_fd:(q[3],qd[3],tau[3],pi[46],fv[3],fc[3])->(qdd[3],pivots[3]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=sin(a01);
+  a03=arg[3]? arg[3][14] : 0;
+  a01=cos(a01);
+  a04=arg[1]? arg[1][0] : 0;
+  a05=(a01*a04);
+  a06=arg[1]? arg[1][1] : 0;
+  a07=(a05*a06);
+  a08=(a03*a07);
+  a09=arg[3]? arg[3][15] : 0;
+  a10=(a02*a04);
+  a11=(a10*a06);
+  a12=(a09*a11);
+  a08=(a08-a12);
+  a12=arg[3]? arg[3][12] : 0;
+  a13=4.0000000000000002e-01;
+  a14=(a13*a11);
+  a15=(a12*a14);
+  a16=arg[3]? arg[3][13] : 0;
+  a17=-9.8100000000000005e+00;
+  a18=(a17*a01);
+  a19=(a16*a18);
+  a15=(a15+a19);
+  a08=(a08+a15);
+  a15=arg[3]? arg[3][16] : 0;
+  a19=(a15*a10);
+  a20=arg[3]? arg[3][18] : 0;
+  a21=(a20*a05);
+  a19=(a19+a21);
+  a21=arg[3]? arg[3][19] : 0;
+  a22=(a21*a06);
+  a19=(a19+a22);
+  a22=arg[3]? arg[3][11] : 0;
+  a23=(a13*a06);
+  a24=(a22*a23);
+  a19=(a19+a24);
+  a24=(a05*a19);
+  a25=(a09*a10);
+  a26=arg[3]? arg[3][17] : 0;
+  a27=(a26*a05);
+  a25=(a25+a27);
+  a27=(a20*a06);
+  a25=(a25+a27);
+  a27=(a13*a05);
+  a28=(a22*a27);
+  a25=(a25+a28);
+  a28=(a06*a25);
+  a24=(a24-a28);
+  a28=arg[3]? arg[3][10] : 0;
+  a29=(a28*a23);
+  a30=(a16*a10);
+  a31=(a22*a06);
+  a30=(a30-a31);
+  a29=(a29-a30);
+  a30=(a27*a29);
+  a31=(a28*a27);
+  a32=(a22*a05);
+  a33=(a12*a10);
+  a32=(a32-a33);
+  a31=(a31+a32);
+  a32=(a23*a31);
+  a30=(a30-a32);
+  a24=(a24+a30);
+  a08=(a08+a24);
+  a24=arg[0]? arg[0][2] : 0;
+  a30=cos(a24);
+  a32=arg[3]? arg[3][24] : 0;
+  a33=arg[3]? arg[3][34] : 0;
+  a32=(a32+a33);
+  a33=(a30*a07);
+  a24=sin(a24);
+  a34=(a24*a11);
+  a33=(a33-a34);
+  a34=(a30*a05);
+  a35=(a24*a10);
+  a34=(a34-a35);
+  a35=arg[1]? arg[1][2] : 0;
+  a36=(a34*a35);
+  a33=(a33+a36);
+  a36=(a32*a33);
+  a37=arg[3]? arg[3][25] : 0;
+  a38=arg[3]? arg[3][35] : 0;
+  a37=(a37+a38);
+  a38=(a30*a11);
+  a39=(a24*a07);
+  a38=(a38+a39);
+  a39=(a30*a10);
+  a40=(a24*a05);
+  a39=(a39+a40);
+  a40=(a39*a35);
+  a38=(a38+a40);
+  a40=(a37*a38);
+  a36=(a36-a40);
+  a40=arg[3]? arg[3][23] : 0;
+  a41=arg[3]? arg[3][33] : 0;
+  a40=(a40+a41);
+  a17=(a17*a02);
+  a41=(a24*a17);
+  a42=(a30*a18);
+  a41=(a41-a42);
+  a42=(a24*a23);
+  a43=(a42*a35);
+  a41=(a41-a43);
+  a43=(a40*a41);
+  a44=arg[3]? arg[3][22] : 0;
+  a45=arg[3]? arg[3][32] : 0;
+  a44=(a44+a45);
+  a45=3.4999999999999998e-01;
+  a46=(a45*a38);
+  a46=(a14+a46);
+  a47=(a44*a46);
+  a43=(a43-a47);
+  a36=(a36-a43);
+  a43=5.0000000000000000e-01;
+  a47=arg[3]? arg[3][26] : 0;
+  a48=arg[3]? arg[3][36] : 0;
+  a47=(a47+a48);
+  a48=(a47*a39);
+  a49=arg[3]? arg[3][28] : 0;
+  a50=arg[3]? arg[3][38] : 0;
+  a49=(a49+a50);
+  a50=(a49*a34);
+  a48=(a48+a50);
+  a50=arg[3]? arg[3][29] : 0;
+  a51=arg[3]? arg[3][39] : 0;
+  a50=(a50+a51);
+  a51=(a06+a35);
+  a52=(a50*a51);
+  a48=(a48+a52);
+  a52=arg[3]? arg[3][21] : 0;
+  a53=arg[3]? arg[3][31] : 0;
+  a52=(a52+a53);
+  a53=(a30*a23);
+  a54=(a45*a51);
+  a54=(a53+a54);
+  a55=(a52*a54);
+  a56=(a44*a42);
+  a55=(a55-a56);
+  a48=(a48+a55);
+  a55=(a34*a48);
+  a56=(a37*a39);
+  a57=arg[3]? arg[3][27] : 0;
+  a58=arg[3]? arg[3][37] : 0;
+  a57=(a57+a58);
+  a58=(a57*a34);
+  a56=(a56+a58);
+  a58=(a49*a51);
+  a56=(a56+a58);
+  a58=(a40*a42);
+  a59=(a45*a34);
+  a59=(a27+a59);
+  a60=(a52*a59);
+  a58=(a58+a60);
+  a56=(a56+a58);
+  a58=(a51*a56);
+  a55=(a55-a58);
+  a58=arg[3]? arg[3][20] : 0;
+  a60=arg[3]? arg[3][30] : 0;
+  a58=(a58+a60);
+  a60=(a58*a54);
+  a61=(a40*a39);
+  a62=(a52*a51);
+  a61=(a61-a62);
+  a60=(a60-a61);
+  a61=(a59*a60);
+  a62=(a58*a59);
+  a63=(a52*a34);
+  a64=(a44*a39);
+  a63=(a63-a64);
+  a62=(a62+a63);
+  a63=(a54*a62);
+  a61=(a61-a63);
+  a55=(a55+a61);
+  a61=(a39*a54);
+  a63=(a34*a42);
+  a61=(a61-a63);
+  a63=(a42*a34);
+  a64=(a54*a39);
+  a63=(a63-a64);
+  a61=(a61+a63);
+  a63=(a44*a61);
+  a64=(a51*a42);
+  a65=(a39*a59);
+  a64=(a64+a65);
+  a65=(a59*a39);
+  a66=(a42*a51);
+  a65=(a65+a66);
+  a64=(a64-a65);
+  a65=(a40*a64);
+  a63=(a63-a65);
+  a63=(a55-a63);
+  a63=(a63+a55);
+  a63=(a43*a63);
+  a36=(a36+a63);
+  a63=(a30*a36);
+  a55=(a37*a33);
+  a65=(a57*a38);
+  a55=(a55-a65);
+  a53=(a53*a35);
+  a65=(a24*a18);
+  a66=(a30*a17);
+  a65=(a65+a66);
+  a53=(a53-a65);
+  a65=(a40*a53);
+  a66=(a52*a46);
+  a65=(a65-a66);
+  a55=(a55+a65);
+  a65=(a32*a39);
+  a66=(a37*a34);
+  a65=(a65+a66);
+  a66=(a47*a51);
+  a65=(a65+a66);
+  a66=(a44*a59);
+  a67=(a40*a54);
+  a66=(a66+a67);
+  a65=(a65-a66);
+  a66=(a51*a65);
+  a48=(a39*a48);
+  a66=(a66-a48);
+  a48=(a42*a62);
+  a67=(a58*a42);
+  a68=(a44*a51);
+  a69=(a40*a34);
+  a68=(a68-a69);
+  a67=(a67-a68);
+  a68=(a59*a67);
+  a48=(a48-a68);
+  a66=(a66+a48);
+  a48=(a54*a51);
+  a68=(a59*a34);
+  a48=(a48+a68);
+  a59=(a34*a59);
+  a68=(a51*a54);
+  a59=(a59+a68);
+  a48=(a48-a59);
+  a59=(a40*a48);
+  a68=(a52*a61);
+  a59=(a59-a68);
+  a59=(a66-a59);
+  a59=(a59+a66);
+  a59=(a43*a59);
+  a55=(a55+a59);
+  a59=(a39*a60);
+  a66=(a34*a67);
+  a59=(a59-a66);
+  a61=(a58*a61);
+  a61=(a59-a61);
+  a61=(a61+a59);
+  a61=(a43*a61);
+  a46=(a58*a46);
+  a59=(a52*a38);
+  a66=(a44*a33);
+  a59=(a59+a66);
+  a46=(a46+a59);
+  a61=(a61+a46);
+  a46=(a45*a61);
+  a55=(a55-a46);
+  a46=(a24*a55);
+  a63=(a63-a46);
+  a08=(a08+a63);
+  a08=(a02*a08);
+  a63=(a09*a07);
+  a46=(a26*a11);
+  a63=(a63-a46);
+  a46=(a22*a14);
+  a59=(a16*a17);
+  a46=(a46+a59);
+  a63=(a63-a46);
+  a46=(a03*a10);
+  a59=(a09*a05);
+  a46=(a46+a59);
+  a59=(a15*a06);
+  a46=(a46+a59);
+  a59=(a12*a27);
+  a66=(a16*a23);
+  a59=(a59+a66);
+  a46=(a46-a59);
+  a59=(a06*a46);
+  a19=(a10*a19);
+  a59=(a59-a19);
+  a19=(a12*a06);
+  a66=(a16*a05);
+  a19=(a19-a66);
+  a66=(a27*a19);
+  a59=(a59+a66);
+  a66=(a23*a06);
+  a68=(a27*a05);
+  a66=(a66+a68);
+  a27=(a05*a27);
+  a68=(a06*a23);
+  a27=(a27+a68);
+  a66=(a66-a27);
+  a27=(a16*a66);
+  a27=(a59-a27);
+  a27=(a27+a59);
+  a27=(a43*a27);
+  a63=(a63+a27);
+  a36=(a24*a36);
+  a55=(a30*a55);
+  a36=(a36+a55);
+  a63=(a63+a36);
+  a29=(a10*a29);
+  a36=(a05*a19);
+  a29=(a29+a36);
+  a14=(a28*a14);
+  a36=(a22*a11);
+  a55=(a12*a07);
+  a36=(a36+a55);
+  a14=(a14+a36);
+  a29=(a29+a14);
+  a29=(a29+a61);
+  a29=(a13*a29);
+  a63=(a63-a29);
+  a63=(a01*a63);
+  a08=(a08+a63);
+  a63=arg[3]? arg[3][40] : 0;
+  a63=(a63*a04);
+  a29=arg[3]? arg[3][41] : 0;
+  a61=casadi_sign(a04);
+  a29=(a29*a61);
+  a63=(a63+a29);
+  a08=(a08+a63);
+  a00=(a00-a08);
+  a08=arg[4]? arg[4][0] : 0;
+  a08=(a08*a04);
+  a00=(a00-a08);
+  a08=arg[5]? arg[5][0] : 0;
+  a08=(a08*a61);
+  a00=(a00-a08);
+  a08=arg[3]? arg[3][7] : 0;
+  a03=(a03*a02);
+  a61=(a09*a01);
+  a03=(a03+a61);
+  a61=(a13*a01);
+  a04=(a12*a61);
+  a03=(a03-a04);
+  a04=(a30*a02);
+  a63=(a24*a01);
+  a04=(a04+a63);
+  a32=(a32*a04);
+  a63=(a30*a01);
+  a29=(a24*a02);
+  a63=(a63-a29);
+  a29=(a37*a63);
+  a32=(a32+a29);
+  a29=(a45*a63);
+  a29=(a61+a29);
+  a14=(a44*a29);
+  a32=(a32-a14);
+  a14=(a30*a32);
+  a37=(a37*a04);
+  a57=(a57*a63);
+  a37=(a37+a57);
+  a57=(a52*a29);
+  a37=(a37+a57);
+  a29=(a58*a29);
+  a57=(a52*a63);
+  a36=(a44*a04);
+  a57=(a57-a36);
+  a29=(a29+a57);
+  a57=(a45*a29);
+  a37=(a37+a57);
+  a57=(a24*a37);
+  a14=(a14-a57);
+  a03=(a03+a14);
+  a03=(a02*a03);
+  a09=(a09*a02);
+  a26=(a26*a01);
+  a09=(a09+a26);
+  a26=(a22*a61);
+  a09=(a09+a26);
+  a32=(a24*a32);
+  a37=(a30*a37);
+  a32=(a32+a37);
+  a09=(a09+a32);
+  a61=(a28*a61);
+  a32=(a22*a01);
+  a37=(a12*a02);
+  a32=(a32-a37);
+  a61=(a61+a32);
+  a61=(a61+a29);
+  a61=(a13*a61);
+  a09=(a09+a61);
+  a09=(a01*a09);
+  a03=(a03+a09);
+  a08=(a08+a03);
+  a03=sqrt(a08);
+  a00=(a00/a03);
+  a09=(a15*a02);
+  a01=(a20*a01);
+  a09=(a09+a01);
+  a01=(a47*a04);
+  a61=(a49*a63);
+  a01=(a01+a61);
+  a04=(a40*a04);
+  a61=(a45*a04);
+  a01=(a01-a61);
+  a09=(a09+a01);
+  a63=(a40*a63);
+  a63=(a24*a63);
+  a04=(a30*a04);
+  a63=(a63-a04);
+  a02=(a16*a02);
+  a63=(a63-a02);
+  a63=(a13*a63);
+  a09=(a09+a63);
+  a09=(a09/a03);
+  a63=arg[2]? arg[2][1] : 0;
+  a15=(a15*a07);
+  a20=(a20*a11);
+  a15=(a15-a20);
+  a17=(a12*a17);
+  a20=(a22*a18);
+  a17=(a17-a20);
+  a15=(a15+a17);
+  a25=(a10*a25);
+  a05=(a05*a46);
+  a25=(a25-a05);
+  a23=(a23*a19);
+  a25=(a25+a23);
+  a12=(a12*a66);
+  a12=(a25+a12);
+  a12=(a12+a25);
+  a12=(a43*a12);
+  a15=(a15+a12);
+  a47=(a47*a33);
+  a49=(a49*a38);
+  a47=(a47-a49);
+  a49=(a52*a41);
+  a12=(a44*a53);
+  a49=(a49-a12);
+  a47=(a47+a49);
+  a56=(a39*a56);
+  a65=(a34*a65);
+  a56=(a56-a65);
+  a42=(a42*a60);
+  a54=(a54*a67);
+  a42=(a42-a54);
+  a56=(a56+a42);
+  a42=(a52*a64);
+  a54=(a44*a48);
+  a42=(a42-a54);
+  a42=(a56-a42);
+  a42=(a42+a56);
+  a42=(a43*a42);
+  a47=(a47+a42);
+  a41=(a58*a41);
+  a33=(a40*a33);
+  a41=(a41-a33);
+  a67=(a51*a67);
+  a39=(a39*a62);
+  a67=(a67+a39);
+  a64=(a58*a64);
+  a64=(a67-a64);
+  a64=(a64+a67);
+  a64=(a43*a64);
+  a41=(a41+a64);
+  a64=(a45*a41);
+  a47=(a47+a64);
+  a15=(a15+a47);
+  a10=(a10*a31);
+  a19=(a06*a19);
+  a10=(a10-a19);
+  a18=(a28*a18);
+  a16=(a16*a07);
+  a18=(a18+a16);
+  a10=(a10-a18);
+  a53=(a58*a53);
+  a40=(a40*a38);
+  a53=(a53-a40);
+  a34=(a34*a62);
+  a51=(a51*a60);
+  a34=(a34+a51);
+  a48=(a58*a48);
+  a48=(a34+a48);
+  a48=(a48+a34);
+  a43=(a43*a48);
+  a53=(a53-a43);
+  a53=(a24*a53);
+  a41=(a30*a41);
+  a53=(a53+a41);
+  a10=(a10+a53);
+  a10=(a13*a10);
+  a15=(a15+a10);
+  a10=arg[3]? arg[3][42] : 0;
+  a10=(a10*a06);
+  a53=arg[3]? arg[3][43] : 0;
+  a41=casadi_sign(a06);
+  a53=(a53*a41);
+  a10=(a10+a53);
+  a15=(a15+a10);
+  a63=(a63-a15);
+  a15=arg[4]? arg[4][1] : 0;
+  a15=(a15*a06);
+  a63=(a63-a15);
+  a15=arg[5]? arg[5][1] : 0;
+  a15=(a15*a41);
+  a63=(a63-a15);
+  a15=(a09*a00);
+  a63=(a63-a15);
+  a15=(a13*a22);
+  a21=(a21+a15);
+  a15=(a13*a30);
+  a15=(a15+a45);
+  a41=(a52*a15);
+  a06=(a13*a24);
+  a10=(a44*a06);
+  a41=(a41-a10);
+  a41=(a50+a41);
+  a15=(a58*a15);
+  a15=(a15+a52);
+  a10=(a45*a15);
+  a41=(a41+a10);
+  a21=(a21+a41);
+  a28=(a13*a28);
+  a28=(a28+a22);
+  a06=(a58*a06);
+  a06=(a06-a44);
+  a24=(a24*a06);
+  a30=(a30*a15);
+  a24=(a24+a30);
+  a28=(a28+a24);
+  a13=(a13*a28);
+  a21=(a21+a13);
+  a13=casadi_sq(a09);
+  a21=(a21-a13);
+  a13=sqrt(a21);
+  a63=(a63/a13);
+  a01=(a01/a03);
+  a28=(a01*a09);
+  a41=(a41-a28);
+  a41=(a41/a13);
+  a28=arg[2]? arg[2][2] : 0;
+  a24=arg[3]? arg[3][44] : 0;
+  a24=(a24*a35);
+  a30=arg[3]? arg[3][45] : 0;
+  a15=casadi_sign(a35);
+  a30=(a30*a15);
+  a24=(a24+a30);
+  a47=(a47+a24);
+  a28=(a28-a47);
+  a47=arg[4]? arg[4][2] : 0;
+  a47=(a47*a35);
+  a28=(a28-a47);
+  a47=arg[5]? arg[5][2] : 0;
+  a47=(a47*a15);
+  a28=(a28-a47);
+  a47=(a01*a00);
+  a28=(a28-a47);
+  a47=(a41*a63);
+  a28=(a28-a47);
+  a47=(a45*a52);
+  a50=(a50+a47);
+  a58=(a45*a58);
+  a58=(a58+a52);
+  a45=(a45*a58);
+  a50=(a50+a45);
+  a45=casadi_sq(a01);
+  a50=(a50-a45);
+  a45=casadi_sq(a41);
+  a50=(a50-a45);
+  a45=sqrt(a50);
+  a28=(a28/a45);
+  a28=(a28/a45);
+  a41=(a41*a28);
+  a63=(a63-a41);
+  a63=(a63/a13);
+  a09=(a09*a63);
+  a00=(a00-a09);
+  a01=(a01*a28);
+  a00=(a00-a01);
+  a00=(a00/a03);
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a63;
+  if (res[0]!=0) res[0][2]=a28;
+  if (res[1]!=0) res[1][0]=a08;
+  if (res[1]!=0) res[1][1]=a21;
+  if (res[1]!=0) res[1][2]=a50;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int spatial_elbow_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int spatial_elbow_plant_fd_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void spatial_elbow_plant_fd_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void spatial_elbow_plant_fd_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void spatial_elbow_plant_fd_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int spatial_elbow_plant_fd_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int spatial_elbow_plant_fd_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real spatial_elbow_plant_fd_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* spatial_elbow_plant_fd_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "tau";
+    case 3: return "pi";
+    case 4: return "fv";
+    case 5: return "fc";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* spatial_elbow_plant_fd_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdd";
+    case 1: return "pivots";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* spatial_elbow_plant_fd_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s4;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* spatial_elbow_plant_fd_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int spatial_elbow_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int spatial_elbow_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

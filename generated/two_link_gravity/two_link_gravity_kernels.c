@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -44,6 +45,7 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sign CASADI_PREFIX(sign)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -61,6 +63,8 @@ extern "C" {
 #endif
 
 casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void two_link_gravity_kernels__casadi_version(int* major, int* minor, int* patch) {
@@ -1247,6 +1251,217 @@ CASADI_SYMBOL_EXPORT int two_link_gravity_plant_bias_work(casadi_int *sz_arg, ca
 CASADI_SYMBOL_EXPORT int two_link_gravity_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* two_link_gravity_plant_fd:(q[2],qd[2],tau[2],pi[12],fv[2],fc[2])->(qdd[2],pivots[2]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[3]? arg[3][2] : 0;
+  a02=-9.8100000000000005e+00;
+  a03=arg[0]? arg[0][0] : 0;
+  a04=sin(a03);
+  a04=(a02*a04);
+  a01=(a01*a04);
+  a05=arg[3]? arg[3][1] : 0;
+  a03=cos(a03);
+  a02=(a02*a03);
+  a05=(a05*a02);
+  a01=(a01-a05);
+  a05=arg[3]? arg[3][5] : 0;
+  a03=arg[0]? arg[0][1] : 0;
+  a06=sin(a03);
+  a07=(a06*a04);
+  a03=cos(a03);
+  a08=(a03*a02);
+  a07=(a07-a08);
+  a08=arg[1]? arg[1][0] : 0;
+  a09=(a06*a08);
+  a10=arg[1]? arg[1][1] : 0;
+  a11=(a09*a10);
+  a07=(a07-a11);
+  a11=(a05*a07);
+  a12=arg[3]? arg[3][6] : 0;
+  a13=(a03*a08);
+  a14=(a13*a10);
+  a02=(a06*a02);
+  a04=(a03*a04);
+  a02=(a02+a04);
+  a14=(a14-a02);
+  a02=(a12*a14);
+  a11=(a11-a02);
+  a02=arg[3]? arg[3][4] : 0;
+  a04=(a02*a13);
+  a15=(a08+a10);
+  a16=(a05*a15);
+  a04=(a04+a16);
+  a16=(a09*a04);
+  a09=(a02*a09);
+  a17=(a12*a15);
+  a09=(a09-a17);
+  a13=(a13*a09);
+  a16=(a16-a13);
+  a11=(a11+a16);
+  a14=(a02*a14);
+  a04=(a15*a04);
+  a14=(a14-a04);
+  a14=(a06*a14);
+  a07=(a02*a07);
+  a15=(a15*a09);
+  a07=(a07+a15);
+  a07=(a03*a07);
+  a14=(a14+a07);
+  a14=(a11+a14);
+  a01=(a01+a14);
+  a14=arg[3]? arg[3][8] : 0;
+  a14=(a14*a08);
+  a07=arg[3]? arg[3][9] : 0;
+  a15=casadi_sign(a08);
+  a07=(a07*a15);
+  a14=(a14+a07);
+  a01=(a01+a14);
+  a00=(a00-a01);
+  a01=arg[4]? arg[4][0] : 0;
+  a01=(a01*a08);
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a01=(a01*a15);
+  a00=(a00-a01);
+  a01=arg[3]? arg[3][3] : 0;
+  a15=arg[3]? arg[3][7] : 0;
+  a08=(a05*a03);
+  a14=(a12*a06);
+  a08=(a08-a14);
+  a08=(a15+a08);
+  a14=(a02*a06);
+  a14=(a14-a12);
+  a06=(a06*a14);
+  a02=(a02*a03);
+  a02=(a02+a05);
+  a03=(a03*a02);
+  a06=(a06+a03);
+  a06=(a08+a06);
+  a01=(a01+a06);
+  a06=sqrt(a01);
+  a00=(a00/a06);
+  a08=(a08/a06);
+  a03=arg[2]? arg[2][1] : 0;
+  a02=arg[3]? arg[3][10] : 0;
+  a02=(a02*a10);
+  a05=arg[3]? arg[3][11] : 0;
+  a14=casadi_sign(a10);
+  a05=(a05*a14);
+  a02=(a02+a05);
+  a11=(a11+a02);
+  a03=(a03-a11);
+  a11=arg[4]? arg[4][1] : 0;
+  a11=(a11*a10);
+  a03=(a03-a11);
+  a11=arg[5]? arg[5][1] : 0;
+  a11=(a11*a14);
+  a03=(a03-a11);
+  a11=(a08*a00);
+  a03=(a03-a11);
+  a11=casadi_sq(a08);
+  a15=(a15-a11);
+  a11=sqrt(a15);
+  a03=(a03/a11);
+  a03=(a03/a11);
+  a08=(a08*a03);
+  a00=(a00-a08);
+  a00=(a00/a06);
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a03;
+  if (res[1]!=0) res[1][0]=a01;
+  if (res[1]!=0) res[1][1]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_link_gravity_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int two_link_gravity_plant_fd_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void two_link_gravity_plant_fd_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void two_link_gravity_plant_fd_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void two_link_gravity_plant_fd_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int two_link_gravity_plant_fd_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int two_link_gravity_plant_fd_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real two_link_gravity_plant_fd_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_link_gravity_plant_fd_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "tau";
+    case 3: return "pi";
+    case 4: return "fv";
+    case 5: return "fc";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_link_gravity_plant_fd_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdd";
+    case 1: return "pivots";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_link_gravity_plant_fd_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s4;
+    case 4: return casadi_s0;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_link_gravity_plant_fd_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int two_link_gravity_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_link_gravity_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -161,6 +161,24 @@ int two_link_gravity_plant_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 #define two_link_gravity_plant_bias_SZ_RES 1
 #define two_link_gravity_plant_bias_SZ_IW 0
 #define two_link_gravity_plant_bias_SZ_W 0
+int two_link_gravity_plant_fd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int two_link_gravity_plant_fd_checkout(void);
+void two_link_gravity_plant_fd_release(int mem);
+void two_link_gravity_plant_fd_incref(void);
+void two_link_gravity_plant_fd_decref(void);
+casadi_int two_link_gravity_plant_fd_n_in(void);
+casadi_int two_link_gravity_plant_fd_n_out(void);
+casadi_real two_link_gravity_plant_fd_default_in(casadi_int i);
+const char* two_link_gravity_plant_fd_name_in(casadi_int i);
+const char* two_link_gravity_plant_fd_name_out(casadi_int i);
+const casadi_int* two_link_gravity_plant_fd_sparsity_in(casadi_int i);
+const casadi_int* two_link_gravity_plant_fd_sparsity_out(casadi_int i);
+int two_link_gravity_plant_fd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int two_link_gravity_plant_fd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define two_link_gravity_plant_fd_SZ_ARG 6
+#define two_link_gravity_plant_fd_SZ_RES 2
+#define two_link_gravity_plant_fd_SZ_IW 0
+#define two_link_gravity_plant_fd_SZ_W 0
 void two_link_gravity_kernels__casadi_version(int* major, int* minor, int* patch);
 int two_link_gravity_kernels__casadi_int_size(void);
 int two_link_gravity_kernels__casadi_real_size(void);
