@@ -98,7 +98,7 @@ def test_run_all_records_the_engine():
 
 def test_engine_override_and_python_fallback():
     """``engine`` in the overrides forces the sampled loop; a scenario the compiled loop refuses
-    (a designed Fourier trajectory) runs in the Python loop with the reason recorded."""
+    (MuJoCo as the plant) runs in the Python loop with the reason recorded."""
     scn = load("s3_4_5_gamma_0_1")
     scn.doc.duration = 0.2
     r = sr.run_scenario("s3_4_5_gamma_0_1", scn, engine="sampled")
@@ -111,11 +111,13 @@ def test_engine_override_and_python_fallback():
     with pytest.raises(DescriptionError) as err:
         sr.run_scenario("s5_3_pd", load("s5_3_pd"), engine="fast")
     assert err.value.problems[0][0] == "engine"
-    scn = scenario.load(ROOT / "robots" / "scenarios" / "fourbar_excited_adaptive.yaml")
+    scn = load("s3_4_4_adaptive")            # MuJoCo as the plant: the compiled loop refuses it
     scn.doc.duration = 0.05
-    r = sr.run_scenario("s4_4_excited", scn)
+    scn.doc.plant.engine = "mujoco"
+    scn.doc.rates.plant_substeps = 10
+    r = sr.run_scenario("s3_4_4_adaptive", scn)
     e = r.metrics["engine"]
-    assert e["engine"] == "python" and "fourier" in e["why_not_continuous"] and e["halving_change"] is None
+    assert e["engine"] == "python" and "plant.engine" in e["why_not_continuous"] and e["halving_change"] is None
 
 
 def _quoted(r) -> dict:
