@@ -328,8 +328,10 @@ def _generate_cartesian(args) -> int:
         for res in prove(cm):      # the skew property of §3.7B and the implemented form, exactly
             verdict = {True: "holds", False: "DOES NOT HOLD", None: "not decided"}[res.holds]
             say(f"proof {res.name}: {verdict} ({res.method})")
-            if res.holds is not True:
-                raise RuntimeError(f"{res.name}: {verdict} ({res.method}): {res.detail}; nothing written")
+            if res.holds is not True:    # exit 1: a check does not hold; 3: it was not decided
+                print(f"error: proof {res.name} {verdict} ({res.method}): {res.detail}; the generated law would "
+                      "not be the thesis's, nothing written", file=sys.stderr)
+                return 1 if res.holds is False else 3
 
     def extra():
         return cartesian_sources(cm, args.law), [f"cartesian-controller {prefix(robot.name, args.law)}: law "

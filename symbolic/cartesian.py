@@ -25,7 +25,10 @@ With ẋ_r = ẋ_d − Λx̃ (eq. 3-45), s = ẋ − ẋ_r (eq. 3-46):
 The implementation does not form H_c: Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c = J⁻ᵀ τ̂(q, q̇, q̇_r, q̈_r)
 with q̇_r = J⁻¹ẋ_r, q̈_r = J⁻¹(ẍ_r − J̇ q̇_r) (the joint-space Newton–Euler torque at the
 estimates), hence τ = τ̂(q, q̇, q̇_r, q̈_r) − JᵀK_d s and Y_cᵀs = Yᵀ(J⁻¹s).  That this equals the
-thesis form is proved exactly (:func:`prove`, ``cartesian_law_equals_Hc_Cc_gc``).
+thesis form is proved exactly (:func:`prove`, ``cartesian_law_form_equals_Hc_Cc_gc``) for the
+formula written out in the ring (undamped, J⁻¹ = adj J / det J); that the CasADi law the C is
+generated from (:meth:`CartesianModel.law_expressions`, with its damped pseudo-inverse) evaluates
+that formula where the damping is off is a numerical check of the tests, not part of the proof.
 
 **Exact proofs** (:func:`prove`).  J⁻¹ = adj(J)/d with d = det J, so H_c = P/d², C_c = Q/d³ with
 the polynomials P = adjᵀ H adj, Q = d adjᵀ C adj − adjᵀ H adj J̇ adj.  Then
@@ -206,6 +209,9 @@ class CartesianModel:
             self.R = Rb
             self.J = ca.vertcat(self.J, ca.horzcat(*cols))
         self.k = int(self.J.shape[0])
+        if self.k > model.n:      # J Jᵀ would be singular everywhere: the law would be damped at every sample
+            raise TaskError(f"--task: a {self.k}-dimensional task needs at least {self.k} joints; "
+                            f"{robot.name} has {model.n} (choose a task of dimension ≤ {model.n})")
         self.xdim = 12 if task.orientation else self.k      # x_d: position, then R_d row-major
         self.Jdot = _mat_rate(self.J, model.q, model.qd)
         self.n = model.n
@@ -355,8 +361,11 @@ def prove(cm: CartesianModel, C_override: ca.SX | None = None, budgets=None) -> 
     * ``cartesian_Hcdot_minus_2Cc_skew_symmetric`` — d³(Ḣ_c − 2C_c) + (…)ᵀ ≡ 0 (§3.7B);
     * ``cartesian_dynamics_equal_joint_dynamics`` — d³[H_c ẍ + C_c ẋ + g_c + f_c − J⁻ᵀ(Hq̈ + Cq̇ + g + F)]
       ≡ 0 with ẍ = Jq̈ + J̇q̇ (eq. 3-42);
-    * ``cartesian_law_equals_Hc_Cc_gc`` — the implemented J⁻ᵀ τ̂(q, q̇, J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r))
-      (Newton–Euler form when the model has one) equals H_c ẍ_r + C_c ẋ_r + g_c + f_c, cleared by d³.
+    * ``cartesian_law_form_equals_Hc_Cc_gc`` — the formula the generated law evaluates,
+      J⁻ᵀ τ̂(q, q̇, J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r)) (Newton–Euler form when the model has one), written
+      out here undamped, equals H_c ẍ_r + C_c ẋ_r + g_c + f_c, cleared by d³.  It proves the formula,
+      not the emitted expression graph (which has the damped pseudo-inverse): the tests check that
+      graph against this formula numerically.
 
     Needs a model with the Lagrangian H, C (n ≤ 4); past the budgets a check is sampled and says so."""
     from .checks import _Checker
@@ -398,6 +407,6 @@ def prove(cm: CartesianModel, C_override: ca.SX | None = None, budgets=None) -> 
     L = ca.substitute(torque, ca.vertcat(m.qdr, m.qddr), ca.vertcat(u, v)) - r0
     impl = ca.mtimes(adj.T, L + d * d * r0)                    # d³ J⁻ᵀ τ̂
     thesis = d * ca.mtimes(P, xr2) + ca.mtimes(Q, xr1) + d * d * (G + Fc)
-    out.append(ck.exact_or_sampled("cartesian_law_equals_Hc_Cc_gc", [q, qd, xr1, xr2, pi],
+    out.append(ck.exact_or_sampled("cartesian_law_form_equals_Hc_Cc_gc", [q, qd, xr1, xr2, pi],
                                    ["q", "qd", "xdr", "xddr", "pi"], [impl - thesis]))
     return out

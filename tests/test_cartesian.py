@@ -116,7 +116,7 @@ def test_exact_proofs_hold(cm):
     res = {r.name: r for r in prove(cm)}
     for name in ("cartesian_det_J_not_identically_zero", "cartesian_Hc_symmetric",
                  "cartesian_Hcdot_minus_2Cc_skew_symmetric", "cartesian_dynamics_equal_joint_dynamics",
-                 "cartesian_law_equals_Hc_Cc_gc"):
+                 "cartesian_law_form_equals_Hc_Cc_gc"):
         assert res[name].holds is True and res[name].method == "exact", (name, res[name].detail)
 
 
@@ -180,7 +180,7 @@ def test_variant_B_force_is_Hc_xddr_plus_Cc_xdr_plus_gc(cm):
     rng = np.random.default_rng(5)
     m = cm.model
     fb, dyn, kin = cm.law("b"), cm.dynamics(), cm.kinematics()
-    for _ in range(10):
+    for _ in range(50):                 # sampled: links the emitted graph to the proved formula
         q, qd = _state(rng)
         xd, vd, ad = _fk(q) + rng.normal(scale=0.05, size=2), rng.normal(size=2), rng.normal(size=2)
         a = m.base.nominal * rng.uniform(0.5, 2, m.m)
@@ -311,3 +311,28 @@ def test_cli_generate_cartesian(tmp_path):
     r = _cli("generate", str(ROOT / "robots" / "panda.yaml"), "--law", "cartesian-b", "--task", "load",
              "--out", str(tmp_path / "p"), cwd=tmp_path)
     assert r.returncode == 2 and "non-redundant" in r.stderr and not (tmp_path / "p").exists()
+
+
+def test_a_task_larger_than_the_arm_is_refused():
+    """k > n: J W⁻¹ Jᵀ is singular everywhere, the law would be damped at every sample."""
+    from roboadapt.symbolic.cartesian import CartesianModel, TaskError, parse_task
+    from roboadapt.symbolic.description import load
+    from roboadapt.symbolic.model import build_model
+    robot = load(ROOT / "robots" / "one_link.yaml")
+    with pytest.raises(TaskError, match="needs at least 2 joints"):
+        CartesianModel(build_model(robot), parse_task(robot, "link:1,0"))
+
+
+@pytest.mark.parametrize("holds,code", [(False, 1), (None, 3)])
+def test_generate_cartesian_b_refuses_when_a_proof_fails(tmp_path, monkeypatch, capsys, holds, code):
+    """A proof that does not hold (exit 1) or is not decided (exit 3): a message naming it, nothing written."""
+    from roboadapt.runtime.cli import main
+    from roboadapt.symbolic import cartesian
+    from roboadapt.symbolic.checks import CheckResult
+    monkeypatch.setattr(cartesian, "prove", lambda cm, *a, **k: [
+        CheckResult("cartesian_Hcdot_minus_2Cc_skew_symmetric", holds, "exact", "forced by the test")])
+    out = tmp_path / "gb"
+    rc = main(["generate", str(ROOT / "robots" / "cartesian" / "two_link_payload.yaml"), "--law", "cartesian-b",
+               "--task", "link2:1,0", "--out", str(out), "--quiet"])
+    assert rc == code and not out.exists()
+    assert "proof cartesian_Hcdot_minus_2Cc_skew_symmetric" in capsys.readouterr().err
