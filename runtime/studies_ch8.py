@@ -26,10 +26,14 @@ How the claims are measured (decisions):
   forces.  "Bounded": its peak over the second half of the run (the second period of θ_d) is no
   larger than 1.1 × its peak over the first half, and finite.
 * **Load share (§8.4.2, eq. 8-12)**: arm k's share of the motion input is zₖᵀτₖ / F.  Eq. 8-12 predicts
-  it in closed form, sₖ = Σ_{i∈k} cᵢ²zᵢ² / Σᵢ cᵢ²zᵢ² (the configuration alone, not F).  Measured:
-  zₖᵀτₖ / F with the plant's joint torques and Z at the plant's joint positions, at samples where
-  |F| is above 5 % of its peak.  Also reported: each arm's share of the torque the handle forces put
-  on the crank (from MuJoCo), which is a different quantity (it excludes the arms' own dynamics).
+  it in closed form, sₖ = Σ_{i∈k} cᵢ²zᵢ² / Σᵢ cᵢ²zᵢ² (the configuration alone, not F).  Computed:
+  zₖᵀτₖ / F with the commanded joint torques (the plant applies them unchanged: no saturation in
+  these runs) and Z at the measured joint positions, at samples where |F| is above 5 % of its peak.
+  Since the controller resolves τ at those same positions, the equality is eq. 8-12's algebra (an
+  implementation check of the resolution in the loop, labelled so in the report); the physical side
+  is each arm's share of the torque the handle forces put on the crank, from MuJoCo's constraint
+  forces — a different quantity (it includes the arms' own weight and inertia carried through the
+  handle).
 """
 from __future__ import annotations
 
@@ -301,7 +305,9 @@ CLAIMS_842 = [
                                       f"{x['net_force_peak']:.3g} N)"
                                       for k, x in (("equal limits", _e(R)), ("weak right", _w(R))))),
     Claim("dropping one arm's torque limits shifts the load to the other as eq. 8-12 predicts: the right arm's share "
-          "zᵀτ/F of the motion input equals Σcᵢ²zᵢ²(right)/Σcᵢ²zᵢ² at every sample, and falls when its limits fall",
+          "zᵀτ/F of the motion input equals Σcᵢ²zᵢ²(right)/Σcᵢ²zᵢ² at every sample, and falls when its limits fall "
+          "*(an implementation check: the commanded τ at the measured q, so the equality is eq. 8-12's algebra; the "
+          "next claim is the plant's side)*",
           lambda R: (all(x["share_right_max_diff"] < 1e-9 for x in (_e(R), _w(R)))
                      and _w(R)["share_right_measured_mean"] < _e(R)["share_right_measured_mean"]
                      and _w(R)["share_left_measured_mean"] > _e(R)["share_left_measured_mean"]),
