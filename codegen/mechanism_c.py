@@ -311,7 +311,7 @@ typedef struct {
   double fp0[@N1@], fb0[@N1@], pp0[@N1@], pb0[@N1@], fF[@N1@], e[@N1@];
   int have_prev;
   int newton_iters;
-  long steps;
+  int steps;           /* 0 before the first accepted sample, then 1 (saturating: no overflow) */
   const double *arg[@SZA@];
   double *res[@SZR@];
   long iw[@SZIW@];
@@ -682,7 +682,7 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *th_
 @COMMIT@
   st->newton_iters = iters;
   st->have_prev = 1;
-  st->steps += 1;
+  st->steps = 1;
   memcpy(tau, t_new, sizeof t_new);
   return status;
 }

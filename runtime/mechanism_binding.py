@@ -101,6 +101,17 @@ class _Law:
         return self._o.prediction_error
 
 
+def _estimates(v, m: int, M: int, name: str) -> np.ndarray:
+    """A per-parameter vector: a scalar (every adapted parameter) or exactly ``m`` values, padded
+    with zeros to the C array's ``M`` (M > m only when nothing is adapted)."""
+    a = np.atleast_1d(np.asarray(v, float))
+    if a.size == 1:
+        a = np.full(m, float(a[0]))
+    if a.shape != (m,):
+        raise ValueError(f"{name}: expected {m} values (one per adapted base parameter), got {a.size}")
+    return np.concatenate([a, np.zeros(M - m)])
+
+
 class MechanismControllerC:
     """The generated controller of ``law`` ("adaptive" | "computed-torque") for the integrated
     model ``im``, configured like :func:`roboadapt.runtime.mechanism_sim.run_mechanism`'s gains.
@@ -148,11 +159,11 @@ class MechanismControllerC:
             if gains.get("a_min") is not None or gains.get("a_max") is not None:
                 cfg["use_bounds"] = 1
                 cfg["a_min"] = (np.full(M, -np.inf) if gains.get("a_min") is None
-                                else np.resize(np.asarray(gains["a_min"], float), M))
+                                else _estimates(gains["a_min"], self.m, M, "a_min"))
                 cfg["a_max"] = (np.full(M, np.inf) if gains.get("a_max") is None
-                                else np.resize(np.asarray(gains["a_max"], float), M))
+                                else _estimates(gains["a_max"], self.m, M, "a_max"))
             if gains.get("a0") is not None:
-                a0 = np.resize(np.asarray(gains["a0"], float), M)
+                a0 = _estimates(gains["a0"], self.m, M, "a0")
         else:
             cfg.update(K1=_gain(gains["K1"], n1, "K1"), K2=_gain(gains["K2"], n1, "K2"),
                        pi=np.asarray(im.pi_nominal if pi is None else pi, float))
@@ -214,7 +225,7 @@ class MechanismControllerC:
         f = self._fn("reset")
         f.argtypes = [ctypes.c_void_p, _DP]
         f.restype = ctypes.c_int
-        a = None if a0 is None else np.ascontiguousarray(np.resize(np.asarray(a0, float), self.sz["M"]))
+        a = None if a0 is None else np.ascontiguousarray(_estimates(a0, self.m, self.sz["M"], "a0"))
         self.steps = 0
         return f(self.state, None if a is None else a.ctypes.data_as(_DP))
 

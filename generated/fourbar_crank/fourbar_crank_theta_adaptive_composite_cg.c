@@ -458,7 +458,7 @@ int fourbar_crank_theta_adaptive_composite_cg_step(fourbar_crank_theta_adaptive_
   memcpy(st->e, n_e, sizeof n_e);
   st->newton_iters = iters;
   st->have_prev = 1;
-  st->steps += 1;
+  st->steps = 1;
   memcpy(tau, t_new, sizeof t_new);
   return status;
 }

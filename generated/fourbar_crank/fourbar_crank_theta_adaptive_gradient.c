@@ -400,7 +400,7 @@ int fourbar_crank_theta_adaptive_gradient_step(fourbar_crank_theta_adaptive_grad
 
   st->newton_iters = iters;
   st->have_prev = 1;
-  st->steps += 1;
+  st->steps = 1;
   memcpy(tau, t_new, sizeof t_new);
   return status;
 }

@@ -128,7 +128,7 @@ typedef struct {
   double fp0[1], fb0[1], pp0[1], pb0[1], fF[1], e[1];
   int have_prev;
   int newton_iters;
-  long steps;
+  int steps;           /* 0 before the first accepted sample, then 1 (saturating: no overflow) */
   const double *arg[5];
   double *res[2];
   long iw[1];

@@ -366,7 +366,7 @@ int fourbar_crank_theta_computed_torque_step(fourbar_crank_theta_computed_torque
 
   st->newton_iters = iters;
   st->have_prev = 1;
-  st->steps += 1;
+  st->steps = 1;
   memcpy(tau, t_new, sizeof t_new);
   return status;
 }

@@ -400,7 +400,7 @@ int two_arms_crank_theta_adaptive_gradient_step(two_arms_crank_theta_adaptive_gr
 
   st->newton_iters = iters;
   st->have_prev = 1;
-  st->steps += 1;
+  st->steps = 1;
   memcpy(tau, t_new, sizeof t_new);
   return status;
 }
