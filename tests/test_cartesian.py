@@ -276,8 +276,22 @@ def test_singular_configuration_is_reported_and_torque_bounded(cm, lib, law):
 
 
 def test_regeneration_is_byte_identical(cm):
-    for law in ("cartesian-a", "cartesian-b"):
-        assert cartesian_sources(cm, law) == cartesian_sources(cm, law)
+    """The sources of both variants, generated here and in a fresh interpreter (other hash seeds,
+    other object ids), are the same bytes."""
+    import hashlib
+    import json
+    here = {law: {k: hashlib.sha256(v.encode()).hexdigest() for k, v in cartesian_sources(cm, law).items()}
+            for law in ("cartesian-a", "cartesian-b")}
+    code = ("import hashlib, json; from roboadapt.codegen.cartesian_c import cartesian_sources; "
+            "from roboadapt.symbolic.cartesian import CartesianModel, parse_task; "
+            "from roboadapt.symbolic.description import load; from roboadapt.symbolic.model import build_model; "
+            f"r = load({str(ROBOT)!r}); cm = CartesianModel(build_model(r), parse_task(r, {cm.task.spec!r})); "
+            "print(json.dumps({law: {k: hashlib.sha256(v.encode()).hexdigest() for k, v in "
+            "cartesian_sources(cm, law).items()} for law in ('cartesian-a', 'cartesian-b')}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env={**__import__("os").environ, "PYTHONHASHSEED": "123"})
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == here
 
 
 def test_task_errors_name_the_field():

@@ -307,8 +307,9 @@ def test_two_arm_estimate_claim_fails_on_a_ripple():
     assert "ripples about I_c" in claim.why_not(R)
 
 
-def test_study_numbers_are_independent_truths(studies):
-    """The closed forms the claims compare against, re-derived here from the logged numbers."""
+def test_study_numbers_are_within_the_stated_bounds(studies):
+    """The numbers the claims rest on are within the bounds docs/mechanism-scenarios.md states
+    (closed-form agreement, KKT residual, the overload of the unweighted resolution)."""
     _, R, _, _ = studies
     a = R["c841"]
     assert a["closed_form_rel_diff_max"] < 1e-10 and a["kkt_max"] < 1e-12

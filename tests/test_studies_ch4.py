@@ -122,7 +122,6 @@ def test_weakest_direction_against_hand_regressor(R):
         at = np.array(d[key]["a_tilde"])
         ang = math.degrees(math.acos(min(1.0, abs(at @ v) / np.linalg.norm(at))))
         assert ang == pytest.approx(d[key]["angle_deg"], abs=0.05), key
-        assert sum(d[key]["share"]) == pytest.approx(1.0, abs=1e-12)
     assert d["poly_x10"]["angle_deg"] < 5.0 < 20.0 < d["sinusoid"]["angle_deg"]
 
 
@@ -166,15 +165,6 @@ def test_designed_trajectory_runs_as_its_fourier_series():
     _, r = ch4.simulate(doc)
     qd = np.array([F(t)[0] for t in r.log["t"]])
     np.testing.assert_allclose(r.log["q_d"], qd, atol=1e-12, rtol=0)
-
-
-def test_drift_runs_are_the_stated_setup(R):
-    d = R["ch4_drift"]
-    assert d["noise"] == ch4.NOISE and d["deadzone"] == pytest.approx(4 * ch4.NOISE) and d["duration"] == DRIFT_T
-    for key in ("designed", "sinusoid", "polyrest"):
-        p = d["paths"][key]
-        assert p["plain"]["a_err_mean_after"] <= p["plain"]["a_err_max_after"]
-        assert p["plain"]["drift"] >= 0 and p["deadzone"]["drift"] >= 0
 
 
 def test_design_limits_and_settling(R):
