@@ -28,7 +28,7 @@ accessors) and the generated plant (``<robot>_plant_advance``) and adds, per sam
 
 Every operation is the one the Python loop performs, in the same order and in the same
 precision, so that the logs are bit-identical (``tests/test_compiled_loop.py``): the constants
-that Python computes once (δ, a = e^{−ωh}, h = Δ/nsub, the quintics' cycle and duration) are
+that Python computes once (δ, the tachometer's coefficients, h = Δ/nsub, the quintics' cycle and duration) are
 passed in rather than recomputed; Python's float ``%`` and ``//`` are reproduced exactly;
 ``pow`` is called through a volatile exponent so that the compiler cannot replace pow(x, 2) by
 x·x where Python calls libm.  The velocity noise is not generated in C: it is the sequence of
@@ -59,8 +59,9 @@ LOOP_CONFIG_FIELDS = [
     ("int", "delivered", None, "1: the controller's prediction error is fed the delivered torque"),
     ("double", "enc_delta", None, "encoder quantum δ, rad (<= 0: no quantization)"),
     ("int", "tach_poles", None, "tachometer first-order filters (0: none)"),
-    ("double", "tach_a", None, "e^{-ωh} of each filter"),
+    ("const double *", "tach_coef", None, "4·tach_poles: phi, g_prev, g_new, g_noise (sensors.tachometer_coefficients)"),
     ("int", "noise", None, "1: velocity noise from the buffer passed to _run (and _init)"),
+    ("int", "noise_hold", None, "plant substeps per noise draw (>= 1, divides nsub)"),
     ("int", "traj", None, "0 sinusoid, 1 point-to-point closed, 2 point-to-point open, 3 expression"),
     ("double", "offset", "N", "sinusoid: q_d = offset + amplitude (1 - cos ωt)"),
     ("double", "amplitude", "N", ""),
@@ -96,12 +97,12 @@ _H = r"""/* @L@.h — the closed loop of controller @P@ against the @R@ plant, N
  *   @L@_init(&st, &lcfg, &ccfg, a0, &pcfg, q0, qd0, tach_work, delay_work, noise0)
  *       copies the three configurations, initialises the plant at (q0, qd0), the controller
  *       (returns its nonzero init code if it rejects ccfg), the delay queue (zeros) and the
- *       tachometer (one update with qd0 and noise0, n values, or NULL).  tach_work holds
- *       max(tach_poles, 1)·N doubles, delay_work (delay_whole + (delay_late > 0) + 1)·N; both
+ *       tachometer (started settled at qd0 + noise0, n values, or NULL).  tach_work holds
+ *       (max(tach_poles, 1) + 1)·N doubles, delay_work (delay_whole + (delay_late > 0) + 1)·N; both
  *       stay the caller's and must outlive the state.
  *   @L@_run(&st, nsteps, noise, &log)
  *       runs up to nsteps samples from where the last call stopped; noise holds
- *       nsteps·nsub·N values (NULL without noise); log rows are appended (row r at offset r·n
+ *       nsteps·(nsub/noise_hold)·N values (NULL without noise); log rows are appended (row r at offset r·n
  *       of each buffer; NULL buffers are not written).  Returns the samples run; stops early
  *       when the loop diverges (see _status).
  *   @L@_status(&st)     0 running, 1 plant state diverged, 2 H lost positive definiteness,
@@ -305,26 +306,38 @@ static int trajectory(const @L@_config *c, double t, double *q, double *qd, doub
   return c->expr(t, q, qd, qdd);
 }
 
-/* tachometer: u = q̇ + noise; cascade x_p ← a x_p + (1 − a) x_{p−1} (runtime/sensors.py) */
+/* tachometer (runtime/sensors.py): exact discretization of the cascade over the substep for the
+ * velocity linear between its ends plus the noise held:
+ * x_i <- sum_{j<=i} phi[i-j] x_j + g_prev[i] qd(t) + g_new[i] qd(t+h) + g_noise[i] nu.
+ * tach[0 .. P·N) the stages, tach[P·N .. (P+1)·N) the previous velocity. */
 static void tach_update(@L@_state *st, const double *qd, const double *noise)
 {
   const @L@_config *c = &st->cfg;
-  double u[N];
-  int i, p;
-  for (i = 0; i < N; ++i) u[i] = qd[i] + (noise ? noise[i] : 0.0);
-  if (c->tach_poles == 0) {
-    for (i = 0; i < N; ++i) st->tach[i] = u[i];
+  const int P = c->tach_poles;
+  double *prev = st->tach + (P > 0 ? P : 1) * N;
+  int i, p, q;
+  if (!st->tach_started) {     /* start settled at qd + noise */
+    for (p = 0; p < (P > 0 ? P : 1); ++p)
+      for (i = 0; i < N; ++i) st->tach[p * N + i] = qd[i] + (noise ? noise[i] : 0.0);
+    for (i = 0; i < N; ++i) prev[i] = qd[i];
+    st->tach_started = 1;
     return;
   }
-  if (!st->tach_started) {     /* start settled */
-    for (p = 0; p < c->tach_poles; ++p)
-      for (i = 0; i < N; ++i) st->tach[p * N + i] = u[i];
-    st->tach_started = 1;
+  if (P == 0) {
+    for (i = 0; i < N; ++i) st->tach[i] = qd[i] + (noise ? noise[i] : 0.0);
+  } else {
+    const double *phi = c->tach_coef, *gp = phi + P, *gn = phi + 2 * P, *gz = phi + 3 * P;
+    for (p = P - 1; p >= 0; --p)          /* top down: stage p reads the old stages q <= p */
+      for (i = 0; i < N; ++i) {
+        double acc = 0.0;
+        for (q = 0; q <= p; ++q) acc = acc + phi[p - q] * st->tach[q * N + i];
+        acc = acc + gp[p] * prev[i];
+        acc = acc + gn[p] * qd[i];
+        acc = acc + gz[p] * (noise ? noise[i] : 0.0);
+        st->tach[p * N + i] = acc;
+      }
   }
-  for (p = 0; p < c->tach_poles; ++p) {
-    const double *inp = p == 0 ? u : st->tach + (p - 1) * N;
-    for (i = 0; i < N; ++i) st->tach[p * N + i] = c->tach_a * st->tach[p * N + i] + (1.0 - c->tach_a) * inp[i];
-  }
+  for (i = 0; i < N; ++i) prev[i] = qd[i];
 }
 
 int @L@_init(@L@_state *st, const @L@_config *lcfg, const @P@_config *ccfg, const double *a0,
@@ -436,7 +449,7 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
         st->status = 2;
         break;
       }
-      tach_update(st, st->plant.qd, noise ? noise + (done * nsub + j) * N : 0);
+      tach_update(st, st->plant.qd, noise ? noise + (done * (nsub / c->noise_hold) + j / c->noise_hold) * N : 0);
     }
     if (st->status == 0) {
       int finite = 1, nan_qd = 0;

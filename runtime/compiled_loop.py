@@ -49,6 +49,7 @@ from roboadapt.symbolic.model import Model, build_model
 from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
 from .scenario import Scenario
+from .sensors import noise_hold, tachometer_coefficients
 from .simulate import Result, _Accumulator, controller_config, log_metadata, metrics, plant_parameters, trajectory_of
 from .trajectories import Expression, PointToPoint, Sinusoid
 
@@ -226,12 +227,15 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     lc.delivered = int(doc.plant.prediction_torque == "delivered")
     lc.enc_delta = np.pi / 2.0 ** bits if bits else 0.0      # sensors.Encoder
     lc.tach_poles = poles
-    lc.tach_a = float(np.exp(-(2 * np.pi * doc.sensors.tachometer_cutoff_hz) * h))   # sensors.Tachometer
-    lc.noise = int(noise > 0)
+    hold = noise_hold(doc)                                    # sensors.Tachometer
+    tach_coef = (np.ascontiguousarray(tachometer_coefficients(poles, 2 * np.pi * doc.sensors.tachometer_cutoff_hz, h))
+                 if poles else np.zeros(1))
+    lc.tach_coef = tach_coef.ctypes.data
+    lc.noise, lc.noise_hold = int(noise > 0), hold
     lc.decimate = decimate
     lc.last_sample = steps - 1
     lc.gain_varies = int(ADAPTATIONS[scn.adaptation].gain != "constant")
-    keep_alive = []
+    keep_alive = [tach_coef]
     if isinstance(traj, Sinusoid):
         lc.traj = TRAJ_SINUSOID
         lc.offset[:], lc.amplitude[:], lc.omega[:] = list(traj.o), list(traj.A), list(traj.w)
@@ -251,7 +255,7 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
                                                     "yet (the Python loop, runtime.simulate.run, runs it)")])
 
     rng = np.random.default_rng(doc.seed)
-    tach_work = np.zeros(max(poles, 1) * n)
+    tach_work = np.zeros((max(poles, 1) + 1) * n)
     delay_work = np.zeros((whole + (1 if late else 0) + 1) * n)
     noise0 = rng.normal(0.0, noise, n) if noise > 0 else None
     state = ctypes.create_string_buffer(api.state_size)
@@ -282,11 +286,12 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         ct.restype = ctypes.c_long
         ct(state, steps, _ct_steps, ctypes.byref(log))
     elif noise > 0:
-        block = max(1, noise_block // (nsub * n))
+        draws = nsub // hold                                  # noise draws per sample
+        block = max(1, noise_block // (draws * n))
         done = 0
         while done < steps and api.f("status")(state) == 0:
             cnt = min(block, steps - done)
-            z = rng.normal(0.0, noise, cnt * nsub * n)
+            z = rng.normal(0.0, noise, cnt * draws * n)
             done += run(state, cnt, _ptr(z), ctypes.byref(log))
     else:
         run(state, steps, None, ctypes.byref(log))

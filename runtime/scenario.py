@@ -91,6 +91,9 @@ class Sensors(_S):
     velocity_noise: float = 0.0
     tachometer_poles: int = 0
     tachometer_cutoff_hz: float = 50.0
+    # rate at which the velocity noise is drawn and held; default: once per plant substep
+    # (runtime/sensors.py: the noise belongs to the sensor, not to the integrator)
+    velocity_noise_hz: Optional[float] = None
 
 
 class Rates(_S):
@@ -505,6 +508,13 @@ def from_document(raw, path: str | Path, robots: dict | None = None, allow_long:
         problems.append(("sensors.tachometer_poles", f"must be between 0 and {MAX_TACHOMETER_POLES}"))
     if not doc.sensors.tachometer_cutoff_hz > 0:
         problems.append(("sensors.tachometer_cutoff_hz", "must be positive"))
+    nh = doc.sensors.velocity_noise_hz
+    if nh is not None:
+        from .sensors import noise_hold
+        try:
+            noise_hold(doc)
+        except ValueError as err:
+            problems.append(("sensors.velocity_noise_hz", str(err)))
     previous = None
     ie = doc.initial_estimates
     if isinstance(ie, dict):

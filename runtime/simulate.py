@@ -31,7 +31,7 @@ from roboadapt.symbolic.model import Model, build_model
 from .binding import Controller, Plant
 from .build import build_shared, load as load_lib
 from .scenario import Scenario, matrix
-from .sensors import Encoder, Tachometer
+from .sensors import Encoder, Tachometer, noise_hold
 from .trajectories import Expression, Fourier, PointToPoint, Sinusoid, deg
 
 
@@ -311,7 +311,7 @@ def run(scn: Scenario, model: Model | None = None, progress: bool = False, lib=N
     rng = np.random.default_rng(doc.seed)
     enc = Encoder(doc.sensors.encoder_bits_per_pi)
     tach = Tachometer(n, doc.sensors.velocity_noise, doc.sensors.tachometer_poles,
-                      doc.sensors.tachometer_cutoff_hz, rng)
+                      doc.sensors.tachometer_cutoff_hz, rng, noise_hold(doc))
     dt = cfg["dt"]
     steps = int(round(doc.duration / dt))
     nsub = doc.rates.plant_substeps

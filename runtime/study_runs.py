@@ -157,7 +157,14 @@ def _library(model, law: str, adaptation: str):
 
 
 def _with_substeps(scn, nsub: int):
-    doc = scn.doc.model_copy(update={"rates": scn.doc.rates.model_copy(update={"plant_substeps": nsub})})
+    """``scn`` with ``nsub`` plant substeps and the same sensor: the velocity noise keeps the rate
+    it has in ``scn`` (by default one draw per substep of ``scn`` as written), so that halving the
+    substep refines the integration without drawing a different noise (runtime/sensors.py)."""
+    d = scn.doc
+    sensors = d.sensors
+    if sensors.velocity_noise > 0 and sensors.velocity_noise_hz is None:
+        sensors = sensors.model_copy(update={"velocity_noise_hz": d.rates.controller_hz * d.rates.plant_substeps})
+    doc = d.model_copy(update={"rates": d.rates.model_copy(update={"plant_substeps": nsub}), "sensors": sensors})
     return replace(scn, doc=doc)
 
 

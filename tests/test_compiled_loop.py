@@ -254,7 +254,7 @@ int main(void)
   @L@_config lc;
   @P@_config cc;
   @R@_plant_config pc;
-  static double wp[3 * N], tach[3 * N], ring[3 * N], noise[50 * 10 * N], noise0[N];
+  static double wp[3 * N], tach[3 * N], tcoef[8] = {0.9, 0.09, 0.005, 0.0, 0.05, 0.045, 0.05, 0.095}, ring[3 * N], noise[50 * 10 * N], noise0[N];
   static double t[2000], q[2000 * N], a_hat[2000 * M], gn[2000];
   @L@_log log;
   double q0[N], qd0[N], pi[] = @PI@;
@@ -266,7 +266,7 @@ int main(void)
   for (traj = 0; traj < 3; ++traj) {
     memset(&lc, 0, sizeof lc); memset(&cc, 0, sizeof cc); memset(&pc, 0, sizeof pc); memset(&log, 0, sizeof log);
     lc.dt = 0.005; lc.nsub = 10; lc.h = lc.dt / 10; lc.delay_whole = 1; lc.delay_late = 5; lc.delivered = 1;
-    lc.enc_delta = 3.14159 / 4096; lc.tach_poles = 2; lc.tach_a = 0.9; lc.noise = 1; lc.traj = traj;
+    lc.enc_delta = 3.14159 / 4096; lc.tach_poles = 2; lc.tach_coef = tcoef; lc.noise = 1; lc.noise_hold = 2; lc.traj = traj;
     for (i = 0; i < N; ++i) { lc.offset[i] = 0.5; lc.amplitude[i] = 0.3; lc.omega[i] = 2 + i; }
     lc.waypoints = wp; lc.n_waypoints = 3; lc.move_time = 0.2; lc.rest_time = 0.05; lc.cycle = 0.75; lc.duration = 1.5;
     lc.decimate = 3; lc.gain_varies = 1;
