@@ -70,8 +70,7 @@ def _N_MODEL(R) -> str:
 
 
 def _N_END(R) -> str:
-    return ("at the end of the move our adaptive run is still in its lag transient (max "
-            f"{_fmt(R['s5_3_adaptive'].peak(0))}° on joint 1); " + _N_MODEL(R))
+    return _N_OSC(R) + "; " + _N_MODEL(R)
 
 
 def _sp(j):
@@ -207,6 +206,33 @@ def _drift_why(runs, a) -> str:
     return (f"from the end of run {h} to the end of run {len(runs)} â moves by {moved:.3g} "
             f"({100 * moved / np.linalg.norm(a):.0f} % of ‖a‖); the last run's max |q̃| is {last:.2f}° against "
             f"the second run's {second:.2f}°")
+
+
+def _osc(r, t_min=0.5):
+    """Dominant frequency (Hz) of joint 2's error after ``t_min`` and the peak-to-peak of each
+    joint's error over the last 0.25 s (deg)."""
+    e, t = r.err(), r.t()
+    m = t >= t_min
+    x = e[m, 1] - e[m, 1].mean()
+    f = np.fft.rfftfreq(int(m.sum()), float(t[1] - t[0]))
+    hz = float(f[1 + int(np.argmax(np.abs(np.fft.rfft(x))[1:]))])
+    last = t >= t[-1] - 0.25
+    return hz, [float(np.ptp(e[last, j])) for j in (0, 1)]
+
+
+def _N_OSC(R) -> str:
+    """Why the §5.3 adaptive run (a(0) = 0) fails its claims once the tachometer filter is
+    integrated exactly (docs/tachometer.md, note 18 of docs/thesis-notes.md)."""
+    a, i = R["s5_3_adaptive"], R["s5_3_adaptive_ideal_tachometer"]
+    hz, pp = _osc(a)
+    _, ppi = _osc(i)
+    tq = max(abs(a.torque_peak(j)[0]) for j in (0, 1))
+    return (f"with the full 12.7 ms lag of the four-pole filter our adaptive run from a(0) = 0 does not settle: "
+            f"after the move the errors oscillate at about {hz:.0f} Hz (peak-to-peak {pp[0]:.2f}°, {pp[1]:.2f}° over "
+            f"the last 0.25 s), the commanded torque reaches {tq:.0f} N·m against the 9 N·m limit and ‖â − a‖ ends "
+            f"at {a.a_err():.2f} (‖a‖ = {np.linalg.norm(a.log['a_true']):.2f}); with an ideal tachometer "
+            f"(`s5_3_adaptive_ideal_tachometer`) the same run settles (peak-to-peak {ppi[0]:.2f}°, {ppi[1]:.2f}°, "
+            f"‖â − a‖ {i.a_err():.3f}): at these gains the lag puts our adaptive loop past its stability margin")
 
 
 def _N_STEADY(R) -> str:
@@ -637,6 +663,7 @@ STUDIES: list[Study] = [
                     lambda R: all(R["s5_3_adaptive"].peak(j) < R["s5_3_pd"].peak(j) for j in (0, 1)),
                     measure=_m(("adaptive |q̃1|max", "s5_3_adaptive", _pk(0)), ("PD", "s5_3_pd", _pk(0)),
                                ("adaptive |q̃2|max", "s5_3_adaptive", _pk(1)), ("PD", "s5_3_pd", _pk(1))),
+                    why_not=_N_OSC,
                     rule="smaller"),
               Claim("§5.3: the adaptive errors stop growing early (joint-1 |q̃| peaks within the first 0.25 s), "
                     "while PD's keep growing through the move",
@@ -648,6 +675,7 @@ STUDIES: list[Study] = [
                                   for j in (0, 1)),
                     measure=_m(("with q̃1", "s5_3_adaptive", _ss(0)), ("without", "s5_3_adaptive_no_stiction_compensation", _ss(0)),
                                ("with q̃2", "s5_3_adaptive", _ss(1)), ("without", "s5_3_adaptive_no_stiction_compensation", _ss(1))),
+                    why_not=lambda R: "neither run settles at rest; " + _N_OSC(R),
                     rule="smaller"),
               Claim("§5.3: without stiction compensation 'the transient errors would be basically the same' "
                     "(max |q̃| within 10 %, each joint)",
@@ -669,13 +697,15 @@ STUDIES: list[Study] = [
                                ("with", "s5_3_adaptive", _ss(0)),
                                ("PD q̃2", "s5_3_pd", _ss(1)), ("adaptive without", "s5_3_adaptive_no_stiction_compensation", _ss(1)),
                                ("with", "s5_3_adaptive", _ss(1))),
+                    why_not=lambda R: "the adaptive runs do not settle at rest; " + _N_OSC(R),
                     rule="same level"),
               Claim(f"§5.3: 'relatively little drift of estimated parameters in a 20-times repetition' (dead zones; "
                     f"{REPEATS_5_3} runs back to back)",
                     lambda R: _little_drift(R["s5_3_repeats"]),
                     measure=lambda R: _repeats_text(R["s5_3_repeats"], A_TRUE),
                     rule="little drift",
-                    why_not=lambda R: _drift_why(R["s5_3_repeats"], A_TRUE)),
+                    why_not=lambda R: _drift_why(R["s5_3_repeats"], A_TRUE) + "; the first run already ends far "
+                    "from a and each repetition starts from the previous one's estimates: " + _N_OSC(R)),
               Claim("§5.4: adaptive max error smaller than computed torque's on joint 2",
                     lambda R: R["s5_4_adaptive"].peak(1) < R["s5_4_computed_torque"].peak(1),
                     why_not=lambda R: (
@@ -755,7 +785,12 @@ STUDIES: list[Study] = [
                     lambda R: _little_drift(R["s5_5_repeats"]),
                     measure=lambda R: _repeats_text(R["s5_5_repeats"], R["s5_5_repeats"][0].log["a_true"]),
                     rule="little drift",
-                    why_not=lambda R: _drift_why(R["s5_5_repeats"], R["s5_5_repeats"][0].log["a_true"])),
+                    why_not=lambda R: _drift_why(R["s5_5_repeats"], R["s5_5_repeats"][0].log["a_true"]) + (
+                        "; the estimates do not drift, the error criterion fails: run 2 has the lowest maximum of all "
+                        f"runs ({min(max(r.peak(j) for j in (0, 1)) for r in R['s5_5_repeats']):.2f}°) and runs 3 to "
+                        f"{len(R['s5_5_repeats'])} stay between "
+                        f"{min(max(r.peak(j) for j in (0, 1)) for r in R['s5_5_repeats'][2:]):.2f}° and "
+                        f"{max(max(r.peak(j) for j in (0, 1)) for r in R['s5_5_repeats'][2:]):.2f}°")),
               Claim(f"(ours) §5.5 repeated: with the tachometer lag the errors stay above 1° in every one of the "
                     f"{REPEATS_5_5} runs and ‖â − a‖ does not shrink; with an ideal tachometer they are within 1° from "
                     "the second run on",

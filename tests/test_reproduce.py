@@ -28,6 +28,17 @@ KNOWN_DIFFERENCES = {
     "estimates (‖â − a‖ at 3 s smaller) than Fig. 3-6",
     "§5.3: without stiction compensation 'the transient errors would be basically the same' "
     "(max |q̃| within 10 %, each joint)",
+    # the next four fail since the tachometer filter is integrated exactly (docs/tachometer.md): with
+    # its full lag the §5.3 adaptive run from a(0) = 0 oscillates and its estimates run away
+    "§5.3: adaptive max errors smaller than PD's on both joints",
+    "§5.3: the stiction compensation reduces the steady-state errors (|mean of the last 0.1 s|, each joint)",
+    "§5.3: 'the PD controller has the same level of steady state errors' (as the adaptive controller "
+    "without compensation: PD has none), each joint",
+    "§5.3: 'relatively little drift of estimated parameters in a 20-times repetition' (dead zones; "
+    "20 runs back to back)",
+    # â does not drift, but the second run's max error is the lowest of the ten (criterion on errors)
+    "§5.5: 'long-term parameter drift was found to be virtually absent' (10 runs back to back, each from "
+    "the previous run's estimates)",
     "§5.4: adaptive max error smaller than computed torque's on joint 2",
     "§5.5: under the large load, adaptive < computed torque on each joint (thesis: 0.9° vs 1.9°, 2.0° vs 4.7°)",
     "§5.5: the load does not increase the adaptive joint-1 error over §5.4 (within 10 %)",
