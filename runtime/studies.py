@@ -208,7 +208,7 @@ def _drift_why(runs, a) -> str:
             f"the second run's {second:.2f}°")
 
 
-def _osc(r, t_min=0.5):
+def _rest_oscillation(r, t_min=0.5):
     """Dominant frequency (Hz) of joint 2's error after ``t_min`` and the peak-to-peak of each
     joint's error over the last 0.25 s (deg)."""
     e, t = r.err(), r.t()
@@ -224,8 +224,8 @@ def _N_OSC(R) -> str:
     """Why the §5.3 adaptive run (a(0) = 0) fails its claims once the tachometer filter is
     integrated exactly (docs/tachometer.md, note 18 of docs/thesis-notes.md)."""
     a, i = R["s5_3_adaptive"], R["s5_3_adaptive_ideal_tachometer"]
-    hz, pp = _osc(a)
-    _, ppi = _osc(i)
+    hz, pp = _rest_oscillation(a)
+    _, ppi = _rest_oscillation(i)
     tq = max(abs(a.torque_peak(j)[0]) for j in (0, 1))
     return (f"with the full 12.7 ms lag of the four-pole filter our adaptive run from a(0) = 0 does not settle: "
             f"after the move the errors oscillate at about {hz:.0f} Hz (peak-to-peak {pp[0]:.2f}°, {pp[1]:.2f}° over "
