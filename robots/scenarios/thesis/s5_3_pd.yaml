@@ -15,10 +15,10 @@ trajectory:
   rest_time: 0.5
   closed: false
 duration: 1.0
-rates: {controller_hz: 200, plant_substeps: 10}
+rates: {controller_hz: 200, plant_substeps: 40}
 plant:
   saturation: [9, 9]
   delay_samples: 0
   coulomb: [0.17, 0.17]
-sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, tachometer_poles: 4, tachometer_cutoff_hz: 50}
+sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, velocity_noise_hz: 2000, tachometer_poles: 4, tachometer_cutoff_hz: 50}
 seed: 1

@@ -20,7 +20,7 @@ trajectory:
   rest_time: 0.5
   closed: false
 duration: 1.0
-rates: {controller_hz: 200, plant_substeps: 10}
+rates: {controller_hz: 200, plant_substeps: 40}
 initial_estimates: {from_scenario: s5_5_adaptive_load.yaml}
 plant:
   saturation: [9, 9]
@@ -32,5 +32,5 @@ plant:
     mass: 0.3
     com: [0, 0]
     inertia: 0.0004
-sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, tachometer_poles: 4, tachometer_cutoff_hz: 50}
+sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, velocity_noise_hz: 2000, tachometer_poles: 4, tachometer_cutoff_hz: 50}
 seed: 1

@@ -15,7 +15,7 @@ trajectory:
   rest_time: 0.5
   closed: false
 duration: 1.0
-rates: {controller_hz: 200, plant_substeps: 10}
+rates: {controller_hz: 200, plant_substeps: 40}
 initial_estimates: [0.11, 0.0285, 0.033, 0.0]
 plant:
   saturation: [9, 9]
@@ -27,5 +27,5 @@ plant:
     mass: 0.3
     com: [0, 0]
     inertia: 0.0004
-sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, tachometer_poles: 4, tachometer_cutoff_hz: 50}
+sensors: {encoder_bits_per_pi: 12, velocity_noise: 0.02, velocity_noise_hz: 2000, tachometer_poles: 4, tachometer_cutoff_hz: 50}
 seed: 1
