@@ -119,7 +119,7 @@ def test_noise_rate_validation(tmp_path):
     doc["sensors"]["velocity_noise_hz"] = 1000
     good = tmp_path / "good.yaml"
     good.write_text(yaml.safe_dump(doc))
-    assert noise_hold(load(good).doc) == 2
+    assert noise_hold(load(good).doc) == 200 * doc["rates"]["plant_substeps"] // 1000
 
 
 @pytest.mark.parametrize("name", ["s5_3_pd", "s5_4_adaptive", "s5_4_computed_torque", "s5_5_adaptive_load",
