@@ -237,9 +237,12 @@ def _N_OSC(R) -> str:
 
 def _N_STEADY(R) -> str:
     w, wo = R["s5_3_adaptive"], R["s5_3_adaptive_no_stiction_compensation"]
-    return (f"in our model the compensation matters on joint 1 ({_ss(0)(wo):+.3f}° → {_ss(0)(w):+.3f}°) and "
-            f"little on joint 2 ({_ss(1)(wo):+.3f}° → {_ss(1)(w):+.3f}°); where friction stops the arm at rest "
-            "depends on the friction, which the thesis gives only as 'roughly 0.17 N·m at each joint'")
+    means = (f"the means of the last 0.1 s are {_ss(0)(wo):+.3f}°, {_ss(1)(wo):+.3f}° without the compensation and "
+             f"{_ss(0)(w):+.3f}°, {_ss(1)(w):+.3f}° with it")
+    if max(max(_rest_oscillation(r)[1]) for r in (w, wo)) > 0.5:     # not at rest: no steady state to compare
+        return means + ", but these are not steady states: " + _N_OSC(R)
+    return (means + "; where friction stops the arm at rest depends on the friction, which the thesis gives only "
+            "as 'roughly 0.17 N·m at each joint'")
 
 
 def _sign_note(run: str, j: int, thesis: float, ideal: str | None = None):
