@@ -84,7 +84,7 @@ def test_sinusoid_converges_at_second_order():
 def test_held_noise_is_substep_independent():
     """The same noise draws held over one substep of h or two of h/2, a linear velocity: the
     outputs agree to round-off (what makes the §5 runs comparable under halving)."""
-    w, c = 2 * np.pi * 50, 1.5
+    c = 1.5
     a = Tachometer(2, 0.3, 4, 50.0, np.random.default_rng(7), noise_hold=1)
     b = Tachometer(2, 0.3, 4, 50.0, np.random.default_rng(7), noise_hold=2)
     h = 5e-4
