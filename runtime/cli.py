@@ -473,10 +473,13 @@ def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
     if args.engine == "c":
         overrides["engine"] = "c"
     scn = ms.load(path, overrides=overrides, allow_long=args.allow_long)
+    from roboadapt.runtime import contour_scenario as cs
+    contour = isinstance(scn, cs.ContourScenario)      # §8.4.3 (runtime/contour_scenario.py)
+    mod = cs if contour else ms
     say(f"running {scn.name} ({scn.doc.duration:g} s simulated at {scn.doc.rate:g} Hz against MuJoCo)")
-    res = ms.run(scn)
+    res = mod.run(scn)
     m = res.metrics
-    log = ms.log_arrays(scn, res)
+    log = mod.log_arrays(scn, res)
     if outputs["--json"]:
         import json
         _write_text(outputs["--json"], json.dumps(m, indent=2, default=float) + "\n", "--json")
@@ -492,8 +495,13 @@ def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
     if outputs["--plot"]:
         from roboadapt.runtime.mechanism_plot import plot as mplot
         say(f"plotting to {outputs['--plot']}")
-        write_atomic(outputs["--plot"], lambda p: mplot(log, m, p, title=f"{scn.name} ({scn.law} in θ)"), "--plot")
-    print("\n".join(ms.summary_lines(m)))
+        if contour:
+            write_atomic(outputs["--plot"], lambda p: cs.plot(log, m, p, title=f"{scn.name} ({scn.law}, §8.4.3)"),
+                         "--plot")
+        else:
+            write_atomic(outputs["--plot"], lambda p: mplot(log, m, p, title=f"{scn.name} ({scn.law} in θ)"),
+                         "--plot")
+    print("\n".join(mod.summary_lines(m)))
     return 0
 
 

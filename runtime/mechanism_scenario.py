@@ -246,6 +246,19 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
     _non_finite(raw, problems)
     if problems:
         raise DescriptionError(problems)
+    if not isinstance(raw.get("mechanism"), str):
+        raise DescriptionError([("mechanism", "required: the path of a mechanism document (relative to this file)")])
+    mpath = (path.parent / raw["mechanism"]).resolve()
+    if mpath.is_file():
+        from roboadapt.symbolic.mechanism import is_mechanism_document
+        if is_mechanism_document(mpath):
+            try:
+                im0 = integrated(mpath)
+            except DescriptionError as err:
+                raise DescriptionError([(f"mechanism ({raw['mechanism']}): {p}", r) for p, r in err.problems]) from None
+            from roboadapt.runtime import contour_scenario
+            if contour_scenario.has_contour(im0):  # §8.4.3: its own format (runtime/contour_scenario.py)
+                return contour_scenario.from_document(raw, path, mpath, im0, allow_long=allow_long)
     try:
         doc = Document.model_validate(raw)
     except ValidationError as err:
@@ -264,10 +277,6 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
     except DescriptionError as err:
         raise DescriptionError([(f"mechanism ({doc.mechanism}): {p}", r) for p, r in err.problems]) from None
     mech = im.mech
-    kinds = [k.kind for k in mech.constraints]
-    if any(k != "crank" for k in kinds):
-        raise DescriptionError([("mechanism", f"{mech.name} has a contour constraint; only crank mechanisms are "
-                                              "simulated (the MuJoCo mechanism plant handles cranks only)")])
     n1 = im.n1
     n = sum(t.model.n for t in im.terms)
     m = int(im.base["rank"])

@@ -298,7 +298,8 @@ class ContourRun:
 
 def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, duration: float, rate: float = 500.0,
                 nsub: int = 4, pi_true=None, pi_controller=None, sig0=None, y0: float = 0.0, yd0: float = 0.0,
-                disturbance=None, plant_options: dict | None = None, gap_tol: float = 1e-6) -> ContourRun:
+                disturbance=None, plant_options: dict | None = None, gap_tol: float = 1e-6,
+                controller=None) -> ContourRun:
     """The closed loop of §8.4.3 against MuJoCo.
 
     ``traj(t) -> (σ_d, σ̇_d, σ̈_d)``; the robot starts at rest (tangentially) at σ₀ (default σ_d(0)) a
@@ -312,7 +313,9 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
     ``micro_separations`` (the soft plane contact's breathing at the 1e-9 m scale, see the docs)."""
     T = 1.0 / rate
     pi_true = cm.pi_nominal if pi_true is None else np.asarray(pi_true, float)
-    ctl = ContourController(cm, law, gains, force, T, pi_controller)
+    # ``controller``: an object with the ContourController interface (step, sense, last, pi, delta_hat),
+    # e.g. the generated C controller (runtime/contour_binding.py); default the Python reference
+    ctl = ContourController(cm, law, gains, force, T, pi_controller) if controller is None else controller
     s0 = float(traj(0.0)[0]) if sig0 is None else float(sig0)
     q_on = cm.im.solve_q([s0])
     q0 = cm.point_q(s0, y0, q_on) if y0 else q_on
@@ -355,6 +358,7 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
     micro = int(np.sum(~act & ~opened & after))
     run = ContourRun(a["t"], a["sig"], a["y"], a["e"], a["tau"], a["rn"], a["rt"], a["rn_model"], a["rn_theory"],
                      a["bound"], a["pen"], act, a["eps"], a["m_y"], a["pi_hat"], a["delta_hat"])
+    run.c_rejected = int(getattr(ctl, "rejected", 0))
     run.metrics = {
         "first_contact_time": None if first is None else float(a["t"][first]),
         "contact_losses_after_first": int(len(losses)),
