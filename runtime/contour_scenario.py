@@ -357,12 +357,12 @@ def summary_lines(m: dict) -> list[str]:
                                                            if m['contact_losses_after_first'] else "")
                    + f"; max gap after it {m['max_gap_after_first']:.2e} m, max penetration {m['max_penetration']:.2e} m")
         if "rn_mean" in m:
-            out.append(f"  normal force from {m['force_window_start']:.3f} s: mean {m['rn_mean']:.4g} N for ε "
+            out.extend([f"  normal force from {m['force_window_start']:.3f} s: mean {m['rn_mean']:.4g} N for ε "
                        f"{m['eps_mean']:.4g} N (|r_n − ε| mean {m['rn_minus_eps_mean']:.2e} N, over the tail max "
                        f"{m['rn_minus_eps_tail_max'] if m['rn_minus_eps_tail_max'] is not None else float('nan'):.2e} N); "
                        f"peak {m['rn_peak']:.4g} N, in contact {100 * m['contact_fraction']:.1f} %",
                        f"  against the predictions: |r_n − ε_cmd| max {m['rn_minus_cmd_max']:.2e} N, |r_n − eq. 8-32| "
-                       f"max {m['rn_minus_theory_max']:.2e} N (soft-contact bound ≤ {m['force_bound_max']:.2e} N)")
+                       f"max {m['rn_minus_theory_max']:.2e} N (soft-contact bound ≤ {m['force_bound_max']:.2e} N)"])
     if "pi_hat_final" in m:
         out.append("  final estimates: " + ", ".join(f"{k} {v:.4g} (true {m['pi_true'][k]:.4g})"
                                                     for k, v in m["pi_hat_final"].items()))
