@@ -468,9 +468,7 @@ def write_contour(mech_path, laws, out_dir, progress=None) -> list[Path]:
     say("contour kernels and controllers")
     files = contour_sources(cm, laws, CFLAGS)
     pairs = [(law, "none") for law in laws]
-    return replace_folder(out_dir, files, lambda folder: _manifest(im, pairs, folder, mech_path).replace(
-        "_contour_computed_torque_none", "_contour_computed_torque").replace("_contour_adaptive_none",
-                                                                             "_contour_adaptive"))
+    return replace_folder(out_dir, files, lambda folder: _manifest(im, pairs, folder, mech_path))
 
 
 del math

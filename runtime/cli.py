@@ -347,6 +347,9 @@ def _generate_mechanism(args, path: Path, say) -> int:
     from roboadapt.codegen.mechanism_c import THETA_LAWS, MechanismCodegenError, write_mechanism
     from roboadapt.symbolic.mechanism import load
 
+    mech0 = load(path)
+    if any(k.kind == "contour" for k in mech0.constraints):     # §8.4.3: codegen/contour_c.py
+        return _generate_contour(args, path, mech0, say)
     if args.law not in THETA_LAWS:
         raise MechanismCodegenError(f"--law: {args.law!r} is a free-motion law; {path.name} is a mechanism "
                                     f"(choose from: {', '.join(THETA_LAWS)})")
@@ -367,6 +370,27 @@ def _generate_mechanism(args, path: Path, say) -> int:
     if in_out:
         print("note: the current directory was replaced (renamed aside, then removed); "
               "run `cd .` to see the new files", file=sys.stderr)
+    return 0
+
+
+def _generate_contour(args, path: Path, mech, say) -> int:
+    """``generate MECHANISM.yaml --law contour-adaptive|contour-computed-torque`` for a contour mechanism:
+    :mod:`roboadapt.codegen.contour_c` into ``--out`` (default generated/<mechanism>)."""
+    from roboadapt.codegen.contour_c import CONTOUR_LAWS, write_contour
+    from roboadapt.codegen.generate import check_out_dir
+    from roboadapt.codegen.mechanism_c import MechanismCodegenError
+
+    if args.law not in CONTOUR_LAWS:
+        raise MechanismCodegenError(f"--law: {args.law!r} is not a contour law; {path.name} is a contour mechanism "
+                                    f"(choose from: {', '.join(CONTOUR_LAWS)})")
+    if args.adaptation != "none":
+        raise MechanismCodegenError(f"--adaptation: {args.adaptation!r} is not available with {args.law} "
+                                    "(the contour laws have their own gradient update; give none)")
+    out = Path(args.out) if args.out else Path("generated") / mech.name
+    check_out_dir(out)
+    say(f"generate {path}: the contour model of {mech.name}")
+    files = write_contour(path, [args.law], out, progress=lambda s: say(f"generating: {s}"))
+    print(f"wrote {len(files)} files to {out}")
     return 0
 
 
@@ -392,8 +416,13 @@ def _generate_bundled(args) -> int:
 
     for path in sorted((root / "robots" / "mechanisms").glob("*.yaml")):
         mech = load_mechanism(path)
-        if any(k.kind != "crank" for k in mech.constraints):
-            continue                   # contours: no generated θ-space C (docs/mechanism-c.md)
+        if any(k.kind == "contour" for k in mech.constraints):     # §8.4.3: both contour laws
+            from roboadapt.codegen.contour_c import write_contour
+            say(f"generate --bundled: mechanisms/{path.name}")
+            files = write_contour(path, None, root / "generated" / mech.name,
+                                  progress=lambda s, r=mech.name: say(f"{r}: {s}"))
+            print(f"{mech.name}: {len(files)} files")
+            continue
         say(f"generate --bundled: mechanisms/{path.name}")
         files = write_mechanism(path, None, root / "generated" / mech.name,
                                 progress=lambda s, r=mech.name: say(f"{r}: {s}"), mech=mech)
@@ -627,7 +656,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("robot", nargs="?", help="robot description (YAML, or bundled:NAME)")
     g.add_argument("--law", default="slotine-li", help="one of: " + ", ".join(CONTROL_LAWS)
                    + ", cartesian-a, cartesian-b (thesis §3.7, with --task)"
-                   + "; for a MECHANISM.yaml (a crank): theta-adaptive, theta-computed-torque")
+                   + "; for a MECHANISM.yaml (a crank): theta-adaptive, theta-computed-torque"
+                   + "; (a contour): contour-adaptive, contour-computed-torque")
     g.add_argument("--task", help="Cartesian laws: the task point BODY:x,y[,z] in BODY's frame (e.g. link2:1,0)")
     g.add_argument("--adaptation", default="none", help="one of: " + ", ".join(ADAPTATIONS)
                    + " (theta-adaptive: gradient, composite-cg or none)")
