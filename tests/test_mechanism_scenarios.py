@@ -26,7 +26,8 @@ from roboadapt.runtime.mechanism_sim import run_mechanism  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 SCN = ROOT / "robots" / "scenarios" / "mechanisms"
 MECH = ROOT / "robots" / "mechanisms"
-BUNDLED = sorted(SCN.glob("*.yaml"))
+BUNDLED = [p for p in sorted(SCN.glob("*.yaml")) if "crank" in yaml.safe_load(p.read_text())["mechanism"]]
+# (the contour scenarios, *_force.yaml, have their own format and tests: tests/test_contour_scenarios.py)
 
 
 def _doc(name="fourbar_crank_adaptive"):
@@ -122,7 +123,8 @@ def test_mechanism_problems(tmp_path, capsys):
     d["mechanism"] = str(ROOT / "robots" / "fourbar_arm.yaml")
     assert "is not a mechanism document" in _cli_rejects(tmp_path, capsys, d)[0]
     d["mechanism"] = str(MECH / "two_link_line.yaml")
-    assert "only crank mechanisms are simulated" in _cli_rejects(tmp_path, capsys, d)[0]
+    # a crank scenario on a contour mechanism: read as a contour scenario, whose format differs
+    assert "contour: Field required" in _cli_rejects(tmp_path, capsys, d)
     # a problem inside the mechanism document: its own path, with the document named in front
     text = (MECH / "fourbar_crank.yaml").read_text().replace("../fourbar_arm.yaml", str(ROOT / "robots" / "fourbar_arm.yaml"))
     bad = tmp_path / "bad_mech.yaml"
