@@ -467,7 +467,7 @@ def test_cli_generates_a_mechanism_and_refuses_bad_input(tmp_path, capsys):
 def test_generate_bundled_writes_the_crank_mechanisms(tmp_path):
     """`generate --bundled` on a root with the two robots the cranks place: generated/<mechanism>/
     for both cranks (computed torque, gradient, composite), identical to write_mechanism's output;
-    the contour mechanisms are skipped."""
+    the contour mechanisms get their contour folders."""
     from roboadapt.runtime.cli import main
 
     (tmp_path / "robots" / "mechanisms").mkdir(parents=True)
@@ -477,7 +477,9 @@ def test_generate_bundled_writes_the_crank_mechanisms(tmp_path):
         shutil.copy(p, tmp_path / "robots" / "mechanisms")
     assert main(["--quiet", "generate", "--bundled", "--root", str(tmp_path)]) == 0
     gen = tmp_path / "generated"
-    assert sorted(p.name for p in gen.iterdir()) == sorted(["fourbar_arm", "two_link_gravity", *CRANKS])
+    # the contour mechanisms get their folders too (codegen/contour_c.py, tests/test_contour_c.py)
+    assert sorted(p.name for p in gen.iterdir()) == sorted(["fourbar_arm", "two_link_gravity", *CRANKS,
+                                                            "two_link_circle", "two_link_line"])
     for name in CRANKS:
         own = tmp_path / "own" / name
         mc.write_mechanism(tmp_path / "robots" / "mechanisms" / f"{name}.yaml", None, own)
