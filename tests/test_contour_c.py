@@ -127,3 +127,22 @@ def test_generate_refusals(tmp_path, capsys):
     assert main(["--quiet", "generate", str(MECH / "two_link_line.yaml"), "--law", "contour-adaptive",
                  "--adaptation", "gradient", "--out", str(out)]) == 2
     assert "--adaptation" in capsys.readouterr().err and not out.exists()
+
+
+def test_newton_failure_and_the_centre_of_the_circle():
+    """On the circle: a grip point that jumps a quarter turn about the centre between two samples
+    makes the foot-point Newton from the previous σ fail (ERR_NEWTON, where the Python reference
+    silently keeps its 50th iterate); at the centre of the circle the contour frame A = [r′ + y n′, n]
+    is singular (ERR_SINGULAR).  Both hold the last good torque; the next good sample works."""
+    cm = ContourModel(integrated(str(MECH / "two_link_circle.yaml")))
+    c = ContourControllerC(cm, "computed-torque", LAWS[0][1], {"epsilon0": 10.0, "k0": 20.0}, 0.002)
+    q0 = cm.im.solve_q([0.0])
+    good = c.step(q0, np.zeros(2), 0.0, 0.0, 0.0)
+    jump = cm.point_q(np.pi / 2, 0.0, cm.im.solve_q([np.pi / 2]))
+    code, tau = c.step_status(jump, np.zeros(2), 0.0, 0.0, 0.0)
+    assert code == -3 and np.array_equal(tau, good)
+    centre = cm.point_q(0.0, -0.3, q0)       # y = −R: the grip point on the centre (1.0, 0.5)
+    assert np.allclose(np.array(cm.f_meas(centre, 0.0)[1]).ravel(), [1.0, 0.5])
+    code, tau = c.step_status(centre, np.zeros(2), 0.0, 0.0, 0.0)
+    assert code == -4 and np.array_equal(tau, good)
+    assert np.allclose(c.step(q0, np.zeros(2), 0.0, 0.0, 0.0), good) and c.last_status == 0

@@ -456,7 +456,8 @@ def test_cli_generates_a_mechanism_and_refuses_bad_input(tmp_path, capsys):
     bad = tmp_path / "bad"
     assert main(["--quiet", "generate", str(MECHS / "two_link_line.yaml"), "--law", "theta-adaptive",
                  "--out", str(bad)]) == 2
-    assert "constraints[0]" in capsys.readouterr().err and not bad.exists()
+    # a contour mechanism takes the contour laws (codegen/contour_c.py, tests/test_contour_c.py)
+    assert "--law: 'theta-adaptive' is not a contour law" in capsys.readouterr().err and not bad.exists()
     broken = tmp_path / "broken.yaml"
     broken.write_text((MECHS / "fourbar_crank.yaml").read_text().replace("radius: r_c", "radius: -1")
                       .replace("../fourbar_arm.yaml", str(ROOT / "robots" / "fourbar_arm.yaml")))
