@@ -130,6 +130,31 @@ def has_contour(im) -> bool:
     return any(k.kind == "contour" for k in im.mech.constraints)
 
 
+def _physical(names: list, pi: np.ndarray, given: dict) -> list:
+    """The plant's standard parameters must describe bodies (planar: m_b > 0 and an inertia about the
+    centre of mass Izz_b − (mx_b² + my_b²)/m_b > 0; friction coefficients ≥ 0); a problem is reported
+    at the first given key of the body it concerns."""
+    v = dict(zip(names, (float(x) for x in pi)))
+    out = []
+    for nm in names:
+        if nm.startswith("m_"):
+            b = nm[2:]
+            keys = [k for k in (f"m_{b}", f"mx_{b}", f"my_{b}", f"Izz_{b}") if k in given]
+            if not keys:
+                continue
+            m = v[nm]
+            if not m > 0:
+                out.append((f"plant.parameters.{keys[0]}", f"body {b}: the mass must be positive, got {m:g}"))
+            elif f"Izz_{b}" in v:
+                ic = v[f"Izz_{b}"] - (v.get(f"mx_{b}", 0.0) ** 2 + v.get(f"my_{b}", 0.0) ** 2) / m
+                if not ic > 0:
+                    out.append((f"plant.parameters.{keys[0]}", f"body {b}: the inertia about the centre of mass "
+                                                             f"Izz − (mx² + my²)/m = {ic:.4g} is not positive"))
+        elif (nm.startswith("fv_") or nm.startswith("fc_")) and nm in given and v[nm] < 0:
+            out.append((f"plant.parameters.{nm}", f"a friction coefficient must be non-negative, got {v[nm]:g}"))
+    return out
+
+
 def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = False) -> ContourScenario:
     """Validate a contour scenario (module docstring); ``im``: the mechanism's integrated model."""
     from roboadapt.runtime import mechanism_scenario as ms
@@ -183,6 +208,8 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
             problems.append((f"plant.parameters.{k}", f"not a parameter of {cm.pr.name} (one of {', '.join(names)})"))
         else:
             pi_true[names.index(k)] = float(v)
+    if doc.plant.parameters:
+        problems += _physical(names, pi_true, doc.plant.parameters)
     dist = (0.0, 0.0)
     if doc.plant.disturbance is not None:
         if len(doc.plant.disturbance) != 2:

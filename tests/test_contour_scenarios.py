@@ -59,7 +59,8 @@ def test_simulate_bundled_contour_scenarios(tmp_path, capsys, path):
     w = log["t"] >= m["force_window_start"] - 1e-12
     # the plant's force is eq. 8-32's prediction within the soft contact's per-sample bound (the
     # controller's model is the plant's: exact computed torque, or the adaptive law with the sensor)
-    assert np.all(np.abs(log["rn"][w] - log["rn_theory"][w]) <= log["force_bound"][w] + 1e-3) or d["law"] == "adaptive"
+    if d["law"] == "computed-torque":
+        assert np.all(np.abs(log["rn"][w] - log["rn_theory"][w]) <= log["force_bound"][w] + 1e-3)
     assert m["contact_losses_after_first"] <= 1 and m["contact_fraction"] == 1.0
     if path.stem == "two_link_circle_force":       # 1 cm approach, impact, then r_n = eq. 8-32
         assert m["first_contact_time"] > 0.02 and m["rn_minus_theory_max"] < 1e-3
@@ -70,12 +71,13 @@ def test_simulate_bundled_contour_scenarios(tmp_path, capsys, path):
         assert m["rn_minus_eps_tail_max"] < 0.2 * m["eps_mean"]
 
 
-def test_engine_c_agrees_with_python(tmp_path):
-    """The generated C controller in the MuJoCo loop gives the Python reference's torques (closed loop,
-    through the impact)."""
+@pytest.mark.parametrize("name", ["two_link_circle_force", "two_link_line_force"])
+def test_engine_c_agrees_with_python(name):
+    """The generated C controller in the MuJoCo loop gives the Python reference's torques (closed loop:
+    the circle through the impact with disturbances; the line with the adaptive law and the sensor)."""
     runs = {}
     for eng in ("python", "c"):
-        scn = ms.load(SCN / "two_link_circle_force.yaml", overrides={"duration": 0.3, "engine": eng})
+        scn = ms.load(SCN / f"{name}.yaml", overrides={"duration": 0.3, "engine": eng})
         assert isinstance(scn, cs.ContourScenario)
         runs[eng] = cs.run(scn)
     a, b = runs["python"], runs["c"]
@@ -94,6 +96,11 @@ BAD = [
     ("contour.D_x", 50.0, "contour.epsilon0: below the contact guarantee"),
     ("plant.parameters", {"m_link9": 1.0}, "plant.parameters.m_link9: not a parameter"),
     ("plant.disturbance", [1.0], "plant.disturbance: expected 2 values"),
+    ("plant.parameters", {"m_link2": -1.0}, "plant.parameters.m_link2: body link2: the mass must be positive"),
+    ("plant.parameters", {"Izz_link2": 0.2}, "plant.parameters.Izz_link2: body link2: the inertia about the centre"),
+    ("plant.parameters", {"fv_q1": -0.1}, "plant.parameters.fv_q1: a friction coefficient must be non-negative"),
+    ("contour", 5, "contour: Input should be a valid dictionary"),
+    ("gains.K1", float("inf"), "gains.K1: not a finite number"),
     ("trajectory.amplitude", 9.0, None),      # the circle's range is a full turn: allowed
     ("initial_gap", -0.1, "initial_gap: must be between 0 and 0.1 m"),
     ("friction", 0.2, "friction: a curved wall with friction is not supported"),
@@ -129,3 +136,12 @@ def test_line_range_is_enforced(tmp_path, capsys):
     p = _write(tmp_path, _set(_doc("two_link_line_force"), "trajectory.amplitude", 0.8))
     assert main(["--quiet", "simulate", str(p)]) == 2
     assert "trajectory: σ_d (s) leaves the coordinate range [-0.5, 0.5]" in capsys.readouterr().err
+
+
+def test_cli_engine_c(tmp_path, capsys):
+    d = _doc("two_link_line_force")
+    d["duration"] = 0.1
+    p = _write(tmp_path, d)
+    js = tmp_path / "m.json"
+    assert main(["--quiet", "simulate", str(p), "--engine", "c", "--json", str(js)]) == 0
+    assert "(c), against MuJoCo" in capsys.readouterr().out and json.loads(js.read_text())["engine"] == "c"
