@@ -401,7 +401,8 @@ def summary_lines(m: dict) -> list[str]:
 
 def plot(log: dict, metrics: dict, path, title: str = "") -> None:
     """The thesis-style figure of a contour run as PNG: x̃, the normal coordinate y (mm), the normal force
-    r_n with ε_cmd and eq. 8-32's prediction dashed, the joint torques; legends right of the axes."""
+    r_n with ε (the specified force), ε_cmd (the controller's command: ε − δ̂ with the §8.3.2 sensor)
+    and eq. 8-32's prediction, the joint torques; legends right of the axes."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -417,6 +418,7 @@ def plot(log: dict, metrics: dict, path, title: str = "") -> None:
     axes[1].axhline(0, color="0.6", lw=0.5)
     axes[1].set_ylabel("y (mm)")
     axes[2].plot(t, log["rn"], color=cmap(2), lw=1.0, label="r_n (MuJoCo)")
+    axes[2].plot(t, log["eps"], color="0.5", lw=0.9, label="ε (specified)")
     axes[2].plot(t, log["eps_cmd"], color="0.2", ls="--", lw=0.9, label="ε_cmd")
     axes[2].plot(t, log["rn_theory"], color=cmap(3), ls=":", lw=0.9, label="eq. 8-32")
     axes[2].set_ylabel("normal force (N)")
