@@ -39,6 +39,10 @@ Decisions:
   ``run_mechanism`` has no ``engine`` argument the scenario is refused (``engine: ...``).
 * Work is bounded: duration × rate ≤ 200 000 samples (``allow_long`` lifts it).
 
+* A scenario whose mechanism has a ``contour`` constraint is read by
+  :mod:`roboadapt.runtime.contour_scenario` (its own format: force specification, §8.4.3) and
+  :func:`load` returns a ``ContourScenario``.
+
 Every problem is reported as ``path: reason`` (one :class:`DescriptionError` with all of them;
 the CLI exits 2 and writes nothing).  Problems in the mechanism document carry its name in front.
 """
