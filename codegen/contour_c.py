@@ -33,7 +33,6 @@ the C code does not repeat it.
 """
 from __future__ import annotations
 
-import math
 import tempfile
 from pathlib import Path
 
@@ -407,7 +406,6 @@ def controller_sources(cm, law: str, functions) -> dict[str, str]:
     name = cm.im.mech.name
     P = c_prefix(name, law)
     PU = P.upper()
-    ker = functions["law_ad" if law == "contour-adaptive" else "law_ct"]
     work = {"arg": max(max(f.sz_arg() for f in functions.values()), 6),
             "res": max(max(f.sz_res() for f in functions.values()), 2),
             "iw": max(max(f.sz_iw() for f in functions.values()), 1),
@@ -427,7 +425,6 @@ def controller_sources(cm, law: str, functions) -> dict[str, str]:
            "@KERNEL@": f"{name}_contour_{'law_ad' if law == 'contour-adaptive' else 'law_ct'}",
            "@IJ00@": str(OUT.index("J00")), "@IDET@": str(OUT.index("detJ")), "@IS@": str(OUT.index("s")),
            "@IEPSCMD@": str(OUT.index("eps_cmd"))}
-    del ker
     h, c = _HEADER, _SOURCE
     for k, v in sub.items():
         h, c = h.replace(k, v), c.replace(k, v)
@@ -470,5 +467,3 @@ def write_contour(mech_path, laws, out_dir, progress=None) -> list[Path]:
     pairs = [(law, "none") for law in laws]
     return replace_folder(out_dir, files, lambda folder: _manifest(im, pairs, folder, mech_path))
 
-
-del math
