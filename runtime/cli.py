@@ -501,8 +501,8 @@ def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
     overrides = {}
     if args.engine == "continuous":
         raise UsageError("--engine continuous: not available for a mechanism scenario (python or c)")
-    if args.engine == "c":
-        overrides["engine"] = "c"
+    if args.engine is not None:     # an explicit --engine overrides the file's 'engine:' either way
+        overrides["engine"] = args.engine
     scn = ms.load(path, overrides=overrides, allow_long=args.allow_long)
     from roboadapt.runtime import contour_scenario as cs
     contour = isinstance(scn, cs.ContourScenario)      # §8.4.3 (runtime/contour_scenario.py)
@@ -675,10 +675,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="write a figure (PNG) here")
     s.add_argument("--generated", help="use the C generated (and built by its Makefile) in this folder; "
                                        "refused if generated from another description or generator")
-    s.add_argument("--engine", choices=("python", "c", "continuous"), default="python",
+    s.add_argument("--engine", choices=("python", "c", "continuous"), default=None,
                    help="python: the loop driven sample by sample from Python (default); c: the whole loop in "
                         "one C call (same log, bit for bit); continuous: the continuous-time closed loop as one "
-                        "ODE (TEB, composite and PD laws)")
+                        "ODE (every law). A mechanism scenario takes python or c (default: its 'engine:' key)")
     s.add_argument("--allow-long", action="store_true",
                    help="lift the scenario's limits (max_samples, max_substeps, max_delay_samples)")
     s.set_defaults(func=_simulate)

@@ -63,6 +63,10 @@ Num = Union[float, str]
 Gain = Union[float, list[float], list[list[float]]]
 MAX_SAMPLES = 200_000
 MAX_RATE = 20_000.0
+#: the fastest desired crank motion a scenario may ask for (rad/s, rad/s²): far beyond any real
+#: crank, small enough that the closed loop stays finite
+MAX_TRAJ_RATE = 1.0e3
+MAX_TRAJ_ACCEL = 1.0e5
 
 
 class _S(BaseModel):
@@ -169,14 +173,15 @@ def point_to_point(waypoints, move_time: float, rest_time: float, repeat: int = 
     (with the return to the first waypoint if ``closed``) is done ``repeat`` times, then held."""
     W = np.asarray(waypoints, float)
     seq = list(W) + ([W[0]] if closed else [])
-    legs = [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)] * int(repeat)
+    base = [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)]   # one pass; the repeats index it modulo
+    total = len(base) * int(repeat)
     seg = move_time + rest_time
 
     def f(t):
         k = int(t // seg) if t >= 0 else 0
-        if k >= len(legs):
-            return legs[-1][1].copy(), np.zeros(W.shape[1]), np.zeros(W.shape[1])
-        a, b = legs[k]
+        if k >= total:
+            return base[-1][1].copy(), np.zeros(W.shape[1]), np.zeros(W.shape[1])
+        a, b = base[k % len(base)]
         tau = (t - k * seg) / move_time
         if tau >= 1.0:
             return b.copy(), np.zeros(W.shape[1]), np.zeros(W.shape[1])
@@ -184,7 +189,7 @@ def point_to_point(waypoints, move_time: float, rest_time: float, repeat: int = 
         sd = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / move_time
         sdd = (60 * tau - 180 * tau ** 2 + 120 * tau ** 3) / move_time ** 2
         return a + (b - a) * s, (b - a) * sd, (b - a) * sdd
-    f.total_time = len(legs) * seg
+    f.total_time = total * seg
     return f
 
 
@@ -252,6 +257,11 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
         raise DescriptionError(problems)
     if not isinstance(raw.get("mechanism"), str):
         raise DescriptionError([("mechanism", "required: the path of a mechanism document (relative to this file)")])
+    try:
+        import mujoco  # noqa: F401  (the plant of every mechanism scenario)
+    except ImportError:
+        raise DescriptionError([("mechanism", "a mechanism scenario runs against MuJoCo, which is not installed "
+                                              "(pip install 'roboadapt[mujoco]')")]) from None
     mpath = (path.parent / raw["mechanism"]).resolve()
     if mpath.is_file():
         from roboadapt.symbolic.mechanism import is_mechanism_document
@@ -298,10 +308,15 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
         if v is None:
             problems.append((f"gains.{k}", f"required by law {doc.law}"))
             continue
+        if k == "Gamma" and m == 0:
+            continue          # nothing to adapt: refused below with the reason
         M = _gain(v, m if k == "Gamma" else n1, f"gains.{k}", problems, allow_zero=(k == "Gamma"))
         if M is not None:
             gains[k] = M
-    if doc.law == "adaptive":
+    if doc.law == "adaptive" and m == 0:
+        problems.append(("law", f"adaptive: {mech.name} has no unknown parameter to adapt (every parameter is "
+                                "known); use computed-torque"))
+    if doc.law == "adaptive" and m > 0:
         ad = doc.adaptation or Adaptation()
         lo = hi = None
         for key in ("lower", "upper"):
@@ -327,7 +342,7 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
             gains["a0"] = a0
         if doc.model is not None:
             problems.append(("model", "used by law computed-torque only (the adaptive law learns its model)"))
-    elif doc.adaptation is not None:
+    elif doc.law != "adaptive" and doc.adaptation is not None:
         problems.append(("adaptation", "used by law adaptive only"))
     # ---- rates and duration
     if not 0 < doc.rate <= MAX_RATE:
@@ -377,10 +392,32 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
             problems.append(("trajectory.repeat", "must be at least 1"))
         if rows and all(r is not None for r in rows) and not problems:
             theta_d = point_to_point(np.array(rows), tr.move_time, tr.rest_time, tr.repeat, tr.closed)
+    if tr.type == "point-to-point" and tr.move_time > 0 and doc.rate > 0 and tr.move_time * doc.rate < 1:
+        problems.append(("trajectory.move_time", f"shorter than one controller sample (1/{doc.rate:g} s)"))
+        theta_d = None
     off = _vec(doc.initial_offset, n1, "initial_offset", problems)
     if theta_d is not None and doc.duration > 0 and doc.rate > 0:
         grid = np.linspace(0.0, doc.duration, 2001)
-        vals = np.array([theta_d(t)[0] for t in grid])
+        with np.errstate(all="ignore"):
+            try:
+                samples = [theta_d(t) for t in grid]
+            except (ZeroDivisionError, OverflowError):
+                samples = None
+        bad = samples is None or not all(np.all(np.isfinite(np.concatenate([np.atleast_1d(x) for x in s_])))
+                                         for s_ in samples)
+        if bad:
+            problems.append(("trajectory", "θ_d, θ̇_d or θ̈_d is not finite over the run (check the amplitudes, "
+                                           "frequencies and move times)"))
+            theta_d = None
+        else:
+            vel = max(float(np.abs(np.atleast_1d(s_[1])).max()) for s_ in samples)
+            acc = max(float(np.abs(np.atleast_1d(s_[2])).max()) for s_ in samples)
+            if vel > MAX_TRAJ_RATE or acc > MAX_TRAJ_ACCEL:
+                problems.append(("trajectory", f"θ_d too fast for a crank: peak |θ̇_d| {vel:.3g} rad/s, |θ̈_d| "
+                                               f"{acc:.3g} rad/s² (limits {MAX_TRAJ_RATE:g}, {MAX_TRAJ_ACCEL:g})"))
+                theta_d = None
+    if theta_d is not None and doc.duration > 0 and doc.rate > 0:
+        vals = np.array([s_[0] for s_ in samples])
         for i, co in enumerate(mech.coordinates):
             lo_, hi_ = float(co.range[0]), float(co.range[1])
             if hi_ - lo_ >= 2 * math.pi - 1e-9:
@@ -431,6 +468,10 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
         except ValueError as err:
             problems.append(("torque_limits", f"not given, and the robots do not give them all: {err}"))
     # ---- engine
+    if doc.engine == "c" and gains.get("Gamma") is not None and m > 0 \
+            and not np.linalg.eigvalsh(0.5 * (gains["Gamma"] + gains["Gamma"].T)).min() > 0:
+        problems.append(("gains.Gamma", "engine c needs a positive definite Γ (the generated controller refuses a "
+                                        "semidefinite one); use engine: python to run Γ = 0"))
     if doc.engine == "c":
         from roboadapt.runtime.mechanism_sim import run_mechanism
         if "engine" not in inspect.signature(run_mechanism).parameters:

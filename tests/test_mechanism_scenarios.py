@@ -95,6 +95,8 @@ BAD = [
     ("tail", 10.0, "tail: longer than the run (6 s)"),
     ("initial_offset", [0.1, 0.2], "initial_offset: expected a scalar or 1 values (one per coordinate), got 2"),
     ("engine", "fortran", "engine: Input should be 'python' or 'c'"),
+    ("trajectory.omega", 1e308, "trajectory: θ_d, θ̇_d or θ̈_d is not finite over the run"),
+    ("trajectory.omega", 1e4, "trajectory: θ_d too fast for a crank"),
 ]
 
 
@@ -114,6 +116,30 @@ def test_computed_torque_checks(tmp_path, capsys):
     lines = _cli_rejects(tmp_path, capsys, d)
     assert "trajectory.waypoints: expected at least two waypoints" in lines
     assert "trajectory.move_time: must be positive" in lines
+
+
+def test_review_cases(tmp_path, capsys):
+    """An adaptive law with nothing to adapt; Γ = 0 with the generated controller (which needs Γ > 0);
+    a point-to-point move shorter than a sample; a huge repeat count is cheap (legs indexed, not built);
+    an explicit --engine python overrides the file's engine: c."""
+    text = (MECH / "fourbar_crank.yaml").read_text().replace("../fourbar_arm.yaml", str(ROOT / "robots" / "fourbar_arm.yaml"))
+    known = tmp_path / "known_crank.yaml"
+    known.write_text(text.replace("inertia: I_c", "inertia: 0.05"))
+    d = _doc()
+    d["mechanism"] = str(known)
+    assert any(line.startswith("law: adaptive: fourbar_crank has no unknown parameter") for line in _cli_rejects(tmp_path, capsys, d))
+    d = _set(_set(_doc(), "gains.Gamma", 0.0), "engine", "c")
+    assert any(line.startswith("gains.Gamma: engine c needs a positive definite Γ") for line in _cli_rejects(tmp_path, capsys, d))
+    d = _doc("fourbar_crank_computed_torque")
+    d["trajectory"]["move_time"] = 1e-300
+    assert any(line.startswith("trajectory.move_time: shorter than one controller sample") for line in _cli_rejects(tmp_path, capsys, d))
+    f = ms.point_to_point([[0.0], [1.0]], 0.5, 0.1, repeat=10 ** 15)
+    assert f.total_time == pytest.approx(2 * 10 ** 15 * 0.6) and f(0.25)[0][0] == pytest.approx(f(1.45)[0][0])
+    d = _set(_set(_doc(), "engine", "c"), "duration", 0.02)
+    path = tmp_path / "e1.yaml"
+    path.write_text(yaml.safe_dump(d))
+    assert main(["simulate", str(path), "--engine", "python", "--quiet"]) == 0
+    assert "(python)" in capsys.readouterr().out
 
 
 def test_mechanism_problems(tmp_path, capsys):
