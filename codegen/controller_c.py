@@ -341,6 +341,45 @@ unsigned long @P@_config_size(void);
 
 # ---------------------------------------------------------------------------- source
 
+#: The C of the Cholesky factorization and its solve, shared by every emitter that needs them
+#: (the free-motion controllers here and the θ-space controllers of :mod:`.mechanism_c`): a
+#: non-positive or non-finite pivot is a refusal (-1).
+CHOLESKY_C = r"""/* Cholesky factorization (lower, in place) of an n×n row-major SPD matrix; returns 0 or -1 */
+static int cholesky(int n, double *A)
+{
+  int i, j, k;
+  for (j = 0; j < n; ++j) {
+    double d = A[j * n + j];
+    for (k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
+    if (!(d > 0.0) || !isfinite(d)) return -1;
+    d = sqrt(d);
+    A[j * n + j] = d;
+    for (i = j + 1; i < n; ++i) {
+      double v = A[i * n + j];
+      for (k = 0; k < j; ++k) v -= A[i * n + k] * A[j * n + k];
+      A[i * n + j] = v / d;
+    }
+  }
+  return 0;
+}
+
+/* solve L Lᵀ x = b with the Cholesky factor L (lower, row-major) */
+static void chol_solve(int n, const double *L, const double *b, double *x)
+{
+  int i, k;
+  for (i = 0; i < n; ++i) {
+    double v = b[i];
+    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double v = x[i];
+    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
+    x[i] = v / L[i * n + i];
+  }
+}
+"""
+
 _C = r"""/* @P@.c — see @P@.h for the API, the laws and their discretization. */
 #include <math.h>
 #include <stddef.h>
@@ -380,41 +419,7 @@ static void matvec(int r, int c, const double *A, const double *x, double *y)
   }
 }
 
-/* Cholesky factorization (lower, in place) of an SPD matrix; returns 0 or -1 */
-static int cholesky(int n, double *A)
-{
-  int i, j, k;
-  for (j = 0; j < n; ++j) {
-    double d = A[j * n + j];
-    for (k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
-    if (!(d > 0.0)) return -1;
-    d = sqrt(d);
-    A[j * n + j] = d;
-    for (i = j + 1; i < n; ++i) {
-      double v = A[i * n + j];
-      for (k = 0; k < j; ++k) v -= A[i * n + k] * A[j * n + k];
-      A[i * n + j] = v / d;
-    }
-  }
-  return 0;
-}
-
-/* solve L Lᵀ x = b with the Cholesky factor L (lower, row-major) */
-static void chol_solve(int n, const double *L, const double *b, double *x)
-{
-  int i, k;
-  for (i = 0; i < n; ++i) {
-    double v = b[i];
-    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
-    x[i] = v / L[i * n + i];
-  }
-  for (i = n - 1; i >= 0; --i) {
-    double v = x[i];
-    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
-    x[i] = v / L[i * n + i];
-  }
-}
-
+@CHOLESKY@
 /* solve A x = b for SPD A by Cholesky (L is scratch); returns 0 or -1 */
 static int spd_solve(int n, const double *A, double *L, const double *b, double *x)
 {
@@ -1011,7 +1016,7 @@ def controller_sources(robot: str, law: str, adaptation: str, n: int, m: int, si
               "@MM@": str(mm), "@LAW@": law, "@ADAPT@": adaptation,
               "@SZ_ARG@": str(sizes["arg"]), "@SZ_RES@": str(sizes["res"]),
               "@SZ_IW@": str(sizes["iw"]), "@SZ_W@": str(sizes["w"])}
-    src = _C
+    src = _C.replace("@CHOLESKY@", CHOLESKY_C)
     for k, v in subs.items():
         src = src.replace(k, v)
     hdr = (_H.replace("@DOC@", HEADER_DOC.strip("\n")).replace("@CONFIG_FIELDS@", _config_c(n, mm))

@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from .kernels import _silence_unused
+from .controller_c import CHOLESKY_C
 
 #: the θ-space laws and the adaptations each accepts
 THETA_LAWS = {"theta-computed-torque": ("none",), "theta-adaptive": ("gradient", "composite-cg", "none")}
@@ -390,41 +391,7 @@ static int all_finite(const double *x, int k)
   return 1;
 }
 
-/* Cholesky (lower, in place) of an n×n row-major SPD matrix; 0 or -1 */
-static int cholesky(int n, double *A)
-{
-  int i, j, k;
-  for (j = 0; j < n; ++j) {
-    double d = A[j * n + j];
-    for (k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
-    if (!(d > 0.0) || !isfinite(d)) return -1;
-    d = sqrt(d);
-    A[j * n + j] = d;
-    for (i = j + 1; i < n; ++i) {
-      double v = A[i * n + j];
-      for (k = 0; k < j; ++k) v -= A[i * n + k] * A[j * n + k];
-      A[i * n + j] = v / d;
-    }
-  }
-  return 0;
-}
-
-/* solve L Lᵀ x = b with the Cholesky factor L (lower, row-major) */
-static void chol_solve(int n, const double *L, const double *b, double *x)
-{
-  int i, k;
-  for (i = 0; i < n; ++i) {
-    double v = b[i];
-    for (k = 0; k < i; ++k) v -= L[i * n + k] * x[k];
-    x[i] = v / L[i * n + i];
-  }
-  for (i = n - 1; i >= 0; --i) {
-    double v = x[i];
-    for (k = i + 1; k < n; ++k) v -= L[k * n + i] * x[k];
-    x[i] = v / L[i * n + i];
-  }
-}
-
+@CHOLESKY@
 /* x = A⁻¹b for SPD A (overwritten by its factor); 0 or -1 */
 static int spd_solve(int n, double *A, const double *b, double *x)
 {
@@ -930,7 +897,7 @@ def controller_sources(im, law: str, adaptation: str, work: dict) -> dict[str, s
         "@AEXPR@": ", ".join(im.base["expressions"]) or "none",
         "@ENUMS@": _enums(PU), "@CONFIG@": _config_c(sz), "@FIELDS@": ", ".join(fields_read(law, adaptation)),
     }
-    src = _SOURCE.replace("@GRIPFN@", grip_fn)
+    src = _SOURCE.replace("@GRIPFN@", grip_fn).replace("@CHOLESKY@", CHOLESKY_C)
     src = src.replace("@LAW@", reps.pop("@LAW@")).replace("@CHECKS@", reps.pop("@CHECKS@"))
     src = (src.replace("@DECL@", _DECL_COMPOSITE if composite else "")
               .replace("@COMMIT@", _COMMIT_COMPOSITE if composite else "")

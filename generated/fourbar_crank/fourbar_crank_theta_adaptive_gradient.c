@@ -43,7 +43,7 @@ static int all_finite(const double *x, int k)
   return 1;
 }
 
-/* Cholesky (lower, in place) of an n×n row-major SPD matrix; 0 or -1 */
+/* Cholesky factorization (lower, in place) of an n×n row-major SPD matrix; returns 0 or -1 */
 static int cholesky(int n, double *A)
 {
   int i, j, k;

@@ -39,14 +39,14 @@ static void matvec(int r, int c, const double *A, const double *x, double *y)
   }
 }
 
-/* Cholesky factorization (lower, in place) of an SPD matrix; returns 0 or -1 */
+/* Cholesky factorization (lower, in place) of an n×n row-major SPD matrix; returns 0 or -1 */
 static int cholesky(int n, double *A)
 {
   int i, j, k;
   for (j = 0; j < n; ++j) {
     double d = A[j * n + j];
     for (k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
-    if (!(d > 0.0)) return -1;
+    if (!(d > 0.0) || !isfinite(d)) return -1;
     d = sqrt(d);
     A[j * n + j] = d;
     for (i = j + 1; i < n; ++i) {
