@@ -309,7 +309,6 @@ def test_line_plane_contact_frictionless_and_with_sliding_friction(line):
     assert np.mean(~rf.active[rf.t > 0.02]) > 0.1
 
 
-@pytest.mark.slow
 def test_reproduce_reports_the_contour_study(tmp_path, monkeypatch):
     """`roboadapt reproduce` runs the §8.4.3 study: every claim is reported, the two that do not hold in our
     runs (the adapted model's normal force, sliding friction on the line) are reported as not holding."""
@@ -318,6 +317,9 @@ def test_reproduce_reports_the_contour_study(tmp_path, monkeypatch):
     monkeypatch.setattr(rep, "STUDIES", list(STUDIES))
     summary = rep.reproduce(tmp_path, only="8.4.3", figures=True)
     claims = summary["studies"]["8.4.3"]["claims"]
-    holds = [c["holds"] for c in claims]
-    assert holds.count(False) == 2 and len(holds) == 11
+    failed = {c["claim"] for c in claims if not c["holds"]}
+    assert len(claims) == 11 and failed == {
+        "With an unknown payload the force specification from the adapted model still gives r_n = ε (within 5 %)",
+        "On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε"}, failed
+    assert all(c["why"] for c in claims if not c["holds"])      # each failure carries its explanation
     assert (tmp_path / "s8_4_3_bounce.png").exists() and (tmp_path / "s8_4_3_forces.png").exists()
