@@ -15,6 +15,7 @@ import casadi as ca
 
 from roboadapt.symbolic.cartesian import CartesianModel
 
+from .controller_c import SYM_RTOL  # one symmetry tolerance for every emitter
 from .kernels import _silence_unused
 
 LAWS = ("cartesian-a", "cartesian-b")
@@ -42,7 +43,6 @@ INIT_CODES = [
     ("EINIT_WINV", -7, "winv", "not > 0 (W⁻¹ = diag(winv) must be positive definite)"),
     ("EINIT_NULL", -8, "k_null", "negative"),
 ]
-SYM_RTOL = 1e-10
 
 
 def prefix(robot: str, law: str) -> str:

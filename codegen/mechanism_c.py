@@ -104,7 +104,6 @@ CONFIG_FIELDS = [
 #: defaults the bindings and the example use (documented in docs/mechanism-c.md)
 DEFAULTS = {"project": 0, "newton_max_iter": 20, "newton_tol": 1e-10, "singular_tol": 1e-6, "use_bounds": 0}
 
-SYM_RTOL = 1e-10
 
 KERNELS = ("closure", "closure_jac", "M", "C", "g", "Ffr", "Y", "Yp", "Yb")
 #: kernels that only exist with adapted parameters

@@ -21,26 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from roboadapt.codegen.cartesian_c import (INIT_CODES, STEP_CODES, SYM_RTOL, cartesian_sources, kernel_function,
+from roboadapt.codegen.cartesian_c import (INIT_CODES, STEP_CODES, cartesian_sources, kernel_function,
                                            prefix, variant_of)
 from roboadapt.symbolic.cartesian import CartesianModel
 
+from .reference import _spd  # the same positive-definiteness check as the joint-space truth model
+
 STATUS = {n: v for n, v, _ in STEP_CODES}
 INIT = {n: v for n, v, _, _ in INIT_CODES}
-
-
-def _spd(A) -> bool:
-    A = np.asarray(A, dtype=float)
-    if A.size == 0:
-        return True
-    amax = np.abs(A).max()
-    if np.any(np.abs(A - A.T) > SYM_RTOL * amax):
-        return False
-    try:
-        np.linalg.cholesky(0.5 * (A + A.T))
-    except np.linalg.LinAlgError:
-        return False
-    return True
 
 
 def default_config(cm: CartesianModel, law: str, dt=1e-3, lam=10.0, kd=20.0, gamma=1.0, mu0=0.05, w_min=0.05,
