@@ -877,7 +877,9 @@ def validate(doc: Any, source: str = "") -> Robot:
         path = f"constraints[{i}]"
         _check_name(c, f"{path}.name", k.name, names)   # becomes a check name and a C identifier
         if k.type in ("crank", "contour"):
-            c.add(f"{path}.type", f"'{k.type}' constraints (thesis ch. 8) are not supported yet")
+            c.add(f"{path}.type", f"'{k.type}' constraints (thesis ch. 8) belong in a mechanism document, which "
+                                  "places this robot and ties it to the crank or contour (docs/mechanisms.md), "
+                                  "not in a robot description")
             continue
         if k.type != "loop":
             c.add(f"{path}.type", f"unknown constraint type {k.type!r} (supported: loop)")

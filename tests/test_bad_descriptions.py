@@ -414,9 +414,9 @@ CASES: list[Case] = [
          "lower limit must be below upper limit"),
     # --- constraints and payloads
     Case("constraint-crank-not-supported", S, set_(("constraints",), [{"type": "crank", "name": "c1"}]),
-         "constraints[0].type", "'crank' constraints (thesis ch. 8) are not supported yet"),
+         "constraints[0].type", "'crank' constraints (thesis ch. 8) belong in a mechanism document"),
     Case("constraint-contour-not-supported", S, set_(("constraints",), [{"type": "contour", "name": "c1"}]),
-         "constraints[0].type", "'contour' constraints (thesis ch. 8) are not supported yet"),
+         "constraints[0].type", "'contour' constraints (thesis ch. 8) belong in a mechanism document"),
     Case("constraint-unknown-type", FB, set_(("constraints", 0, "type"), "gear"), "constraints[0].type",
          "unknown constraint type 'gear' (supported: loop)"),
     Case("constraint-type-case-sensitive", FB, set_(("constraints", 0, "type"), "Loop"), "constraints[0].type",
@@ -558,7 +558,7 @@ def test_mixed_errors_in_a_spatial_robot_are_all_reported():
     assert_problem(problems, "bodies[1].inertia", "triangle inequality")
     assert_problem(problems, "bodies[2].dh.theta", "unknown function 'open'")
     assert_problem(problems, "payloads[0].body", "unknown body 'gripper'")
-    assert_problem(problems, "constraints[0].type", "not supported yet")
+    assert_problem(problems, "constraints[0].type", "belong in a mechanism document")
 
 
 def test_every_body_problem_is_reported_not_only_the_first():
