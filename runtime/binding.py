@@ -42,6 +42,22 @@ def config_struct(n: int, m: int):
     return type(f"Config_{n}_{m}", (ctypes.Structure,), {"_fields_": fields})
 
 
+def fill_struct(struct, values: Mapping):
+    """Set the fields of a ctypes config ``struct`` from ``values`` (scalars as they are, arrays
+    flattened row-major; an array of the wrong size is a ValueError naming the field); returns it."""
+    for name, value in values.items():
+        target = getattr(struct, name)
+        if isinstance(target, (int, float)):
+            setattr(struct, name, value)
+        else:
+            arr = np.asarray(value, dtype=float).ravel()
+            if arr.size != len(target):
+                raise ValueError(f"config.{name}: expected {len(target)} values, got {arr.size}")
+            for i, v in enumerate(arr):
+                target[i] = v
+    return struct
+
+
 def eval_length(expr: str, n: int, m: int) -> int:
     """'N*N', 'M*M', 'N', 'M' -> the number (the only forms CONFIG_FIELDS uses)."""
     table = {"N*N": n * n, "M*M": m * m, "N": n, "M": m}
@@ -63,17 +79,7 @@ class Controller:
         f("state_size").restype = ctypes.c_ulong
         if ctypes.sizeof(self.Config) != f("config_size")():
             raise RuntimeError("config struct layout mismatch between Python and C")
-        self.cfg = self.Config()
-        for name, value in config.items():
-            target = getattr(self.cfg, name)
-            if isinstance(target, (int, float)):
-                setattr(self.cfg, name, value)
-            else:
-                arr = np.asarray(value, dtype=float).ravel()
-                if arr.size != len(target):
-                    raise ValueError(f"config.{name}: expected {len(target)} values, got {arr.size}")
-                for i, v in enumerate(arr):
-                    target[i] = v
+        self.cfg = fill_struct(self.Config(), config)
         self.state = ctypes.create_string_buffer(f("state_size")())
         self._step = f("step")
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_double] + [_DP] * 6

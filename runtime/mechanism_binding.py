@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from roboadapt.codegen import mechanism_c as mc
+from roboadapt.runtime.binding import fill_struct
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _LIBS: dict = {}
@@ -168,17 +169,7 @@ class MechanismControllerC:
             cfg.update(K1=_gain(gains["K1"], n1, "K1"), K2=_gain(gains["K2"], n1, "K2"),
                        pi=np.asarray(im.pi_nominal if pi is None else pi, float))
         cfg.update(config or {})
-        self.cfg = self.Config()
-        for name, value in cfg.items():
-            target = getattr(self.cfg, name)
-            if isinstance(target, (int, float)):
-                setattr(self.cfg, name, value)
-            else:
-                arr = np.asarray(value, dtype=float).ravel()
-                if arr.size != len(target):
-                    raise ValueError(f"config.{name}: expected {len(target)} values, got {arr.size}")
-                for i, v in enumerate(arr):
-                    target[i] = v
+        self.cfg = fill_struct(self.Config(), cfg)
         self.state = ctypes.create_string_buffer(fn("state_size")())
         self._step = fn("step")
         self._step.argtypes = [ctypes.c_void_p] + [_DP] * 6

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from roboadapt.symbolic.integrated import IntegratedModel
+from .reference import filtered_prediction
 
 
 def torque_weights(im: IntegratedModel) -> np.ndarray:
@@ -222,17 +223,7 @@ class AdaptiveTheta:
         Yp, Yb, p0, b0 = Yp.reshape(n1, -1), Yb.reshape(n1, -1), p0.ravel(), b0.ravel()
         al = math.exp(-self.lf * dt)
         b_now, b_prev = 1 - (1 - al) / (self.lf * dt), (1 - al) / (self.lf * dt) - al
-        if self.k == 0:
-            self.fYp, self.fp0 = Yp.copy(), p0.copy()
-            self.fYb, self.fb0 = np.zeros_like(Yb), np.zeros_like(b0)
-        else:
-            self.fYp = al * self.fYp + b_now * Yp + b_prev * self.pYp
-            self.fYb = al * self.fYb + b_now * Yb + b_prev * self.pYb
-            self.fp0 = al * self.fp0 + b_now * p0 + b_prev * self.pp0
-            self.fb0 = al * self.fb0 + b_now * b0 + b_prev * self.pb0
-        self.pYp, self.pYb, self.pp0, self.pb0 = Yp, Yb, p0, b0
-        W = self.lf * (Yp - self.fYp) + self.fYb
-        y = self.fF - (self.lf * (p0 - self.fp0) + self.fb0)
+        W, y = filtered_prediction(self, Yp, p0, Yb, b0, al, b_now, b_prev, self.fF)
         return W, y, al
 
     def motion_input(self, q, th, thd, thd_d, thdd_d, th_d, dt):

@@ -108,6 +108,27 @@ def init_code(law: str, adaptation: str, config: dict, a0, n: int, m: int) -> in
     return INIT["INIT_OK"]
 
 
+
+def filtered_prediction(st, Yp, p0, Yb, b0, al: float, b_now: float, b_prev: float, f_input):
+    """The filtered prediction-error regressor of the composite laws (eq. 6-3–6-5, 7-1): advance
+    the first-order-hold filters of Y_p, Y_b, p₀, b₀ held on ``st`` (its attributes fYp, fYb,
+    fp0, fb0 and the previous sample's pYp, pYb, pp0, pb0; ``st.k == 0`` starts them) with
+    e^{−λ_f Δ} = ``al`` and the hold weights ``b_now``, ``b_prev``, and return (W, y) with
+    W = λ_f(Y_p − f[Y_p]) + f[Y_b] and y = ``f_input`` − (λ_f(p₀ − f[p₀]) + f[b₀]); λ_f is ``st.lf``.
+    Shared by the joint-space truth model and the θ-space composite law."""
+    if st.k == 0:
+        st.fYp, st.fp0 = Yp.copy(), p0.copy()
+        st.fYb, st.fb0 = np.zeros_like(Yb), np.zeros_like(b0)
+    else:
+        st.fYp = al * st.fYp + b_now * Yp + b_prev * st.pYp
+        st.fYb = al * st.fYb + b_now * Yb + b_prev * st.pYb
+        st.fp0 = al * st.fp0 + b_now * p0 + b_prev * st.pp0
+        st.fb0 = al * st.fb0 + b_now * b0 + b_prev * st.pb0
+    st.pYp, st.pYb, st.pp0, st.pb0 = Yp, Yb, p0, b0
+    W = st.lf * (Yp - st.fYp) + st.fYb
+    y = f_input - (st.lf * (p0 - st.fp0) + st.fb0)
+    return W, y
+
 class ReferenceController:
     def __init__(self, model: Model, law: str, adaptation: str, config: dict, a0=None, validate: bool = True):
         """``validate=False`` skips the checks of the generated ``_init`` (init_code): only for
@@ -237,17 +258,7 @@ class ReferenceController:
             b_now, b_prev = 1 - (1 - al) / (self.lf * dt), (1 - al) / (self.lf * dt) - al
             Yp, p0 = self._call("Yp", q, qd)
             Yb, b0 = self._call("Yb", q, qd)
-            if self.k == 0:
-                self.fYp, self.fp0 = Yp.copy(), p0.copy()
-                self.fYb, self.fb0 = np.zeros_like(Yb), np.zeros_like(b0)
-            else:
-                self.fYp = al * self.fYp + b_now * Yp + b_prev * self.pYp
-                self.fYb = al * self.fYb + b_now * Yb + b_prev * self.pYb
-                self.fp0 = al * self.fp0 + b_now * p0 + b_prev * self.pp0
-                self.fb0 = al * self.fb0 + b_now * b0 + b_prev * self.pb0
-            self.pYp, self.pYb, self.pp0, self.pb0 = Yp, Yb, p0, b0
-            W = self.lf * (Yp - self.fYp) + self.fYb
-            y = self.ftau - (self.lf * (p0 - self.fp0) + self.fb0)
+            W, y = filtered_prediction(self, Yp, p0, Yb, b0, al, b_now, b_prev, self.ftau)
             self.e = W @ self.a - y
             drive += W.T @ self.e
             self.ftau = al * self.ftau + (1 - al) * (tau if self.tau_meas is None else self.tau_meas)
