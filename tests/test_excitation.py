@@ -18,6 +18,7 @@ from roboadapt.runtime import excitation as exc
 from roboadapt.runtime.trajectories import Expression, Sinusoid
 from roboadapt.symbolic.description import load
 from roboadapt.symbolic.model import build_model
+from tests.oracle.fourbar_hand import Y_hand, sinusoid_hand  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FOURBAR = ROOT / "robots" / "fourbar_arm.yaml"
@@ -30,20 +31,6 @@ def fourbar():
 
 
 # ---------------------------------------------------------------- independent pieces
-def Y_hand(q, qd, qdd):
-    """Eq. 3-21 with q̇_r = q̇_d, q̈_r = q̈_d (Lemma 4.1's Y_d), columns a1..a4."""
-    c21, s21 = math.cos(q[1] - q[0]), math.sin(q[1] - q[0])
-    return np.array([[qdd[0], 0.0, c21 * qdd[1] - s21 * qd[1] ** 2, s21 * qdd[1] + c21 * qd[1] ** 2],
-                     [0.0, qdd[1], c21 * qdd[0] + s21 * qd[0] ** 2, s21 * qdd[0] - c21 * qd[0] ** 2]])
-
-
-def sinusoid_hand(t):
-    """Eq. 3-23: q1 = π/4 + 2(1 − cos 3t), q2 = π/6 + (1 − cos 5t)."""
-    return (np.array([math.pi / 4 + 2 * (1 - math.cos(3 * t)), math.pi / 6 + 1 - math.cos(5 * t)]),
-            np.array([6 * math.sin(3 * t), 5 * math.sin(5 * t)]),
-            np.array([18 * math.cos(3 * t), 25 * math.cos(5 * t)]))
-
-
 def polynomial_hand(t):
     """§3.4.6C: A = (20°, 70°) ↔ B = (100°, 140°), 1-s quintic moves with no rest."""
     A, B = np.radians([20.0, 70.0]), np.radians([100.0, 140.0])
