@@ -5,9 +5,16 @@ The numpy Newton-Euler oracle and the Pinocchio-built model must agree to
 closed-form dynamics of a planar two-link arm.
 """
 
+from functools import partial
+
 import numpy as np
 import pinocchio as pin
 import pytest
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 try:  # rootdir on sys.path (python -m pytest, or tests/ is a package)
     from tests.oracle import newton_euler as ne
@@ -19,12 +26,7 @@ except ImportError:  # pragma: no cover - plain `pytest` with rootdir-less sys.p
 TOL = 1e-10
 
 
-def assert_close(a, b, tol=TOL, what=""):
-    a = np.asarray(a)
-    b = np.asarray(b)
-    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
-    err = float(np.max(np.abs(a - b))) if a.size else 0.0
-    assert err <= tol, f"{what}: max abs error {err:.3e} > {tol:.1e}"
+assert_close = partial(helpers.assert_close, tol=TOL)
 
 
 def to_pin(x, pos):

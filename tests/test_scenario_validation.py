@@ -1,6 +1,5 @@
 """Every scenario value is validated before any work (values used to be checked only at run time, or
 not at all); bounded work; from_scenario cycles; the ctypes layer asserts lengths."""
-import copy
 import os
 import subprocess
 import sys
@@ -8,10 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from roboadapt.runtime import scenario
 from roboadapt.symbolic.description import DescriptionError
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 FOURBAR = str(ROOT / "robots" / "fourbar_arm.yaml")
@@ -20,19 +23,11 @@ BASE = {"robot": FOURBAR, "law": "slotine-li", "adaptation": "gradient",
 NAN, INF = float("nan"), float("inf")
 
 
-def write(tmp_path, doc, name="s.yaml"):
-    p = tmp_path / name
-    p.write_text(yaml.safe_dump(doc))
-    return p
+write = helpers.write_doc
 
 
 def with_(path, value, doc=None):
-    d = copy.deepcopy(doc or BASE)
-    cur = d
-    for k in path[:-1]:
-        cur = cur.setdefault(k, {})
-    cur[path[-1]] = value
-    return d
+    return helpers.with_value(path, value, doc or BASE)
 
 
 def problems_of(tmp_path, doc, with_model=False, **kw):

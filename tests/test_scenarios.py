@@ -7,11 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from roboadapt.runtime import scenario
 from roboadapt.runtime.simulate import run
 from roboadapt.symbolic.description import DescriptionError
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 ROOT = Path(__file__).resolve().parents[1]
 FOURBAR = str(ROOT / "robots" / "fourbar_arm.yaml")
@@ -19,23 +23,11 @@ BASE = {"robot": FOURBAR, "law": "slotine-li", "adaptation": "gradient",
         "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.03}, "duration": 0.5}
 
 
-def write(tmp_path, doc, name="s.yaml"):
-    p = tmp_path / name
-    p.write_text(yaml.safe_dump(doc))
-    return p
+write = helpers.write_doc
 
 
 def with_(path, value, doc=None):
-    import copy
-    d = copy.deepcopy(doc or BASE)
-    cur = d
-    for k in path[:-1]:
-        cur = cur.setdefault(k, {})
-    if value is None:
-        cur.pop(path[-1], None)
-    else:
-        cur[path[-1]] = value
-    return d
+    return helpers.with_value(path, value, doc or BASE)
 
 
 BAD = [

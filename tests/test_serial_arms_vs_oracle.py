@@ -9,7 +9,7 @@ regressor are compared with the numpy Newton-Euler oracle and with Pinocchio.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import partial, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,11 @@ import pytest
 
 from roboadapt.symbolic.description import load
 from roboadapt.symbolic.model import build_model
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 try:  # rootdir on sys.path (python -m pytest)
     from tests.oracle import newton_euler as ne
@@ -30,23 +35,12 @@ TOL = 1e-10
 N_STATES = 20
 
 
-def assert_close(a, b, tol=TOL, what=""):
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
-    err = float(np.max(np.abs(a - b))) if a.size else 0.0
-    assert err <= tol, f"{what}: max abs error {err:.3e} > {tol:.1e}\n{a}\n!=\n{b}"
+assert_close = partial(helpers.assert_close, tol=TOL)
+ev, vec = helpers.ev, helpers.vec
 
 
-def ev(model, name, *args):
-    out = model.function(name)(*[np.asarray(x, dtype=float) for x in args])
-    if not isinstance(out, (list, tuple)):
-        out = [out]
-    return tuple(np.array(o) for o in out)
 
 
-def vec(x):
-    return np.asarray(x, dtype=float).reshape(-1)
 
 
 def Rx(t):

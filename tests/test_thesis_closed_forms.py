@@ -17,7 +17,7 @@ written out by hand from the YAML numbers.
 from __future__ import annotations
 
 import zlib
-from functools import lru_cache
+from functools import partial, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,11 @@ import sympy as sp
 
 from roboadapt.symbolic.description import load
 from roboadapt.symbolic.model import build_model
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 TOL = 1e-12
@@ -37,24 +42,12 @@ def model_of(name: str):
     return build_model(load(ROBOTS / f"{name}.yaml"))
 
 
-def assert_close(a, b, tol=TOL, what=""):
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
-    err = float(np.max(np.abs(a - b))) if a.size else 0.0
-    assert err <= tol, f"{what}: max abs error {err:.3e} > {tol:.1e}\n{a}\n!=\n{b}"
+assert_close = partial(helpers.assert_close, tol=TOL)
+ev, vec = helpers.ev, helpers.vec
 
 
-def ev(model, name, *args):
-    """Evaluate a model function; returns a tuple of numpy arrays (2-D kept for matrices)."""
-    out = model.function(name)(*[np.asarray(x, dtype=float) for x in args])
-    if not isinstance(out, (list, tuple)):
-        out = [out]
-    return tuple(np.array(o) for o in out)
 
 
-def vec(x):
-    return np.asarray(x, dtype=float).reshape(-1)
 
 
 def pi_from(model, values: dict) -> np.ndarray:

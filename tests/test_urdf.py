@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import copy
 import importlib.metadata as metadata
-from functools import lru_cache
+from functools import partial, lru_cache
 from pathlib import Path
 
 import casadi as ca
@@ -40,6 +40,11 @@ from roboadapt.symbolic import expressions as ex
 from roboadapt.symbolic.description import DescriptionError, float_value, validate
 from roboadapt.symbolic.kinematics import ConstantTable, forward_kinematics
 from roboadapt.symbolic.urdf import DEFAULT_GRAVITY, expand_urdf, import_urdf
+
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
 
 try:  # rootdir on sys.path (python -m pytest)
     from tests.oracle import newton_euler as ne
@@ -69,11 +74,7 @@ UR5 = {"package": "example-robot-data", "path": "robots/ur_description/urdf/ur5_
 UR5_LOCKS = {"elbow_joint": -1.1, "wrist_3_joint": 0.7}
 
 
-def assert_close(a, b, tol=TOL, what=""):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
-    err = float(np.max(np.abs(a - b))) if a.size else 0.0
-    assert err <= tol, f"{what}: max abs error {err:.3e} > {tol:.1e}\n{a}\n!=\n{b}"
+assert_close = partial(helpers.assert_close, tol=TOL)
 
 
 # ----------------------------------------------------------------------------- our side
