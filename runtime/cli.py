@@ -320,12 +320,15 @@ def _generate_cartesian(args) -> int:
     try:
         cm = CartesianModel(model, task)
         if args.law == "cartesian-b":
-            cm.polynomial_forms() if cm.square else cm._need_square("--law cartesian-b")
+            cm._need_square("--law cartesian-b", twist=True)
     except TaskError as err:
         raise UsageError(str(err)) from None
-    if args.law == "cartesian-b" and model.lagrangian:
-        from roboadapt.symbolic.cartesian import prove
-        for res in prove(cm):      # the skew property of §3.7B and the implemented form, exactly
+    if args.law == "cartesian-b":
+        from roboadapt.symbolic.cartesian import prove, prove_any_n
+        # the skew property of §3.7B for any n (free algebra), and for a Lagrangian position task
+        # also the ring proofs of this robot's H_c, C_c and of the implemented form
+        proofs = prove_any_n(cm) + (prove(cm) if model.lagrangian and not cm.orientation else [])
+        for res in proofs:
             verdict = {True: "holds", False: "DOES NOT HOLD", None: "not decided"}[res.holds]
             say(f"proof {res.name}: {verdict} ({res.method})")
             if res.holds is not True:    # exit 1: a check does not hold; 3: it was not decided

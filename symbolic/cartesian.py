@@ -238,10 +238,13 @@ class CartesianModel:
                         [x, self.J, ca.mtimes(self.Jdot, m.qd)], ["x", "J", "Jdot_qd"])
 
     # -- variant B's dynamics (square J only) -------------------------------------------
-    def _need_square(self, what: str):
-        if self.orientation:
+    def _need_square(self, what: str, twist: bool = False):
+        """Refuse a redundant task; refuse a pose task unless ``twist`` (variant B's law in twist form
+        needs only a square geometric J, not coordinates: see the module docstring)."""
+        if self.orientation and not twist:
             raise TaskError(f"{what}: needs Cartesian coordinates x, and an orientation has none (ω is not the "
-                            "derivative of any x); use cartesian-a for a position-and-orientation task")
+                            "derivative of any x), so the ring proofs of a position task do not apply; a pose "
+                            "task's variant B is proved for any n by prove_any_n")
         if not self.square:
             raise TaskError(f"{what}: needs a non-redundant task (task dimension = number of coordinates); "
                             f"this task has dimension {self.k}, {self.model.robot.name} has n = {self.n} "
@@ -285,7 +288,7 @@ class CartesianModel:
             raise TaskError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
         m, n, k = self.model, self.n, self.k
         if variant == "b":
-            self._need_square("variant B (Cartesian coordinates as generalized coordinates, §3.7B)")
+            self._need_square("variant B (Cartesian coordinates as generalized coordinates, §3.7B)", twist=True)
         if null_space is None:
             null_space = variant == "a" and n > k
         q, qd = m.q, m.qd
@@ -325,7 +328,11 @@ class CartesianModel:
         else:
             xdot = ca.mtimes(J, qd)
             sx = xdot - xdr                                   # eq. 3-46
-            xddr = ad - ca.mtimes(Lam, xdot - vd)
+            if self.orientation:
+                # twist form: v̇_r = d/dt v_r exactly (e_o's rate is not ω − ω_d)
+                xddr = ca.jtimes(xdr, q, qd) + ca.jtimes(xdr, xd, xd_rate) + ca.jtimes(xdr, vd, ad)
+            else:
+                xddr = ad - ca.mtimes(Lam, xdot - vd)
             qdr = ca.mtimes(Jp, xdr)
             qddr = ca.mtimes(Jp, xddr - ca.mtimes(self.Jdot, qdr))
             # F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c − K_d s (3-44) and τ = JᵀF (3-48)
@@ -409,4 +416,101 @@ def prove(cm: CartesianModel, C_override: ca.SX | None = None, budgets=None) -> 
     thesis = d * ca.mtimes(P, xr2) + ca.mtimes(Q, xr1) + d * d * (G + Fc)
     out.append(ck.exact_or_sampled("cartesian_law_form_equals_Hc_Cc_gc", [q, qd, xr1, xr2, pi],
                                    ["q", "qd", "xdr", "xddr", "pi"], [impl - thesis]))
+    return out
+
+
+# ------------------------------------------------------------------------------ any-n proof
+
+
+def _cartesian_alphabet():
+    """Letters of the any-n proof: K = J⁻¹ (Kt = Kᵀ), Jd = J̇, H (symmetric) and Hd = Ḣ, C, N (skew),
+    G (g), X1, X2 (ẋ_r, ẍ_r).  Derivatives: D(K) = −K J̇ K (from d/dt(KJ) = 0), D(H) = Ḣ."""
+    from .noncommutative import Alphabet, NC
+    tr = {"K": ("Kt", 1), "Kt": ("K", 1), "Jd": ("Jdt", 1), "Jdt": ("Jd", 1), "H": ("H", 1), "Hd": ("Hd", 1),
+          "C": ("Ct", 1), "Ct": ("C", 1), "N": ("N", -1), "G": ("Gt", 1), "Gt": ("G", 1),
+          "X1": ("X1t", 1), "X1t": ("X1", 1), "X2": ("X2t", 1), "X2t": ("X2", 1)}
+    al = Alphabet(tr)
+    L = al.letter
+    al.derivative.update({"K": -(L("K") * L("Jd") * L("K")), "Kt": -(L("Kt") * L("Jdt") * L("Kt")),
+                          "H": L("Hd")})
+    return al, L, NC
+
+
+def law_form_nc():
+    """The force the generated variant-B law evaluates, as an element of the free algebra:
+    F = J⁻ᵀ τ̂(q, q̇, q̇_r, q̈_r) with τ̂ = H q̈_r + C q̇_r + g (the joint-space Slotine–Li torque,
+    eq. 3-11) at q̇_r = J⁻¹ẋ_r, q̈_r = J⁻¹(ẍ_r − J̇J⁻¹ẋ_r) (written with letters, so for every n)."""
+    al, L, NC = _cartesian_alphabet()
+    K, Kt, H, C, Jd, G, X1, X2 = (L(x) for x in ("K", "Kt", "H", "C", "Jd", "G", "X1", "X2"))
+    qdr = K * X1
+    qddr = K * (X2 - Jd * K * X1)
+    return Kt * (H * qddr + C * qdr + G)
+
+
+def prove_any_n(cm: "CartesianModel | None" = None, Cc_override=None, budgets=None) -> list:
+    """Exact proofs of the Cartesian skew property for every n (thesis §3.7B), in the free algebra of
+    :mod:`roboadapt.symbolic.noncommutative` (letters = matrices of any size, no commutation used):
+
+    * ``cartesian_law_Hc_Cc_any_n`` — the law form (:func:`law_form_nc`) is H_c ẍ_r + C_c ẋ_r + g_c
+      with H_c = J⁻ᵀHJ⁻¹, C_c = J⁻ᵀ(C − HJ⁻¹J̇)J⁻¹ (eq. 3-42/3-44), read off as the coefficients of
+      ẍ_r and ẋ_r (``Cc_override``, an element of the algebra, replaces C_c from here on);
+    * ``cartesian_skew_identity_any_n`` — Ḣ_c − 2C_c = J⁻ᵀ(Ḣ − 2C)J⁻¹ + (A − Aᵀ), A = J⁻ᵀHJ⁻¹J̇J⁻¹,
+      for every invertible J and symmetric H (Ḣ_c by Leibniz' rule with d/dt J⁻¹ = −J⁻¹J̇J⁻¹);
+    * ``cartesian_Hcdot_minus_2Cc_skew_any_n`` — for every C with Ḣ − 2C = N skew (C = ½(Ḣ − N)):
+      (Ḣ_c − 2C_c) + (Ḣ_c − 2C_c)ᵀ ≡ 0;
+    * ``Hdot_minus_2C_skew_symmetric`` (given ``cm``) — the joint-space premise, Ḣ − 2C skew for
+      C = eq. 2-4 of every symmetric n×n H, proved as ``roboadapt check`` proves it for large robots
+      (:func:`roboadapt.symbolic.checks._lemma_proof`, ∂H_ij/∂q_k as free symbols).
+
+    Together: the Cartesian H_c, C_c of this robot have Ḣ_c − 2C_c skew wherever J is invertible,
+    without expanding J⁻¹.  What is *not* proved here: that the emitted CasADi graph (damped J^#,
+    Newton–Euler τ̂) evaluates this formula; that is checked numerically by the tests, and the
+    link between the Newton–Euler C and eq. 2-4 is ``roboadapt check``'s
+    ``newton_euler_equals_lagrangian``."""
+    import time
+    from fractions import Fraction
+
+    from .checks import CheckBudgets, CheckResult, _lemma_proof
+    al, L, NC = _cartesian_alphabet()
+    K, Kt, H, Hd, C, N, Jd, Jdt = (L(x) for x in ("K", "Kt", "H", "Hd", "C", "N", "Jd", "Jdt"))
+    out = []
+    t0 = time.perf_counter()
+    F = law_form_nc()
+    Hc_law, Cc_law = F.right_coefficient("X2"), F.without(["X2"]).right_coefficient("X1")
+    gc_law = F.without(["X1", "X2"])
+    Hc = Kt * H * K
+    Cc_thesis = Kt * C * K - Kt * H * K * Jd * K
+    Cc = Cc_law if Cc_override is None else Cc_override
+    r1 = (Hc_law - Hc, Cc - Cc_thesis, gc_law - Kt * L("G"))
+    ok1 = all(r.is_zero() for r in r1)
+    out.append(CheckResult("cartesian_law_Hc_Cc_any_n", ok1, "exact",
+                           "free algebra: J⁻ᵀτ̂(q, q̇, J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r)) = J⁻ᵀHJ⁻¹ ẍ_r + "
+                           "J⁻ᵀ(C − HJ⁻¹J̇)J⁻¹ ẋ_r + J⁻ᵀg" + ("" if ok1 else
+                           f" does not hold: residual terms {sum(len(r) for r in r1)}"), time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    X = Hc.rate() - 2 * Cc
+    A = Kt * H * K * Jd * K
+    r2 = X - (Kt * (Hd - 2 * C) * K + A - A.T)
+    out.append(CheckResult("cartesian_skew_identity_any_n", r2.is_zero(), "exact",
+                           "free algebra: Ḣ_c − 2C_c − [J⁻ᵀ(Ḣ − 2C)J⁻¹ + A − Aᵀ] reduces to 0 "
+                           f"({len(X)} terms in Ḣ_c − 2C_c)" if r2.is_zero() else
+                           f"free algebra: Ḣ_c − 2C_c − [J⁻ᵀ(Ḣ − 2C)J⁻¹ + A − Aᵀ] leaves {len(r2)} term(s): {r2!r}",
+                           time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    half = Fraction(1, 2) * (Hd - N)
+    Xs = X.substitute({"C": half, "Ct": half.T})
+    r3 = Xs + Xs.T
+    out.append(CheckResult("cartesian_Hcdot_minus_2Cc_skew_any_n", r3.is_zero(), "exact",
+                           "free algebra, for every C with Ḣ − 2C skew: (Ḣ_c − 2C_c) + (…)ᵀ reduces to 0"
+                           if r3.is_zero() else
+                           f"free algebra: (Ḣ_c − 2C_c) + (…)ᵀ leaves {len(r3)} term(s): {r3!r}",
+                           time.perf_counter() - t0))
+    if cm is not None:
+        t0 = time.perf_counter()
+        budgets = budgets or CheckBudgets.from_env()
+        ok, detail = _lemma_proof(cm.n, "skew", budgets, budgets.ring(time.monotonic() + budgets.per_check))
+        out.append(CheckResult("Hdot_minus_2C_skew_symmetric", ok, "exact (by construction)" if ok is not None
+                               else "not decided",
+                               f"joint space, n = {cm.n}: (Ḣ−2C) + (Ḣ−2C)ᵀ ≡ 0 for C = eq. 2-4 of every symmetric H "
+                               f"({detail})", time.perf_counter() - t0))
     return out

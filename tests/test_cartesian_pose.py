@@ -62,9 +62,12 @@ def test_geometric_jacobian_against_finite_differences(cm):
         assert np.allclose((J @ qd)[3:], [W[2, 1], W[0, 2], W[1, 0]], atol=1e-7)
 
 
-def test_pose_task_refuses_variant_B(cm):
+def test_pose_task_refuses_the_ring_proofs_but_not_variant_B(cm):
+    """Variant B in twist form needs only a square J (tests/test_cartesian_anyn.py); the ring proofs
+    need coordinates x and are refused for a pose task."""
     with pytest.raises(TaskError, match="orientation has none"):
-        cm.law("b")
+        cm.dynamics()
+    assert cm.law("b").n_in() == 11
     with pytest.raises(TaskError, match="spatial robot"):
         parse_task(load(ROOT / "robots" / "two_link_gravity.yaml"), "link2:1,0:pose")
 
