@@ -15,7 +15,7 @@ import casadi as ca
 
 from roboadapt.symbolic.cartesian import CartesianModel
 
-from .controller_c import SYM_RTOL  # one symmetry tolerance for every emitter
+from .controller_c import _UPDATE, SYM_RTOL  # one symmetry tolerance, one bounded update for every emitter
 from .kernels import _silence_unused
 
 LAWS = ("cartesian-a", "cartesian-b")
@@ -26,6 +26,8 @@ STEP_CODES = [
     ("DAMPED", 1, "τ computed, â advanced, but the manipulability w_J = √det(JW⁻¹Jᵀ) is below "
                   "cfg.w_min: the damped pseudo-inverse is in use and the tracking guarantee of "
                   "eq. 3-40 is suspended (near a singularity; the caller should slow down or stop)"),
+    ("AT_BOUND", 2, "τ computed, â advanced; with use_bounds, at least one â_j was held at "
+                    "a_min_j/a_max_j this sample (§5.4).  A bit flag: DAMPED | AT_BOUND = 3 is both"),
     ("ERR_INPUT", -1, "a non-finite input: tau = the last good torque (zero before the first), "
                       "state untouched"),
     ("ERR_OUTPUT", -2, "τ, Yᵀs or â came out non-finite (e.g. finite inputs so large that the "
@@ -42,6 +44,8 @@ INIT_CODES = [
     ("EINIT_DAMPING", -6, "mu0/w_min", "not > 0 (without damping, τ grows like 1/w_J near a singularity)"),
     ("EINIT_WINV", -7, "winv", "not > 0 (W⁻¹ = diag(winv) must be positive definite)"),
     ("EINIT_NULL", -8, "k_null", "negative"),
+    ("EINIT_NEGATIVE", -9, "deadzone", "a dead-zone magnitude is negative"),
+    ("EINIT_BOUNDS", -10, "a_min", "a_min_j > a_max_j with use_bounds"),
 ]
 
 
@@ -59,11 +63,12 @@ def kernel_function(cm: CartesianModel, law: str) -> ca.Function:
     """The law as a dense CasADi Function named ``<P>_law`` (the inputs of
     :meth:`CartesianModel.law`; null-space inputs always present: zero gain when unused)."""
     v = variant_of(law)
-    e = cm.law_expressions(v)
+    e = cm.law_expressions(v, deadzone=True)
     ins, names = list(e["ins"]), list(e["in_names"])
     if not e["null_space"]:
         ins += [ca.SX.sym("kn"), ca.SX.sym("qn", cm.n)]
         names += ["kn", "qn"]
+    ins, names = ins + [e["dz"]], names + ["dz"]
     outs = [ca.densify(cm.numeric(o)) for o in e["outs"]]
     return ca.Function(f"{prefix(cm.model.robot.name, law)}_law", ins, outs, names, e["out_names"])
 
@@ -88,8 +93,10 @@ HEADER = r"""/* @P@.h — Cartesian-space adaptive controller, thesis §3.7 vari
  *                             (|A_ij − A_ji| ≤ 1e-10·max|A|) and positive definite (Cholesky).
  *   @P@_step(&st, q, qd, x_d, xd_d, xdd_d, tau)
  *                             one sample: τ (n) for the measured q, q̇ and the desired x_d (@XD@@XDDOC@),
- *                             ẋ_d, ẍ_d (K = @K@ each@VDOC@), then â ← â − dt·Γ·Yᵀs (forward Euler, the signals of
- *                             this sample).  Returns a status (below); < 0: tau is the last good
+ *                             ẋ_d, ẍ_d (K = @K@ each@VDOC@), then â ← â − dt·Γ·Yᵀs_Δ (forward Euler, the signals of
+ *                             this sample; s_Δ: s with each |s_i| < deadzone_i set to 0, §5.3; with
+ *                             use_bounds a rate pointing out of [a_min, a_max] from its edge is zeroed
+ *                             and â is clamped to the box, §5.4).  Returns a status (below); < 0: tau is the last good
  *                             torque and the state is exactly as before the call.
  *   @P@_estimates(&st) â (m)   @P@_s(&st) s (@SDIM@)   @P@_task_error(&st) x̃ (K)
  *   @P@_manipulability(&st) w_J   @P@_damping(&st) μ²   (of the last successful step)
@@ -122,6 +129,10 @@ typedef struct {
   double winv[@N@];           /* W⁻¹ = diag(winv) of the weighted pseudo-inverse (1 = unweighted) */
   double k_null;              /* null-space posture gain, 1/s (@NULL@) */
   double q_null[@N@];         /* null-space posture */
+  double deadzone[@SDIM@];      /* dead zone on s in the adaptation (§5.3), ≥ 0 (0: none) */
+  int use_bounds;             /* 1: keep â in [a_min, a_max] (§5.4) */
+  double a_min[@MM@];          /* lower parameter bounds (−INFINITY allowed) */
+  double a_max[@MM@];          /* upper parameter bounds (+INFINITY allowed) */
 } @P@_config;
 
 typedef struct {
@@ -197,12 +208,19 @@ static int spd(const double *A, int k) {
   return 1;
 }
 
+static int no_nan(const double *v, int len) {
+  int i;
+  for (i = 0; i < len; ++i) if (isnan(v[i])) return 0;
+  return 1;
+}
+
 static int validate(const @P@_config *c, const double *a0) {
   int i;
   if (!(isfinite(c->dt) && c->dt > 0.0)) return @PU@_EINIT_DT;
   if (!all_finite(c->Lambda, KK * KK) || !all_finite(c->Kd, KD * KD) || !all_finite(c->Gamma, MM * MM)
       || !isfinite(c->mu0) || !isfinite(c->w_min) || !all_finite(c->winv, NN) || !isfinite(c->k_null)
-      || !all_finite(c->q_null, NN) || (a0 && !all_finite(a0, MREAL)))
+      || !all_finite(c->q_null, NN) || !all_finite(c->deadzone, SD) || !no_nan(c->a_min, MM)
+      || !no_nan(c->a_max, MM) || (a0 && !all_finite(a0, MREAL)))
     return @PU@_EINIT_NONFINITE;
   if (!spd(c->Lambda, KK)) return @PU@_EINIT_LAMBDA;
   if (!spd(c->Kd, KD)) return @PU@_EINIT_KD;
@@ -210,6 +228,9 @@ static int validate(const @P@_config *c, const double *a0) {
   if (!(c->mu0 > 0.0) || !(c->w_min > 0.0)) return @PU@_EINIT_DAMPING;
   for (i = 0; i < NN; ++i) if (!(c->winv[i] > 0.0)) return @PU@_EINIT_WINV;
   if (c->k_null < 0.0) return @PU@_EINIT_NULL;
+  for (i = 0; i < SD; ++i) if (c->deadzone[i] < 0.0) return @PU@_EINIT_NEGATIVE;
+  if (c->use_bounds)
+    for (i = 0; i < MREAL; ++i) if (!(c->a_min[i] <= c->a_max[i])) return @PU@_EINIT_BOUNDS;
   return @PU@_INIT_OK;
 }
 
@@ -227,9 +248,10 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0) {
 
 int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d,
              const double *xd_d, const double *xdd_d, double *tau) {
-  double t[NN], yts[MM], s[SD], xt[KK], w2, mu2, anew[MM];
+  double t[NN], yts[MM], s[SD], xt[KK], w2, mu2, anew[MM], adot[MM];
   const @P@_config *c = &st->cfg;
-  int i, j;
+  const double dt = c->dt;
+  int i, j, bound = 0;
   if (!all_finite(q, NN) || !all_finite(qd, NN) || !all_finite(x_d, XD) || !all_finite(xd_d, KK)
       || !all_finite(xdd_d, KK)) {
     memcpy(tau, st->tau_last, sizeof st->tau_last);
@@ -238,14 +260,17 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d
   st->arg[0] = q; st->arg[1] = qd; st->arg[2] = x_d; st->arg[3] = xd_d; st->arg[4] = xdd_d;
   st->arg[5] = st->a; st->arg[6] = st->Lcm; st->arg[7] = st->Kcm; st->arg[8] = &c->mu0;
   st->arg[9] = &c->w_min; st->arg[10] = c->winv; st->arg[11] = &c->k_null; st->arg[12] = c->q_null;
+  st->arg[13] = c->deadzone;
   st->res[0] = t; st->res[1] = yts; st->res[2] = s; st->res[3] = xt; st->res[4] = &w2; st->res[5] = &mu2;
   yts[0] = 0.0;
   @KERNEL@(st->arg, st->res, st->iw, st->w, 0);
   for (i = 0; i < MREAL; ++i) {
     double acc = 0.0;
     for (j = 0; j < MREAL; ++j) acc += c->Gamma[i * MREAL + j] * yts[j];
-    anew[i] = st->a[i] - c->dt * acc;
+    adot[i] = acc;
+    anew[i] = st->a[i];
   }
+@UPDATE@
   if (!all_finite(t, NN) || !all_finite(yts, MREAL) || !all_finite(anew, MREAL) || !all_finite(s, SD)
       || !all_finite(xt, KK) || !isfinite(w2) || !isfinite(mu2)) {
     memcpy(tau, st->tau_last, sizeof st->tau_last);
@@ -258,7 +283,7 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d
   st->w2 = w2;
   st->mu2 = mu2;
   memcpy(tau, t, sizeof t);
-  return w2 < c->w_min * c->w_min ? @PU@_DAMPED : @PU@_OK;
+  return (w2 < c->w_min * c->w_min ? @PU@_DAMPED : @PU@_OK) | (bound ? @PU@_AT_BOUND : 0);
 }
 
 const double *@P@_estimates(const @P@_state *st) { return st->a; }
@@ -331,7 +356,8 @@ def cartesian_sources(cm: CartesianModel, law: str) -> dict[str, str]:
            "@LAW@": law_doc, "@STEP@": step_doc, "@INIT@": init_doc,
            "@SZ_ARG@": str(fn.sz_arg()), "@SZ_RES@": str(fn.sz_res()), "@SZ_IW@": str(max(fn.sz_iw(), 1)),
            "@SZ_W@": str(max(fn.sz_w(), 1)), "@KERNEL@": f"{P}_law",
-           "@SPDMAX@": str(max(k, kd, max(m, 1))), "@SYM_RTOL@": repr(SYM_RTOL)}
+           "@SPDMAX@": str(max(k, kd, max(m, 1))), "@SYM_RTOL@": repr(SYM_RTOL),
+           "@UPDATE@": _UPDATE.replace("@ADOT@\n", "").replace("@ATARGET@", "anew").replace(" MR;", " MREAL;")}
     h, c = HEADER, SOURCE
     for key, val in sub.items():
         h, c = h.replace(key, val), c.replace(key, val)

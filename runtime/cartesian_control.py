@@ -25,7 +25,7 @@ from roboadapt.codegen.cartesian_c import (INIT_CODES, STEP_CODES, cartesian_sou
                                            prefix, variant_of)
 from roboadapt.symbolic.cartesian import CartesianModel
 
-from .reference import _spd  # the same positive-definiteness check as the joint-space truth model
+from .reference import _spd, bounded_euler_step  # the joint-space truth model's SPD check and bounded update
 
 STATUS = {n: v for n, v, _ in STEP_CODES}
 INIT = {n: v for n, v, _, _ in INIT_CODES}
@@ -40,7 +40,9 @@ def default_config(cm: CartesianModel, law: str, dt=1e-3, lam=10.0, kd=20.0, gam
     return {"dt": dt, "Lambda": lam * np.eye(k), "Kd": kd * np.eye(kdim),
             "Gamma": np.diag(g * np.ones(max(m, 1))) if g.ndim <= 1 else g,
             "mu0": mu0, "w_min": w_min, "winv": np.ones(n), "k_null": k_null,
-            "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float)}
+            "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float),
+            "deadzone": np.zeros(kdim), "use_bounds": 0,
+            "a_min": np.full(max(m, 1), -np.inf), "a_max": np.full(max(m, 1), np.inf)}
 
 
 def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
@@ -50,8 +52,9 @@ def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
     if not (np.isfinite(dt) and dt > 0):
         return INIT["EINIT_DT"]
     vals = [cfg["Lambda"], cfg["Kd"], cfg["Gamma"], cfg["mu0"], cfg["w_min"], cfg["winv"], cfg["k_null"],
-            cfg["q_null"]] + ([a0] if a0 is not None else [])
-    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals):
+            cfg["q_null"], cfg["deadzone"]] + ([a0] if a0 is not None else [])
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals) or any(
+            np.any(np.isnan(np.asarray(cfg[b], dtype=float))) for b in ("a_min", "a_max")):
         return INIT["EINIT_NONFINITE"]
     if not _spd(cfg["Lambda"]):
         return INIT["EINIT_LAMBDA"]
@@ -65,6 +68,11 @@ def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
         return INIT["EINIT_WINV"]
     if cfg["k_null"] < 0:
         return INIT["EINIT_NULL"]
+    if np.any(np.asarray(cfg["deadzone"], dtype=float) < 0):
+        return INIT["EINIT_NEGATIVE"]
+    if cfg["use_bounds"] and not np.all(np.asarray(cfg["a_min"], dtype=float)[:m] <= np.asarray(cfg["a_max"],
+                                                                                              dtype=float)[:m]):
+        return INIT["EINIT_BOUNDS"]
     return INIT["INIT_OK"]
 
 
@@ -91,16 +99,20 @@ class ReferenceCartesian:
             self.status = STATUS["ERR_INPUT"]
             return self.tau_last.copy()
         out = self.fn(q, qd, xd, vd, ad, self.a, c["Lambda"], c["Kd"], c["mu0"], c["w_min"], c["winv"],
-                      c["k_null"], c["q_null"])
-        tau, yts, s, xt, w2, mu2 = (np.array(o, dtype=float).ravel() for o in out)
+                      c["k_null"], c["q_null"], c["deadzone"])
+        tau, yts, s, xt, w2, mu2 = (np.array(o, dtype=float).ravel() for o in out[:6])
         G = np.asarray(c["Gamma"], dtype=float)[:self.m, :self.m]
-        anew = self.a - c["dt"] * (G @ yts)
+        anew = self.a.copy()
+        with np.errstate(all="ignore"):
+            bound = bounded_euler_step(anew, G @ yts, c["dt"], bool(c["use_bounds"]),
+                                       np.asarray(c["a_min"], dtype=float), np.asarray(c["a_max"], dtype=float))
         if not all(np.all(np.isfinite(v)) for v in (tau, yts, anew, s, xt, w2, mu2)):
             self.status = STATUS["ERR_OUTPUT"]
             return self.tau_last.copy()
         self.a, self.tau_last, self.s, self.xt = anew, tau, s, xt
         self.w2, self.mu2 = float(w2[0]), float(mu2[0])
-        self.status = STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else STATUS["OK"]
+        self.status = (STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else STATUS["OK"]) | (
+            STATUS["AT_BOUND"] if bound else 0)
         return tau.copy()
 
     @property
@@ -136,7 +148,9 @@ class CompiledCartesian:
         fields = [("dt", ctypes.c_double), ("Lambda", ctypes.c_double * (self.k * self.k)),
                   ("Kd", ctypes.c_double * (kd * kd)), ("Gamma", ctypes.c_double * (mm * mm)),
                   ("mu0", ctypes.c_double), ("w_min", ctypes.c_double), ("winv", ctypes.c_double * self.n),
-                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n)]
+                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n),
+                  ("deadzone", ctypes.c_double * self.sdim), ("use_bounds", ctypes.c_int),
+                  ("a_min", ctypes.c_double * mm), ("a_max", ctypes.c_double * mm)]
         Config = type(f"CartConfig_{P}", (ctypes.Structure,), {"_fields_": fields})
         f("config_size").restype = ctypes.c_ulong
         f("state_size").restype = ctypes.c_ulong
@@ -145,7 +159,9 @@ class CompiledCartesian:
         self.cfgs = Config()
         for name, _ in fields:
             v = np.asarray(cfg[name], dtype=float).ravel()
-            if v.size == 1 and name in ("dt", "mu0", "w_min", "k_null"):
+            if name == "use_bounds":
+                self.cfgs.use_bounds = int(v[0])
+            elif v.size == 1 and name in ("dt", "mu0", "w_min", "k_null"):
                 setattr(self.cfgs, name, float(v[0]))
             else:
                 tgt = getattr(self.cfgs, name)

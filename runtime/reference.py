@@ -129,6 +129,25 @@ def filtered_prediction(st, Yp, p0, Yb, b0, al: float, b_now: float, b_prev: flo
     y = f_input - (st.lf * (p0 - st.fp0) + st.fb0)
     return W, y
 
+def bounded_euler_step(target, adot, dt: float, use_bounds: bool, a_min, a_max) -> bool:
+    """â ← â + Δ·(−adot) in place (forward Euler of â̇ = −adot), with the parameter bounds of §5.4
+    when ``use_bounds``: a rate pointing out of [a_min_j, a_max_j] from its edge is zeroed, and the
+    result is clamped to the box.  Returns whether any component was held at a bound (AT_BOUND).
+    The C of every emitter with bounds is ``controller_c._UPDATE``; shared by the joint-space truth
+    model and the Cartesian one."""
+    bound = False
+    for j in range(len(target)):
+        r = -adot[j]
+        if use_bounds and ((target[j] >= a_max[j] and r > 0) or (target[j] <= a_min[j] and r < 0)):
+            r = 0.0
+            bound = True
+        target[j] += dt * r
+        if use_bounds and not a_min[j] <= target[j] <= a_max[j]:
+            target[j] = min(max(target[j], a_min[j]), a_max[j])
+            bound = True
+    return bound
+
+
 class ReferenceController:
     def __init__(self, model: Model, law: str, adaptation: str, config: dict, a0=None, validate: bool = True):
         """``validate=False`` skips the checks of the generated ``_init`` (init_code): only for
@@ -271,15 +290,8 @@ class ReferenceController:
             adot = (self.Gamma if self.ad.pi_type else self.P) @ drive
         if self.ad.tracking or self.ad.prediction:
             target = self.a0 if self.ad.pi_type else self.a
-            for j in range(self.m):
-                r = -adot[j]
-                if self.use_bounds and ((target[j] >= self.a_max[j] and r > 0) or (target[j] <= self.a_min[j] and r < 0)):
-                    r = 0.0
-                    self._bound = True
-                target[j] += dt * r
-                if self.use_bounds and not self.a_min[j] <= target[j] <= self.a_max[j]:
-                    target[j] = min(max(target[j], self.a_min[j]), self.a_max[j])
-                    self._bound = True
+            if bounded_euler_step(target, adot, dt, self.use_bounds, self.a_min, self.a_max):
+                self._bound = True
         if self.ad.prediction and self.ad.gain != "constant":
             WW = W.T @ W
             if self.ad.gain == "cf":

@@ -276,14 +276,19 @@ class CartesianModel:
         return self._f["dynamics"]
 
     # -- the laws -----------------------------------------------------------------------
-    def law_expressions(self, variant: str, null_space: bool | None = None) -> dict:
+    def law_expressions(self, variant: str, null_space: bool | None = None, deadzone: bool = False) -> dict:
         """Symbolic law of variant ``a`` or ``b`` (see the module docstring).
 
         Inputs: q, qd (n), xd, vd, ad (k: x_d, ẋ_d, ẍ_d), a (m), Lambda (k×k), Kd (n×n for A,
         k×k for B), mu0, wmin (damping), winv (n, the diagonal of W⁻¹), kn, qn (null-space
         posture gain and posture; only for a redundant arm in variant A).
         Outputs: tau (n), Yts (m: the adaptation direction Yᵀs_q, ȧ = −Γ·Yts), s (n for A, k for B),
-        xt (x̃, k), w2 (w_J² = det(JW⁻¹Jᵀ)), mu2 (μ²)."""
+        xt (x̃, k), w2 (w_J² = det(JW⁻¹Jᵀ)), mu2 (μ²), and for variant A also qdr, qddr (q̇_r, q̈_r:
+        what the joint-space controller of the other adaptation laws is fed, eq. 3-41).
+
+        ``deadzone``: one more input ``dz`` (the size of s, ≥ 0): the adaptation direction is formed
+        with s_Δ, each component of s whose magnitude is below dz_i set to zero (the dead zone of
+        §5.3, as the joint-space laws apply it to s; for B on the task-space s, Y_cᵀs_Δ = Yᵀ(J^#s_Δ))."""
         if variant not in VARIANTS:
             raise TaskError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
         m, n, k = self.model, self.n, self.k
@@ -297,6 +302,12 @@ class CartesianModel:
         Lam, Kd = ca.SX.sym("Lambda", k, k), ca.SX.sym("Kd", (n, n) if variant == "a" else (k, k))
         mu0, wmin, winv = ca.SX.sym("mu0"), ca.SX.sym("wmin"), ca.SX.sym("winv", n)
         kn, qn = ca.SX.sym("kn"), ca.SX.sym("qn", n)
+        dz = ca.SX.sym("dz", n if variant == "a" else k)
+
+        def dead(sv):
+            if not deadzone:
+                return sv
+            return ca.vertcat(*[ca.if_else(ca.fabs(sv[i]) < dz[i], 0, sv[i]) for i in range(sv.shape[0])])
         J, x = self.J, self.x
         JW = J * ca.repmat(winv.T, k, 1)                    # J W⁻¹
         A0 = ca.mtimes(JW, J.T)
@@ -323,7 +334,7 @@ class CartesianModel:
             qddr = ca.jtimes(qdr, q, qd) + ca.jtimes(qdr, xd, xd_rate) + ca.jtimes(qdr, vd, ad)
             s = qd - qdr                                      # eq. 3-39
             tau = tau_hat(q, qd, qdr, qddr, a) - ca.mtimes(Kd, s)
-            yts = Yts(q, qd, qdr, qddr, s)
+            yts = Yts(q, qd, qdr, qddr, dead(s))
             s_out = s
         else:
             xdot = ca.mtimes(J, qd)
@@ -337,16 +348,18 @@ class CartesianModel:
             qddr = ca.mtimes(Jp, xddr - ca.mtimes(self.Jdot, qdr))
             # F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c + f̂_c − K_d s (3-44) and τ = JᵀF (3-48)
             tau = tau_hat(q, qd, qdr, qddr, a) - ca.mtimes(J.T, ca.mtimes(Kd, sx))
-            yts = Yts(q, qd, qdr, qddr, ca.mtimes(Jp, sx))    # Y_cᵀs = Yᵀ J⁻¹ s (3-47)
+            yts = Yts(q, qd, qdr, qddr, ca.mtimes(Jp, dead(sx)))    # Y_cᵀs = Yᵀ J⁻¹ s (3-47)
             s_out = sx
         ins = [q, qd, xd, vd, ad, a, Lam, Kd, mu0, wmin, winv]
         names = ["q", "qd", "xd", "vd", "ad", "a", "Lambda", "Kd", "mu0", "wmin", "winv"]
         if null_space:
             ins += [kn, qn]
             names += ["kn", "qn"]
-        return {"ins": ins, "in_names": names,
-                "outs": [tau, yts, s_out, xt, w2, mu2], "out_names": ["tau", "Yts", "s", "xt", "w2", "mu2"],
-                "null_space": null_space}
+        outs, onames = [tau, yts, s_out, xt, w2, mu2], ["tau", "Yts", "s", "xt", "w2", "mu2"]
+        if variant == "a":
+            outs, onames = outs + [qdr, qddr], onames + ["qdr", "qddr"]
+        return {"ins": ins, "in_names": names, "outs": outs, "out_names": onames,
+                "null_space": null_space, "dz": dz if deadzone else None}
 
     def law(self, variant: str, null_space: bool | None = None) -> ca.Function:
         key = f"law_{variant}_{null_space}"
