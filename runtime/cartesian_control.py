@@ -344,3 +344,213 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
     arr = {k: np.array(v) for k, v in rows.items()}
     return LoopLog(arr["t"], arr["q"], arr["x_err"], arr["tau"], arr["a_hat"], arr["status"], arr["manip"],
                    true_base(cm, pi_true))
+
+
+# ------------------------------------------------------------------------------ variant A, joint-space adaptations
+
+
+def joint_config(cm: CartesianModel, adaptation: str, dt=1e-3, lam=10.0, mu0=0.05, w_min=0.05, k_null=0.0,
+                 q_null=None, joint=None) -> dict:
+    """A configuration of ``<robot>_cartesian_a_<adaptation>``: the Cartesian fields and ``joint``
+    (the joint-space controller's config dict: Kd, Gamma, lambda_f, …; its dt and Lambda are set
+    by the init)."""
+    n, k = cm.n, cm.k
+    return {"dt": dt, "Lambda": lam * np.eye(k), "mu0": mu0, "w_min": w_min, "winv": np.ones(n),
+            "k_null": k_null, "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float),
+            "joint": dict(joint or {})}
+
+
+def _joint_cfg_of(cm: CartesianModel, cfg: dict) -> dict:
+    """cfg.joint with dt = cfg.dt and Λ = I (what the C init passes on)."""
+    return {**cfg["joint"], "dt": float(cfg["dt"]), "Lambda": np.eye(cm.n)}
+
+
+def joint_init_code(cm: CartesianModel, adaptation: str, cfg: dict, a0=None) -> int:
+    """The code ``<robot>_cartesian_a_<adaptation>_init`` returns (same checks, same order)."""
+    from roboadapt.codegen.cartesian_c import JOINT_OFFSET
+
+    from .reference import init_code as joint_code
+    dt = float(cfg["dt"])
+    if not (np.isfinite(dt) and dt > 0):
+        return INIT["EINIT_DT"]
+    vals = [cfg["Lambda"], cfg["mu0"], cfg["w_min"], cfg["winv"], cfg["k_null"], cfg["q_null"]]
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals):
+        return INIT["EINIT_NONFINITE"]
+    if not _spd(cfg["Lambda"]):
+        return INIT["EINIT_LAMBDA"]
+    if not (cfg["mu0"] > 0 and cfg["w_min"] > 0):
+        return INIT["EINIT_DAMPING"]
+    if not np.all(np.asarray(cfg["winv"], dtype=float) > 0):
+        return INIT["EINIT_WINV"]
+    if cfg["k_null"] < 0:
+        return INIT["EINIT_NULL"]
+    c = joint_code("slotine-li", adaptation, _joint_cfg_of(cm, cfg), a0, cm.n, cm.model.m)
+    return 0 if c == 0 else JOINT_OFFSET + c
+
+
+class ReferenceCartesianJoint:
+    """Variant A with a joint-space adaptation, in Python: the Cartesian kernel's q̇_r, q̈_r fed to
+    the joint-space truth model (:class:`roboadapt.runtime.reference.ReferenceController`) exactly
+    as the generated wrapper feeds the generated joint-space controller."""
+
+    def __init__(self, cm: CartesianModel, adaptation: str, cfg: dict, a0=None):
+        from .reference import ReferenceController
+        code = joint_init_code(cm, adaptation, cfg, a0)
+        if code != 0:
+            raise ValueError(f"config refused: code {code}")
+        self.cm, self.adaptation, self.cfg = cm, adaptation, dict(cfg)
+        self.fn = kernel_function(cm, "cartesian-a")
+        self.n, self.k, self.m = cm.n, cm.k, cm.model.m
+        self.joint = ReferenceController(cm.model, "slotine-li", adaptation, _joint_cfg_of(cm, cfg), a0)
+        self.status = 0
+        self.s = self.xt = None
+        self.w2 = self.mu2 = 0.0
+
+    def set_measured_torque(self, tau) -> int:
+        return self.joint.set_measured_torque(tau)
+
+    def step(self, t, q, qd, xd, vd, ad) -> np.ndarray:
+        c, n = self.cfg, self.n
+        if not (np.isfinite(t) and all(np.all(np.isfinite(v)) for v in (q, qd, xd, vd, ad))):
+            self.status = STATUS["ERR_INPUT"]
+            return self.joint.tau_prev.copy()
+        z = np.zeros(max(n * n, self.m, 1))
+        out = self.fn(q, qd, xd, vd, ad, z[:self.m], c["Lambda"], z[:n * n].reshape(n, n), c["mu0"], c["w_min"],
+                      c["winv"], c["k_null"], c["q_null"], z[:n])
+        _, _, s, xt, w2, mu2, qdr, qddr = (np.array(o, dtype=float).ravel() for o in out)
+        if not all(np.all(np.isfinite(v)) for v in (qdr, qddr, s, xt, w2, mu2)):
+            self.status = STATUS["ERR_OUTPUT"]
+            return self.joint.tau_prev.copy()
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        tau = self.joint.step(t, q, qd, q, qdr, qddr + (qd - qdr))
+        code = self.joint.status
+        if code < 0:
+            self.status = code
+            return np.array(tau, dtype=float).copy()
+        self.s, self.xt, self.w2, self.mu2 = s, xt, float(w2[0]), float(mu2[0])
+        self.status = (STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else 0) | (STATUS["AT_BOUND"] if code == 1 else 0)
+        return np.array(tau, dtype=float).copy()
+
+    @property
+    def a(self) -> np.ndarray:
+        return self.joint.a.copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(np.sqrt(max(self.w2, 0.0)))
+
+
+def build_joint_library(cm: CartesianModel, adaptations):
+    """Generate the whole folder (kernels, the joint-space controllers ``slotine-li`` + each
+    adaptation, the Cartesian wrappers) into a temporary folder, compile with the strict flags, load."""
+    from roboadapt.codegen.cartesian_c import cartesian_joint_sources
+    from roboadapt.codegen.generate import write_sources
+
+    from .build import build_shared, load
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp, "gen")
+
+        def extra():
+            files = {}
+            for ad in adaptations:
+                files.update(cartesian_joint_sources(cm, ad))
+            return files, []
+        write_sources(cm.model, [("slotine-li", ad) for ad in adaptations], out, extra=extra)
+        lib = build_shared(out, f"{cm.model.robot.name}_cartesian_joint")
+    return load(lib)
+
+
+class CompiledCartesianJoint:
+    """The compiled ``<robot>_cartesian_a_<adaptation>`` with the interface of
+    :class:`ReferenceCartesianJoint`."""
+
+    def __init__(self, lib, cm: CartesianModel, adaptation: str, cfg: dict, a0=None):
+        from roboadapt.codegen.cartesian_c import joint_prefix
+
+        from .binding import config_struct, fill_struct
+        P = joint_prefix(cm.model.robot.name, adaptation)
+        f = lambda nm: getattr(lib, f"{P}_{nm}")  # noqa: E731
+        for nm in ("n", "k", "m"):
+            f(nm).restype = ctypes.c_int
+        self.n, self.k, self.m = f("n")(), f("k")(), f("m")()
+        mm = max(self.m, 1)
+        Joint = config_struct(self.n, mm)
+        fields = [("dt", ctypes.c_double), ("Lambda", ctypes.c_double * (self.k * self.k)),
+                  ("mu0", ctypes.c_double), ("w_min", ctypes.c_double), ("winv", ctypes.c_double * self.n),
+                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n), ("joint", Joint)]
+        Config = type(f"CartJointConfig_{P}", (ctypes.Structure,), {"_fields_": fields})
+        f("config_size").restype = ctypes.c_ulong
+        f("state_size").restype = ctypes.c_ulong
+        if ctypes.sizeof(Config) != f("config_size")():
+            raise RuntimeError("config struct layout mismatch between Python and C")
+        self.cfgs = Config()
+        fill_struct(self.cfgs, {k: v for k, v in cfg.items() if k != "joint"})
+        fill_struct(self.cfgs.joint, cfg["joint"])
+        self.state = ctypes.create_string_buffer(f("state_size")())
+        self._step = f("step")
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_double] + [_DP] * 6
+        self._step.restype = ctypes.c_int
+        f("init").argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP]
+        f("init").restype = ctypes.c_int
+        self._a0 = None if a0 is None else np.ascontiguousarray(np.resize(np.asarray(a0, dtype=float), mm))
+        self.init_code = f("init")(self.state, ctypes.byref(self.cfgs),
+                                   self._a0.ctypes.data_as(_DP) if self._a0 is not None else None)
+        if self.init_code != 0:
+            raise ValueError(f"config refused: code {self.init_code}")
+        self._g = {}
+        for nm in ("estimates", "s", "task_error"):
+            g = f(nm)
+            g.argtypes = [ctypes.c_void_p]
+            g.restype = _DP
+            self._g[nm] = g
+        g = f("manipulability")
+        g.argtypes = [ctypes.c_void_p]
+        g.restype = ctypes.c_double
+        self._g["manipulability"] = g
+        self._meas = f("set_measured_torque")
+        self._meas.argtypes = [ctypes.c_void_p, _DP]
+        self._meas.restype = ctypes.c_int
+        self.tau = np.zeros(self.n)
+        self.status = 0
+
+    def set_measured_torque(self, tau) -> int:
+        t = np.ascontiguousarray(tau, dtype=float)
+        return self._meas(self.state, t.ctypes.data_as(_DP))
+
+    def step(self, t, q, qd, xd, vd, ad) -> np.ndarray:
+        args = [np.ascontiguousarray(v, dtype=float) for v in (q, qd, xd, vd, ad)]
+        self.status = self._step(self.state, float(t), *[a.ctypes.data_as(_DP) for a in args],
+                                 self.tau.ctypes.data_as(_DP))
+        return self.tau.copy()
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["s"](self.state), (self.n,)).copy()
+
+    @property
+    def xt(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["task_error"](self.state), (self.k,)).copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(self._g["manipulability"](self.state))
+
+
+class TimedController:
+    """Adapts a controller whose step takes t first (the joint-adaptation wrappers) to
+    :func:`closed_loop`'s step(q, q̇, x_d, ẋ_d, ẍ_d), counting samples of ``dt``."""
+
+    def __init__(self, ctl, dt: float):
+        self.ctl, self.dt, self.k = ctl, dt, 0
+
+    def step(self, q, qd, xd, vd, ad):
+        tau = self.ctl.step(self.k * self.dt, q, qd, xd, vd, ad)
+        self.k += 1
+        return tau
+
+    def __getattr__(self, name):
+        return getattr(self.ctl, name)

@@ -299,10 +299,15 @@ def _generate_cartesian(args) -> int:
 
     if args.bundled:
         raise UsageError("--bundled: regenerates the joint-space laws only; give ROBOT.yaml with a Cartesian law")
-    if args.adaptation not in ("none", "gradient"):
-        raise UsageError(f"--adaptation: the Cartesian laws adapt by the gradient law ȧ = −ΓY_cᵀs (eq. 3-47); "
-                         f"{args.adaptation!r} is not available (give gradient, or none: the same code, Γ = 0 "
-                         "holds â)")
+    from roboadapt.codegen.cartesian_c import cartesian_joint_sources, joint_adaptations, joint_prefix
+    joint_ad = args.adaptation if args.adaptation in joint_adaptations() else None
+    if args.adaptation not in ("none", "gradient") and (joint_ad is None or args.law != "cartesian-a"):
+        if args.law == "cartesian-b" and joint_ad is not None:
+            raise UsageError(f"--adaptation: {args.adaptation!r} is not available with cartesian-b, which adapts on the "
+                             "task-space s by the gradient law ȧ = −ΓY_cᵀs_Δ (eq. 3-47; dead zone and bounds are "
+                             "config fields); the joint-space adaptations run with cartesian-a (eq. 3-41)")
+        raise UsageError(f"--adaptation: {args.adaptation!r} is not a Cartesian adaptation (gradient or none with "
+                         f"either variant; with cartesian-a also {', '.join(joint_adaptations())})")
     if args.task is None:
         raise UsageError(f"--task: required by --law {args.law} (BODY:x,y[,z], a point in BODY's frame, e.g. link2:1,0)")
     say = _Progress(args.quiet)
@@ -337,10 +342,14 @@ def _generate_cartesian(args) -> int:
                 return 1 if res.holds is False else 3
 
     def extra():
+        if joint_ad is not None:    # variant A through the joint-space controller of that adaptation
+            return cartesian_joint_sources(cm, joint_ad), [
+                f"cartesian-controller {joint_prefix(robot.name, joint_ad)}: law cartesian-a, adaptation {joint_ad} "
+                f"(joint-space controller {robot.name}_slotine_li_{joint_ad.replace('-', '_')}), task {task.spec}"]
         return cartesian_sources(cm, args.law), [f"cartesian-controller {prefix(robot.name, args.law)}: law "
                                                  f"{args.law}, task {task.spec}"]
-    files = write_sources(model, [("slotine-li", "gradient")], out, progress=lambda s: say(f"generating: {s}"),
-                          extra=extra)
+    laws = [("slotine-li", "gradient")] + ([("slotine-li", joint_ad)] if joint_ad else [])
+    files = write_sources(model, laws, out, progress=lambda s: say(f"generating: {s}"), extra=extra)
     print(f"wrote {len(files)} files to {out}")
     return 0
 

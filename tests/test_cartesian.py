@@ -318,7 +318,7 @@ def test_cli_generate_cartesian(tmp_path):
     mk = subprocess.run(["make", "-s"], cwd=out, capture_output=True, text=True, timeout=600)
     assert mk.returncode == 0, mk.stderr
     for args, words in ((["--task", "nowhere"], "--task: unknown body"), ([], "--task: required"),
-                        (["--task", "link2:1,0", "--adaptation", "pi"], "--adaptation")):
+                        (["--task", "link2:1,0", "--adaptation", "bogus"], "--adaptation")):
         bad = tmp_path / "bad"
         r = _cli("generate", str(ROBOT), "--law", "cartesian-a", *args, "--out", str(bad), cwd=tmp_path)
         assert r.returncode == 2 and words in r.stderr and not bad.exists(), r.stderr
