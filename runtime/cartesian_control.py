@@ -309,9 +309,13 @@ def plant_step(model, dt: float, substeps: int):
 
 
 def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: float, dt: float,
-                q0=None, substeps: int = 4, every: int = 10) -> LoopLog:
+                q0=None, substeps: int = 4, every: int = 10, engine: str = "builtin") -> LoopLog:
     """The controller against the joint-space plant (see the module docstring).  Initial state:
-    zero task error, q(0) from inverse kinematics seeded by ``q0``, q̇(0) = J^+ ẋ_d(0)."""
+    zero task error, q(0) from inverse kinematics seeded by ``q0``, q̇(0) = J^+ ẋ_d(0).
+
+    ``engine="mujoco"``: the plant is MuJoCo instead (:class:`roboadapt.runtime.mujoco_plant.MujocoPlant`,
+    the MJCF built from the description's physical data and ``pi_true``; its RK4 with ``substeps``
+    steps per sample, τ held): dynamics nobody here wrote."""
     kin = cm.kinematics()
     pi_true = np.asarray(pi_true, dtype=float)
     xd0, vd0, _ = trajectory(0.0)
@@ -319,7 +323,18 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
          else inverse_kinematics(cm, xd0, q0 if q0 is not None else np.zeros(cm.n)))
     _, J, _ = (np.array(v, dtype=float) for v in kin(q, np.zeros(cm.n)))
     qd = np.linalg.pinv(J) @ vd0
-    plant = plant_step(cm.model, dt, substeps)
+    if engine == "mujoco":
+        from .mujoco_plant import MujocoPlant
+        mj = MujocoPlant(cm.model.robot, pi_true, [p.name for p in cm.model.params], q0=q, qd0=qd,
+                         timestep=dt / substeps)
+
+        def plant(q_, qd_, tau_, pi_):
+            mj.advance(tau_, dt, substeps)
+            return mj.q, mj.qd
+    elif engine == "builtin":
+        plant = plant_step(cm.model, dt, substeps)
+    else:
+        raise ValueError(f"engine: {engine!r} is not builtin or mujoco")
     steps = int(round(duration / dt))
     rows = {k: [] for k in ("t", "q", "x_err", "tau", "a_hat", "status", "manip")}
     for i in range(steps + 1):
