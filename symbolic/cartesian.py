@@ -3,9 +3,22 @@
 **Task.**  A task is a point of one body, given in that body's frame (:class:`Task`,
 ``--task BODY:x,y[,z]``).  Its world position is the task coordinate x: x ∈ R² (the x, y of the
 plane) for a planar robot, x ∈ R³ for a spatial one.  ẋ = J(q) q̇ (eq. 3-38) with J = ∂x/∂q.
-With ``:pose`` (spatial robots, variant A only) the orientation R of the body's frame joins the
+With ``:pose`` (spatial robots) the orientation R of the body's frame joins the
 task: the velocity is (ẋ, ω) = J q̇ with the geometric J = [∂x/∂q; J_ω], the error
 x̃ = (x − x_d, e_o) with e_o of :func:`orientation_error`.
+
+**Variant B in twist form (pose tasks, beyond the thesis).**  An orientation has no coordinates
+whose derivative is ω, but eq. 3-42 never needs them: with the twist v = (ẋ, ω) = Jq̇ and a square,
+invertible geometric J, q̇ = J⁻¹v and q̈ = J⁻¹(v̇ − J̇q̇), so H q̈ + C q̇ + g = τ becomes
+H_c v̇ + C_c v + g_c = J⁻ᵀτ with the same H_c = J⁻ᵀHJ⁻¹, C_c = J⁻ᵀ(C − HJ⁻¹J̇)J⁻¹, g_c = J⁻ᵀg.
+Ḣ_c − 2C_c is skew for *every* invertible J (:func:`prove_any_n`: the identity uses only
+d/dt J⁻¹ = −J⁻¹J̇J⁻¹, not that J is the Jacobian of some x), and H_c, C_c, g_c are linear in the
+parameters, so the §3.7B Lyapunov argument goes through unchanged with s = v − v_r,
+v_r = v_d − Λx̃ (x̃ = (x − x_d, e_o)) and v̇_r = d/dt v_r **exactly** (forward-mode differentiation
+through q, x_d = (p_d, R_d) and v_d; the rate of e_o is not ω − ω_d).  s → 0 then gives
+ẋ − ẋ_d = −Λ_p(x − x_d) and, with ω_e = ω − R_eω_d the angular velocity of R_e = RR_dᵀ,
+d/dt|ε|² = η εᵀ(ω − R_eω_d) = −η εᵀΛ_oε (R_eᵀε = ε makes the ω_d terms cancel), for Λ
+block-diagonal (Λ_p, Λ_o): the same convergence as variant A's pose task.
 
 **Variant A** (eq. 3-37–3-41): q̇_r = J⁻¹[ẋ_d − Λx̃] with x̃ = x − x_d (eq. 3-37 prints
 "x − x_r": the error is x − x_d, as eq. 3-39 shows), q̈_r = d/dt q̇_r, and the joint-space
