@@ -294,3 +294,26 @@ def test_cli_joint_adaptation(tmp_path):
     r = cli("generate", str(ROBOT), "--law", "cartesian-b", "--adaptation", "composite-cg", "--task", "link2:1,0",
             "--out", str(bad))
     assert r.returncode == 2 and "not available with cartesian-b" in r.stderr and not bad.exists()
+
+
+def test_joint_adaptation_on_the_redundant_panda():
+    """The wrapper with the null-space kernel (n = 7, k = 3) and composite CG: C = Python to 1e-12."""
+    from roboadapt.runtime import studies_cartesian as S
+    from roboadapt.runtime.cartesian_control import (CompiledCartesianJoint, ReferenceCartesianJoint,
+                                                     build_joint_library, joint_config)
+    cm = S.panda_model()
+    m = cm.model
+    lib = build_joint_library(cm, ("composite-cg",))
+    joint = {"Kd": 10 * np.eye(7), "Gamma": np.diag(S.PANDA_GAMMA), "lambda_f": 20.0}
+    cfg = joint_config(cm, "composite-cg", lam=5.0, mu0=0.02, w_min=0.01, k_null=2.0, q_null=S.PANDA_Q0, joint=joint)
+    py = ReferenceCartesianJoint(cm, "composite-cg", cfg, m.base.nominal)
+    c = CompiledCartesianJoint(lib, cm, "composite-cg", cfg, m.base.nominal)
+    rng = np.random.default_rng(15)
+    kin = cm.kinematics()
+    for k in range(20):
+        q, qd = S.PANDA_Q0 + rng.uniform(-0.3, 0.3, 7), rng.normal(size=7)
+        x = np.array(kin(q, qd)[0]).ravel()
+        args = (q, qd, x + rng.normal(scale=0.02, size=3), rng.normal(size=3), rng.normal(size=3))
+        tp, tc = py.step(k * 1e-3, *args), c.step(k * 1e-3, *args)
+        assert c.status == py.status == 0
+        assert np.allclose(tc, tp, rtol=1e-12, atol=1e-12) and np.allclose(c.a, py.a, rtol=1e-12, atol=1e-12)
