@@ -61,7 +61,8 @@ def variant_of(law: str) -> str:
 
 def kernel_function(cm: CartesianModel, law: str) -> ca.Function:
     """The law as a dense CasADi Function named ``<P>_law`` (the inputs of
-    :meth:`CartesianModel.law`; null-space inputs always present: zero gain when unused)."""
+    :meth:`CartesianModel.law`; null-space inputs always present: zero gain when unused; then
+    ``dz``, the dead zone on s of the adaptation direction)."""
     v = variant_of(law)
     e = cm.law_expressions(v, deadzone=True)
     ins, names = list(e["ins"]), list(e["in_names"])
@@ -333,6 +334,12 @@ def cartesian_sources(cm: CartesianModel, law: str) -> dict[str, str]:
                                                                   else "")
                    + ", q̈_r = d/dt q̇_r (exact),\n *   s = q̇ − q̇_r, τ = Y(q, q̇, q̇_r, q̈_r)â + τ₀ − K_d s,"
                    " â̇ = −ΓYᵀs (the joint-space law, eq. 3-12/3-14).")
+    elif cm.orientation:
+        law_doc = (" *   variant B in twist form (eq. 3-42–3-48 with v = (ṗ, ω) = Jq̇, J the geometric Jacobian):\n"
+                   " *   s = v − v_r, v̇_r = d/dt v_r (exact: e_o's rate is not ω − ω_d),\n"
+                   " *   F = Ĥ_c v̇_r + Ĉ_c v_r + ĝ_c − K_d s (computed as J^#ᵀτ̂(q, q̇, q̇_r, q̈_r), q̇_r = J^#v_r,\n"
+                   " *   q̈_r = J^#(v̇_r − J̇q̇_r)), τ = JᵀF, â̇ = −ΓY_cᵀs = −ΓYᵀ(J^#s); Ḣ_c − 2C_c is skew for any\n"
+                   " *   invertible J (docs/cartesian.md).")
     else:
         law_doc = (" *   variant B (eq. 3-42–3-48): s = ẋ − ẋ_r (ẋ = Jq̇), ẍ_r = ẍ_d − Λ(ẋ − ẋ_d),\n"
                    " *   F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c − K_d s (computed as J^#ᵀτ̂(q, q̇, q̇_r, q̈_r), q̇_r = J^#ẋ_r,\n"
