@@ -15,7 +15,7 @@ import casadi as ca
 
 from roboadapt.symbolic.cartesian import CartesianModel
 
-from .controller_c import SYM_RTOL  # one symmetry tolerance for every emitter
+from .controller_c import _UPDATE, SYM_RTOL  # one symmetry tolerance, one bounded update for every emitter
 from .kernels import _silence_unused
 
 LAWS = ("cartesian-a", "cartesian-b")
@@ -26,6 +26,8 @@ STEP_CODES = [
     ("DAMPED", 1, "τ computed, â advanced, but the manipulability w_J = √det(JW⁻¹Jᵀ) is below "
                   "cfg.w_min: the damped pseudo-inverse is in use and the tracking guarantee of "
                   "eq. 3-40 is suspended (near a singularity; the caller should slow down or stop)"),
+    ("AT_BOUND", 2, "τ computed, â advanced; with use_bounds, at least one â_j was held at "
+                    "a_min_j/a_max_j this sample (§5.4).  A bit flag: DAMPED | AT_BOUND = 3 is both"),
     ("ERR_INPUT", -1, "a non-finite input: tau = the last good torque (zero before the first), "
                       "state untouched"),
     ("ERR_OUTPUT", -2, "τ, Yᵀs or â came out non-finite (e.g. finite inputs so large that the "
@@ -42,6 +44,8 @@ INIT_CODES = [
     ("EINIT_DAMPING", -6, "mu0/w_min", "not > 0 (without damping, τ grows like 1/w_J near a singularity)"),
     ("EINIT_WINV", -7, "winv", "not > 0 (W⁻¹ = diag(winv) must be positive definite)"),
     ("EINIT_NULL", -8, "k_null", "negative"),
+    ("EINIT_NEGATIVE", -9, "deadzone", "a dead-zone magnitude is negative"),
+    ("EINIT_BOUNDS", -10, "a_min", "a_min_j > a_max_j with use_bounds"),
 ]
 
 
@@ -57,13 +61,15 @@ def variant_of(law: str) -> str:
 
 def kernel_function(cm: CartesianModel, law: str) -> ca.Function:
     """The law as a dense CasADi Function named ``<P>_law`` (the inputs of
-    :meth:`CartesianModel.law`; null-space inputs always present: zero gain when unused)."""
+    :meth:`CartesianModel.law`; null-space inputs always present: zero gain when unused; then
+    ``dz``, the dead zone on s of the adaptation direction)."""
     v = variant_of(law)
-    e = cm.law_expressions(v)
+    e = cm.law_expressions(v, deadzone=True)
     ins, names = list(e["ins"]), list(e["in_names"])
     if not e["null_space"]:
         ins += [ca.SX.sym("kn"), ca.SX.sym("qn", cm.n)]
         names += ["kn", "qn"]
+    ins, names = ins + [e["dz"]], names + ["dz"]
     outs = [ca.densify(cm.numeric(o)) for o in e["outs"]]
     return ca.Function(f"{prefix(cm.model.robot.name, law)}_law", ins, outs, names, e["out_names"])
 
@@ -88,8 +94,10 @@ HEADER = r"""/* @P@.h — Cartesian-space adaptive controller, thesis §3.7 vari
  *                             (|A_ij − A_ji| ≤ 1e-10·max|A|) and positive definite (Cholesky).
  *   @P@_step(&st, q, qd, x_d, xd_d, xdd_d, tau)
  *                             one sample: τ (n) for the measured q, q̇ and the desired x_d (@XD@@XDDOC@),
- *                             ẋ_d, ẍ_d (K = @K@ each@VDOC@), then â ← â − dt·Γ·Yᵀs (forward Euler, the signals of
- *                             this sample).  Returns a status (below); < 0: tau is the last good
+ *                             ẋ_d, ẍ_d (K = @K@ each@VDOC@), then â ← â − dt·Γ·Yᵀs_Δ (forward Euler, the signals of
+ *                             this sample; s_Δ: s with each |s_i| < deadzone_i set to 0, §5.3; with
+ *                             use_bounds a rate pointing out of [a_min, a_max] from its edge is zeroed
+ *                             and â is clamped to the box, §5.4).  Returns a status (below); < 0: tau is the last good
  *                             torque and the state is exactly as before the call.
  *   @P@_estimates(&st) â (m)   @P@_s(&st) s (@SDIM@)   @P@_task_error(&st) x̃ (K)
  *   @P@_manipulability(&st) w_J   @P@_damping(&st) μ²   (of the last successful step)
@@ -122,6 +130,10 @@ typedef struct {
   double winv[@N@];           /* W⁻¹ = diag(winv) of the weighted pseudo-inverse (1 = unweighted) */
   double k_null;              /* null-space posture gain, 1/s (@NULL@) */
   double q_null[@N@];         /* null-space posture */
+  double deadzone[@SDIM@];      /* dead zone on s in the adaptation (§5.3), ≥ 0 (0: none) */
+  int use_bounds;             /* 1: keep â in [a_min, a_max] (§5.4) */
+  double a_min[@MM@];          /* lower parameter bounds (−INFINITY allowed) */
+  double a_max[@MM@];          /* upper parameter bounds (+INFINITY allowed) */
 } @P@_config;
 
 typedef struct {
@@ -197,12 +209,19 @@ static int spd(const double *A, int k) {
   return 1;
 }
 
+static int no_nan(const double *v, int len) {
+  int i;
+  for (i = 0; i < len; ++i) if (isnan(v[i])) return 0;
+  return 1;
+}
+
 static int validate(const @P@_config *c, const double *a0) {
   int i;
   if (!(isfinite(c->dt) && c->dt > 0.0)) return @PU@_EINIT_DT;
   if (!all_finite(c->Lambda, KK * KK) || !all_finite(c->Kd, KD * KD) || !all_finite(c->Gamma, MM * MM)
       || !isfinite(c->mu0) || !isfinite(c->w_min) || !all_finite(c->winv, NN) || !isfinite(c->k_null)
-      || !all_finite(c->q_null, NN) || (a0 && !all_finite(a0, MREAL)))
+      || !all_finite(c->q_null, NN) || !all_finite(c->deadzone, SD) || !no_nan(c->a_min, MM)
+      || !no_nan(c->a_max, MM) || (a0 && !all_finite(a0, MREAL)))
     return @PU@_EINIT_NONFINITE;
   if (!spd(c->Lambda, KK)) return @PU@_EINIT_LAMBDA;
   if (!spd(c->Kd, KD)) return @PU@_EINIT_KD;
@@ -210,6 +229,9 @@ static int validate(const @P@_config *c, const double *a0) {
   if (!(c->mu0 > 0.0) || !(c->w_min > 0.0)) return @PU@_EINIT_DAMPING;
   for (i = 0; i < NN; ++i) if (!(c->winv[i] > 0.0)) return @PU@_EINIT_WINV;
   if (c->k_null < 0.0) return @PU@_EINIT_NULL;
+  for (i = 0; i < SD; ++i) if (c->deadzone[i] < 0.0) return @PU@_EINIT_NEGATIVE;
+  if (c->use_bounds)
+    for (i = 0; i < MREAL; ++i) if (!(c->a_min[i] <= c->a_max[i])) return @PU@_EINIT_BOUNDS;
   return @PU@_INIT_OK;
 }
 
@@ -227,9 +249,10 @@ int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0) {
 
 int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d,
              const double *xd_d, const double *xdd_d, double *tau) {
-  double t[NN], yts[MM], s[SD], xt[KK], w2, mu2, anew[MM];
+  double t[NN], yts[MM], s[SD], xt[KK], w2, mu2, anew[MM], adot[MM];
   const @P@_config *c = &st->cfg;
-  int i, j;
+  const double dt = c->dt;
+  int i, j, bound = 0;
   if (!all_finite(q, NN) || !all_finite(qd, NN) || !all_finite(x_d, XD) || !all_finite(xd_d, KK)
       || !all_finite(xdd_d, KK)) {
     memcpy(tau, st->tau_last, sizeof st->tau_last);
@@ -238,14 +261,17 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d
   st->arg[0] = q; st->arg[1] = qd; st->arg[2] = x_d; st->arg[3] = xd_d; st->arg[4] = xdd_d;
   st->arg[5] = st->a; st->arg[6] = st->Lcm; st->arg[7] = st->Kcm; st->arg[8] = &c->mu0;
   st->arg[9] = &c->w_min; st->arg[10] = c->winv; st->arg[11] = &c->k_null; st->arg[12] = c->q_null;
+  st->arg[13] = c->deadzone;
   st->res[0] = t; st->res[1] = yts; st->res[2] = s; st->res[3] = xt; st->res[4] = &w2; st->res[5] = &mu2;
   yts[0] = 0.0;
   @KERNEL@(st->arg, st->res, st->iw, st->w, 0);
   for (i = 0; i < MREAL; ++i) {
     double acc = 0.0;
     for (j = 0; j < MREAL; ++j) acc += c->Gamma[i * MREAL + j] * yts[j];
-    anew[i] = st->a[i] - c->dt * acc;
+    adot[i] = acc;
+    anew[i] = st->a[i];
   }
+@UPDATE@
   if (!all_finite(t, NN) || !all_finite(yts, MREAL) || !all_finite(anew, MREAL) || !all_finite(s, SD)
       || !all_finite(xt, KK) || !isfinite(w2) || !isfinite(mu2)) {
     memcpy(tau, st->tau_last, sizeof st->tau_last);
@@ -258,7 +284,7 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d
   st->w2 = w2;
   st->mu2 = mu2;
   memcpy(tau, t, sizeof t);
-  return w2 < c->w_min * c->w_min ? @PU@_DAMPED : @PU@_OK;
+  return (w2 < c->w_min * c->w_min ? @PU@_DAMPED : @PU@_OK) | (bound ? @PU@_AT_BOUND : 0);
 }
 
 const double *@P@_estimates(const @P@_state *st) { return st->a; }
@@ -308,6 +334,12 @@ def cartesian_sources(cm: CartesianModel, law: str) -> dict[str, str]:
                                                                   else "")
                    + ", q̈_r = d/dt q̇_r (exact),\n *   s = q̇ − q̇_r, τ = Y(q, q̇, q̇_r, q̈_r)â + τ₀ − K_d s,"
                    " â̇ = −ΓYᵀs (the joint-space law, eq. 3-12/3-14).")
+    elif cm.orientation:
+        law_doc = (" *   variant B in twist form (eq. 3-42–3-48 with v = (ṗ, ω) = Jq̇, J the geometric Jacobian):\n"
+                   " *   s = v − v_r, v̇_r = d/dt v_r (exact: e_o's rate is not ω − ω_d),\n"
+                   " *   F = Ĥ_c v̇_r + Ĉ_c v_r + ĝ_c − K_d s (computed as J^#ᵀτ̂(q, q̇, q̇_r, q̈_r), q̇_r = J^#v_r,\n"
+                   " *   q̈_r = J^#(v̇_r − J̇q̇_r)), τ = JᵀF, â̇ = −ΓY_cᵀs = −ΓYᵀ(J^#s); Ḣ_c − 2C_c is skew for any\n"
+                   " *   invertible J (docs/cartesian.md).")
     else:
         law_doc = (" *   variant B (eq. 3-42–3-48): s = ẋ − ẋ_r (ẋ = Jq̇), ẍ_r = ẍ_d − Λ(ẋ − ẋ_d),\n"
                    " *   F = Ĥ_c ẍ_r + Ĉ_c ẋ_r + ĝ_c − K_d s (computed as J^#ᵀτ̂(q, q̇, q̇_r, q̈_r), q̇_r = J^#ẋ_r,\n"
@@ -331,9 +363,284 @@ def cartesian_sources(cm: CartesianModel, law: str) -> dict[str, str]:
            "@LAW@": law_doc, "@STEP@": step_doc, "@INIT@": init_doc,
            "@SZ_ARG@": str(fn.sz_arg()), "@SZ_RES@": str(fn.sz_res()), "@SZ_IW@": str(max(fn.sz_iw(), 1)),
            "@SZ_W@": str(max(fn.sz_w(), 1)), "@KERNEL@": f"{P}_law",
-           "@SPDMAX@": str(max(k, kd, max(m, 1))), "@SYM_RTOL@": repr(SYM_RTOL)}
+           "@SPDMAX@": str(max(k, kd, max(m, 1))), "@SYM_RTOL@": repr(SYM_RTOL),
+           "@UPDATE@": _UPDATE.replace("@ADOT@\n", "").replace("@ATARGET@", "anew").replace(" MR;", " MREAL;")}
     h, c = HEADER, SOURCE
     for key, val in sub.items():
         h, c = h.replace(key, val), c.replace(key, val)
     h = h.replace("typedef struct {\n  double dt;", codes + "\ntypedef struct {\n  double dt;", 1)
     return {f"{P}_kernel.c": kc, f"{P}_kernel.h": kh, f"{P}.h": h, f"{P}.c": c}
+
+
+# ------------------------------------------------------------------------------ variant A, any joint-space adaptation
+
+#: adaptations of variant A that run through the joint-space controller (every tracking, composite
+#: and estimator law of :mod:`roboadapt.codegen.laws` besides ``none``/``gradient``, which the
+#: wrapper above implements with the dead zone and bounds)
+def joint_adaptations() -> tuple[str, ...]:
+    from .laws import ADAPTATIONS
+    return tuple(a for a in ADAPTATIONS if a not in ("none", "gradient"))
+
+
+JOINT_OFFSET = -100     #: init code = JOINT_OFFSET + the joint-space controller's init code
+
+
+def joint_prefix(robot: str, adaptation: str) -> str:
+    return f"{robot}_cartesian_a_{adaptation.replace('-', '_')}"
+
+
+JHEADER = r"""/* @P@.h — Cartesian-space adaptive controller, thesis §3.7 variant A, robot `@R@`, with the
+ * joint-space adaptation `@ADAPT@` (n = @N@ coordinates, task: @TASKDOC@ of body `@BODY@`,
+ * m = @M@ adapted base parameters).  Generated by roboadapt; do not edit.
+ *
+ * Variant A is "the joint-space law and adaptation unchanged" (eq. 3-41): the Cartesian kernel
+ * (@KP@_law) gives q̇_r = J^#ẋ_r@NULLDOC@ and q̈_r = d/dt q̇_r (exact), and the generated
+ * joint-space controller @J@ (slotine-li with @ADAPT@, see @J@.h for its law, discretization,
+ * status and init codes) is stepped with q_d = q, q̇_d = q̇_r, q̈_d = q̈_r + (q̇ − q̇_r) and its
+ * Λ = I, so that its own q̇_r = q̇_d − Λ(q − q_d) and q̈_r = q̈_d − Λ(q̇ − q̇_d) are exactly the
+ * Cartesian ones (up to one rounding in q̈_r).  Its τ = Y(q, q̇, q̇_r, q̈_r)â − K_d s and its
+ * adaptation (tracking, prediction-error and composite drives, dead zone, bounds, gains) are
+ * used as they are.  Singularities: as in @KP@ (damped J^#, status flag DAMPED).
+ *
+ * API (caller-owned state, nothing allocated).  Matrices row-major.
+ *   @P@_init(&st, &cfg, a0)   validate the Cartesian fields, then the joint-space controller's
+ *                             _init with cfg.joint, its dt and Lambda replaced (dt = cfg.dt,
+ *                             Lambda = I; the values given there are ignored).  Returns 0, a
+ *                             negative Cartesian init code (below), or @JOFF@ + the joint-space
+ *                             controller's init code (e.g. @JOFF@ − 5 for its code −5).
+ *   @P@_step(&st, t, q, qd, x_d, xd_d, xdd_d, tau)
+ *                             one sample (x_d: @XD@ numbers@XDDOC@; ẋ_d, ẍ_d: K = @K@ each).
+ *                             Returns OK (0) or the flags DAMPED (1) | AT_BOUND (2), or < 0:
+ *                             ERR_INPUT (−1), ERR_OUTPUT (−2), ERR_GAIN (−3) with tau = the last
+ *                             good torque and the state as before the call.
+ *   @P@_set_measured_torque(&st, tau_m)   forwarded to the joint-space controller.
+ *   @P@_estimates(&st) â   @P@_s(&st) s = q̇ − q̇_r (N)   @P@_task_error(&st) x̃ (K)
+ *   @P@_manipulability(&st) w_J   @P@_damping(&st) μ²   @P@_joint(&st) the joint-space state
+ *
+ * Init codes:
+@INIT@
+ */
+#ifndef @PU@_H
+#define @PU@_H
+
+#include "@J@.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define @PU@_N @N@
+#define @PU@_K @K@
+#define @PU@_XD @XD@
+#define @PU@_M @M@
+#define @PU@_EINIT_JOINT_OFFSET (@JOFF@)
+
+@CODES@
+typedef struct {
+  double dt;                  /* sample period, s (also the joint-space controller's) */
+  double Lambda[@K@ * @K@];   /* Λ (task space), 1/s */
+  double mu0;                 /* maximal damping μ₀ */
+  double w_min;               /* manipulability threshold of the damping and of DAMPED */
+  double winv[@N@];           /* W⁻¹ = diag(winv) of the weighted pseudo-inverse */
+  double k_null;              /* null-space posture gain, 1/s (@NULL@) */
+  double q_null[@N@];         /* null-space posture */
+  @J@_config joint;           /* the joint-space law: Kd, Gamma, and the fields of @ADAPT@ */
+} @P@_config;
+
+typedef struct {
+  @P@_config cfg;
+  double Lcm[@K@ * @K@];
+  double s[@N@], xt[@K@], w2, mu2;
+  double zeros[@NZ@];
+  const double *arg[@SZ_ARG@];
+  double *res[@SZ_RES@];
+  long iw[@SZ_IW@];
+  double w[@SZ_W@];
+  @J@_state joint;
+} @P@_state;
+
+int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0);
+int @P@_step(@P@_state *st, double t, const double *q, const double *qd, const double *x_d,
+             const double *xd_d, const double *xdd_d, double *tau);
+int @P@_set_measured_torque(@P@_state *st, const double *tau_m);
+const double *@P@_estimates(const @P@_state *st);
+const double *@P@_s(const @P@_state *st);
+const double *@P@_task_error(const @P@_state *st);
+double @P@_manipulability(const @P@_state *st);
+double @P@_damping(const @P@_state *st);
+const @J@_state *@P@_joint(const @P@_state *st);
+int @P@_n(void);
+int @P@_k(void);
+int @P@_m(void);
+unsigned long @P@_config_size(void);
+unsigned long @P@_state_size(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
+"""
+
+JSOURCE = r"""/* @P@.c — see @P@.h.  Generated by roboadapt; do not edit. */
+#include "@P@.h"
+#include "@KP@_kernel.h"
+
+#include <math.h>
+#include <string.h>
+
+enum { NN = @N@, KK = @K@, XD = @XD@ };
+
+static int all_finite(const double *v, int len) {
+  int i;
+  for (i = 0; i < len; ++i) if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+/* symmetric to 1e-10·max|A| and positive definite (Cholesky of the symmetrized matrix) */
+static int spd(const double *A, int k) {
+  double L[@K@ * @K@];
+  double amax = 0.0;
+  int i, j, l;
+  for (i = 0; i < k * k; ++i) if (fabs(A[i]) > amax) amax = fabs(A[i]);
+  for (i = 0; i < k; ++i)
+    for (j = 0; j < k; ++j)
+      if (fabs(A[i * k + j] - A[j * k + i]) > @SYM_RTOL@ * amax) return 0;
+  for (i = 0; i < k; ++i) {
+    for (j = 0; j <= i; ++j) {
+      double sum = 0.5 * (A[i * k + j] + A[j * k + i]);
+      for (l = 0; l < j; ++l) sum -= L[i * k + l] * L[j * k + l];
+      if (i == j) {
+        if (!(sum > 0.0)) return 0;
+        L[i * k + i] = sqrt(sum);
+      } else {
+        L[i * k + j] = sum / L[j * k + j];
+      }
+    }
+  }
+  return 1;
+}
+
+int @P@_init(@P@_state *st, const @P@_config *cfg, const double *a0) {
+  @J@_config jc;
+  int code, i, j;
+  memset(st, 0, sizeof *st);
+  if (!(isfinite(cfg->dt) && cfg->dt > 0.0)) return @PU@_EINIT_DT;
+  if (!all_finite(cfg->Lambda, KK * KK) || !isfinite(cfg->mu0) || !isfinite(cfg->w_min)
+      || !all_finite(cfg->winv, NN) || !isfinite(cfg->k_null) || !all_finite(cfg->q_null, NN))
+    return @PU@_EINIT_NONFINITE;
+  if (!spd(cfg->Lambda, KK)) return @PU@_EINIT_LAMBDA;
+  if (!(cfg->mu0 > 0.0) || !(cfg->w_min > 0.0)) return @PU@_EINIT_DAMPING;
+  for (i = 0; i < NN; ++i) if (!(cfg->winv[i] > 0.0)) return @PU@_EINIT_WINV;
+  if (cfg->k_null < 0.0) return @PU@_EINIT_NULL;
+  jc = cfg->joint;
+  jc.dt = cfg->dt;
+  for (i = 0; i < NN; ++i) for (j = 0; j < NN; ++j) jc.Lambda[i * NN + j] = (i == j) ? 1.0 : 0.0;
+  code = @J@_init(&st->joint, &jc, a0);
+  if (code != 0) {
+    memset(st, 0, sizeof *st);
+    return @PU@_EINIT_JOINT_OFFSET + code;
+  }
+  st->cfg = *cfg;
+  st->cfg.joint = jc;
+  for (i = 0; i < KK; ++i) for (j = 0; j < KK; ++j) st->Lcm[j * KK + i] = cfg->Lambda[i * KK + j];
+  return 0;
+}
+
+int @P@_step(@P@_state *st, double t, const double *q, const double *qd, const double *x_d,
+             const double *xd_d, const double *xdd_d, double *tau) {
+  double s[NN], xt[KK], w2, mu2, qdr[NN], qddr[NN], qddd[NN];
+  const @P@_config *c = &st->cfg;
+  int i, code;
+  if (!isfinite(t) || !all_finite(q, NN) || !all_finite(qd, NN) || !all_finite(x_d, XD)
+      || !all_finite(xd_d, KK) || !all_finite(xdd_d, KK)) {
+    memcpy(tau, st->joint.tau_prev, sizeof st->joint.tau_prev);
+    return @PU@_ERR_INPUT;
+  }
+  st->arg[0] = q; st->arg[1] = qd; st->arg[2] = x_d; st->arg[3] = xd_d; st->arg[4] = xdd_d;
+  st->arg[5] = st->zeros; st->arg[6] = st->Lcm; st->arg[7] = st->zeros; st->arg[8] = &c->mu0;
+  st->arg[9] = &c->w_min; st->arg[10] = c->winv; st->arg[11] = &c->k_null; st->arg[12] = c->q_null;
+  st->arg[13] = st->zeros;
+  st->res[0] = 0; st->res[1] = 0; st->res[2] = s; st->res[3] = xt; st->res[4] = &w2; st->res[5] = &mu2;
+  st->res[6] = qdr; st->res[7] = qddr;
+  @KERNEL@(st->arg, st->res, st->iw, st->w, 0);
+  if (!all_finite(qdr, NN) || !all_finite(qddr, NN) || !all_finite(s, NN) || !all_finite(xt, KK)
+      || !isfinite(w2) || !isfinite(mu2)) {
+    memcpy(tau, st->joint.tau_prev, sizeof st->joint.tau_prev);
+    return @PU@_ERR_OUTPUT;
+  }
+  for (i = 0; i < NN; ++i) qddd[i] = qddr[i] + (qd[i] - qdr[i]);   /* its Λ = I takes (q̇ − q̇_r) off again */
+  code = @J@_step(&st->joint, t, q, qd, q, qdr, qddd, tau);
+  if (code < 0) return code;                 /* ERR_INPUT/ERR_OUTPUT/ERR_GAIN: rolled back there */
+  memcpy(st->s, s, sizeof s);
+  memcpy(st->xt, xt, sizeof xt);
+  st->w2 = w2;
+  st->mu2 = mu2;
+  return (w2 < c->w_min * c->w_min ? @PU@_DAMPED : @PU@_OK) | (code == @JU@_AT_BOUND ? @PU@_AT_BOUND : 0);
+}
+
+int @P@_set_measured_torque(@P@_state *st, const double *tau_m) {
+  return @J@_set_measured_torque(&st->joint, tau_m);
+}
+const double *@P@_estimates(const @P@_state *st) { return @J@_estimates(&st->joint); }
+const double *@P@_s(const @P@_state *st) { return st->s; }
+const double *@P@_task_error(const @P@_state *st) { return st->xt; }
+double @P@_manipulability(const @P@_state *st) { return sqrt(st->w2 > 0.0 ? st->w2 : 0.0); }
+double @P@_damping(const @P@_state *st) { return st->mu2; }
+const @J@_state *@P@_joint(const @P@_state *st) { return &st->joint; }
+int @P@_n(void) { return NN; }
+int @P@_k(void) { return KK; }
+int @P@_m(void) { return @M@; }
+unsigned long @P@_config_size(void) { return (unsigned long)sizeof(@P@_config); }
+unsigned long @P@_state_size(void) { return (unsigned long)sizeof(@P@_state); }
+"""
+
+#: the Cartesian init codes the joint-adaptation wrapper uses (a subset of INIT_CODES, same values)
+_J_INIT = ("INIT_OK", "EINIT_DT", "EINIT_NONFINITE", "EINIT_LAMBDA", "EINIT_DAMPING", "EINIT_WINV", "EINIT_NULL")
+#: its step codes
+J_STEP_CODES = [c for c in STEP_CODES if c[0] != "ERR_OUTPUT"] + [
+    ("ERR_OUTPUT", -2, "q̇_r, q̈_r, x̃ or the joint-space controller's output came out non-finite: tau = the last "
+                       "good torque, state untouched"),
+    ("ERR_GAIN", -3, "the joint-space controller's Cholesky factorization failed (its ERR_GAIN): tau = the last "
+                     "good torque, state rolled back")]
+
+
+def cartesian_joint_sources(cm: CartesianModel, adaptation: str) -> dict[str, str]:
+    """File name -> text: variant A with the joint-space adaptation ``adaptation`` (the kernel of
+    cartesian-a and the wrapper ``<robot>_cartesian_a_<adaptation>``; the joint-space controller
+    ``<robot>_slotine_li_<adaptation>`` comes from :func:`roboadapt.codegen.generate.write_sources`)."""
+    from .laws import c_name
+    if adaptation not in joint_adaptations():
+        raise ValueError(f"--adaptation: {adaptation!r} is not a joint-space adaptation of variant A "
+                         f"({', '.join(joint_adaptations())})")
+    robot = cm.model.robot.name
+    base = cartesian_sources(cm, "cartesian-a")
+    KP = prefix(robot, "cartesian-a")
+    files = {k: v for k, v in base.items() if k.startswith(f"{KP}_kernel")}
+    P, J = joint_prefix(robot, adaptation), c_name(robot, "slotine-li", adaptation)
+    PU = P.upper()
+    fn = kernel_function(cm, "cartesian-a")
+    n, k, m = cm.n, cm.k, cm.model.m
+    lines = ["typedef enum {"] + [f"  {PU}_{nm} = {v}," for nm, v, _ in J_STEP_CODES] + [f"}} {P}_status;", ""]
+    lines += ["typedef enum {"] + [f"  {PU}_{nm} = {v}," for nm, v, _, _ in INIT_CODES if nm in _J_INIT] + [
+        f"}} {P}_init_code;", ""]
+    init_doc = "\n".join(f" *   {PU}_{nm} ({v}){' ' + f if f else ''}: {d}" for nm, v, f, d in INIT_CODES if nm in _J_INIT)
+    init_doc += f"\n *   {JOINT_OFFSET} + c: the joint-space controller's init code c (see {J}.h)"
+    pt = ", ".join(f"{x:g}" for x in (cm.task.point[:2] if cm.model.robot.planar else cm.task.point))
+    taskdoc = (f"position ({pt}) and orientation (error e_o = quaternion vector of R R_dᵀ)" if cm.orientation
+               else f"x ∈ R^{k}, the world position of the point ({pt})")
+    nullspace = n > k
+    sub = {"@P@": P, "@PU@": PU, "@J@": J, "@JU@": J.upper(), "@KP@": KP, "@R@": robot, "@ADAPT@": adaptation,
+           "@N@": str(n), "@K@": str(k), "@M@": str(m), "@XD@": str(cm.xdim), "@TASKDOC@": taskdoc,
+           "@BODY@": cm.task.body, "@JOFF@": str(JOINT_OFFSET), "@CODES@": "\n".join(lines), "@INIT@": init_doc,
+           "@XDDOC@": ", position then R_d row-major" if cm.orientation else "",
+           "@NULLDOC@": " + (I − J^#J)(−k_null(q − q_null))" if nullspace else "",
+           "@NULL@": "used: redundant arm" if nullspace else "not used by this controller",
+           "@NZ@": str(max(n * n, m, 1)), "@SZ_ARG@": str(fn.sz_arg()), "@SZ_RES@": str(fn.sz_res()),
+           "@SZ_IW@": str(max(fn.sz_iw(), 1)), "@SZ_W@": str(max(fn.sz_w(), 1)), "@KERNEL@": f"{KP}_law",
+           "@SYM_RTOL@": repr(SYM_RTOL)}
+    h, c = JHEADER, JSOURCE
+    for key, val in sub.items():
+        h, c = h.replace(key, val), c.replace(key, val)
+    files[f"{P}.h"], files[f"{P}.c"] = h, c
+    return files

@@ -25,7 +25,7 @@ from roboadapt.codegen.cartesian_c import (INIT_CODES, STEP_CODES, cartesian_sou
                                            prefix, variant_of)
 from roboadapt.symbolic.cartesian import CartesianModel
 
-from .reference import _spd  # the same positive-definiteness check as the joint-space truth model
+from .reference import _spd, bounded_euler_step  # the joint-space truth model's SPD check and bounded update
 
 STATUS = {n: v for n, v, _ in STEP_CODES}
 INIT = {n: v for n, v, _, _ in INIT_CODES}
@@ -40,7 +40,9 @@ def default_config(cm: CartesianModel, law: str, dt=1e-3, lam=10.0, kd=20.0, gam
     return {"dt": dt, "Lambda": lam * np.eye(k), "Kd": kd * np.eye(kdim),
             "Gamma": np.diag(g * np.ones(max(m, 1))) if g.ndim <= 1 else g,
             "mu0": mu0, "w_min": w_min, "winv": np.ones(n), "k_null": k_null,
-            "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float)}
+            "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float),
+            "deadzone": np.zeros(kdim), "use_bounds": 0,
+            "a_min": np.full(max(m, 1), -np.inf), "a_max": np.full(max(m, 1), np.inf)}
 
 
 def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
@@ -50,8 +52,9 @@ def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
     if not (np.isfinite(dt) and dt > 0):
         return INIT["EINIT_DT"]
     vals = [cfg["Lambda"], cfg["Kd"], cfg["Gamma"], cfg["mu0"], cfg["w_min"], cfg["winv"], cfg["k_null"],
-            cfg["q_null"]] + ([a0] if a0 is not None else [])
-    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals):
+            cfg["q_null"], cfg["deadzone"]] + ([a0] if a0 is not None else [])
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals) or any(
+            np.any(np.isnan(np.asarray(cfg[b], dtype=float))) for b in ("a_min", "a_max")):
         return INIT["EINIT_NONFINITE"]
     if not _spd(cfg["Lambda"]):
         return INIT["EINIT_LAMBDA"]
@@ -65,6 +68,11 @@ def init_code(cm: CartesianModel, law: str, cfg: dict, a0=None) -> int:
         return INIT["EINIT_WINV"]
     if cfg["k_null"] < 0:
         return INIT["EINIT_NULL"]
+    if np.any(np.asarray(cfg["deadzone"], dtype=float) < 0):
+        return INIT["EINIT_NEGATIVE"]
+    if cfg["use_bounds"] and not np.all(np.asarray(cfg["a_min"], dtype=float)[:m] <= np.asarray(cfg["a_max"],
+                                                                                              dtype=float)[:m]):
+        return INIT["EINIT_BOUNDS"]
     return INIT["INIT_OK"]
 
 
@@ -91,16 +99,20 @@ class ReferenceCartesian:
             self.status = STATUS["ERR_INPUT"]
             return self.tau_last.copy()
         out = self.fn(q, qd, xd, vd, ad, self.a, c["Lambda"], c["Kd"], c["mu0"], c["w_min"], c["winv"],
-                      c["k_null"], c["q_null"])
-        tau, yts, s, xt, w2, mu2 = (np.array(o, dtype=float).ravel() for o in out)
+                      c["k_null"], c["q_null"], c["deadzone"])
+        tau, yts, s, xt, w2, mu2 = (np.array(o, dtype=float).ravel() for o in out[:6])
         G = np.asarray(c["Gamma"], dtype=float)[:self.m, :self.m]
-        anew = self.a - c["dt"] * (G @ yts)
+        anew = self.a.copy()
+        with np.errstate(all="ignore"):
+            bound = bounded_euler_step(anew, G @ yts, c["dt"], bool(c["use_bounds"]),
+                                       np.asarray(c["a_min"], dtype=float), np.asarray(c["a_max"], dtype=float))
         if not all(np.all(np.isfinite(v)) for v in (tau, yts, anew, s, xt, w2, mu2)):
             self.status = STATUS["ERR_OUTPUT"]
             return self.tau_last.copy()
         self.a, self.tau_last, self.s, self.xt = anew, tau, s, xt
         self.w2, self.mu2 = float(w2[0]), float(mu2[0])
-        self.status = STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else STATUS["OK"]
+        self.status = (STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else STATUS["OK"]) | (
+            STATUS["AT_BOUND"] if bound else 0)
         return tau.copy()
 
     @property
@@ -136,7 +148,9 @@ class CompiledCartesian:
         fields = [("dt", ctypes.c_double), ("Lambda", ctypes.c_double * (self.k * self.k)),
                   ("Kd", ctypes.c_double * (kd * kd)), ("Gamma", ctypes.c_double * (mm * mm)),
                   ("mu0", ctypes.c_double), ("w_min", ctypes.c_double), ("winv", ctypes.c_double * self.n),
-                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n)]
+                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n),
+                  ("deadzone", ctypes.c_double * self.sdim), ("use_bounds", ctypes.c_int),
+                  ("a_min", ctypes.c_double * mm), ("a_max", ctypes.c_double * mm)]
         Config = type(f"CartConfig_{P}", (ctypes.Structure,), {"_fields_": fields})
         f("config_size").restype = ctypes.c_ulong
         f("state_size").restype = ctypes.c_ulong
@@ -145,7 +159,9 @@ class CompiledCartesian:
         self.cfgs = Config()
         for name, _ in fields:
             v = np.asarray(cfg[name], dtype=float).ravel()
-            if v.size == 1 and name in ("dt", "mu0", "w_min", "k_null"):
+            if name == "use_bounds":
+                self.cfgs.use_bounds = int(v[0])
+            elif v.size == 1 and name in ("dt", "mu0", "w_min", "k_null"):
                 setattr(self.cfgs, name, float(v[0]))
             else:
                 tgt = getattr(self.cfgs, name)
@@ -293,9 +309,13 @@ def plant_step(model, dt: float, substeps: int):
 
 
 def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: float, dt: float,
-                q0=None, substeps: int = 4, every: int = 10) -> LoopLog:
+                q0=None, substeps: int = 4, every: int = 10, engine: str = "builtin") -> LoopLog:
     """The controller against the joint-space plant (see the module docstring).  Initial state:
-    zero task error, q(0) from inverse kinematics seeded by ``q0``, q̇(0) = J^+ ẋ_d(0)."""
+    zero task error, q(0) from inverse kinematics seeded by ``q0``, q̇(0) = J^+ ẋ_d(0).
+
+    ``engine="mujoco"``: the plant is MuJoCo instead (:class:`roboadapt.runtime.mujoco_plant.MujocoPlant`,
+    the MJCF built from the description's physical data and ``pi_true``; its RK4 with ``substeps``
+    steps per sample, τ held): dynamics nobody here wrote."""
     kin = cm.kinematics()
     pi_true = np.asarray(pi_true, dtype=float)
     xd0, vd0, _ = trajectory(0.0)
@@ -303,7 +323,18 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
          else inverse_kinematics(cm, xd0, q0 if q0 is not None else np.zeros(cm.n)))
     _, J, _ = (np.array(v, dtype=float) for v in kin(q, np.zeros(cm.n)))
     qd = np.linalg.pinv(J) @ vd0
-    plant = plant_step(cm.model, dt, substeps)
+    if engine == "mujoco":
+        from .mujoco_plant import MujocoPlant
+        mj = MujocoPlant(cm.model.robot, pi_true, [p.name for p in cm.model.params], q0=q, qd0=qd,
+                         timestep=dt / substeps)
+
+        def plant(q_, qd_, tau_, pi_):
+            mj.advance(tau_, dt, substeps)
+            return mj.q, mj.qd
+    elif engine == "builtin":
+        plant = plant_step(cm.model, dt, substeps)
+    else:
+        raise ValueError(f"engine: {engine!r} is not builtin or mujoco")
     steps = int(round(duration / dt))
     rows = {k: [] for k in ("t", "q", "x_err", "tau", "a_hat", "status", "manip")}
     for i in range(steps + 1):
@@ -328,3 +359,213 @@ def closed_loop(cm: CartesianModel, controller, trajectory, pi_true, duration: f
     arr = {k: np.array(v) for k, v in rows.items()}
     return LoopLog(arr["t"], arr["q"], arr["x_err"], arr["tau"], arr["a_hat"], arr["status"], arr["manip"],
                    true_base(cm, pi_true))
+
+
+# ------------------------------------------------------------------------------ variant A, joint-space adaptations
+
+
+def joint_config(cm: CartesianModel, adaptation: str, dt=1e-3, lam=10.0, mu0=0.05, w_min=0.05, k_null=0.0,
+                 q_null=None, joint=None) -> dict:
+    """A configuration of ``<robot>_cartesian_a_<adaptation>``: the Cartesian fields and ``joint``
+    (the joint-space controller's config dict: Kd, Gamma, lambda_f, …; its dt and Lambda are set
+    by the init)."""
+    n, k = cm.n, cm.k
+    return {"dt": dt, "Lambda": lam * np.eye(k), "mu0": mu0, "w_min": w_min, "winv": np.ones(n),
+            "k_null": k_null, "q_null": np.zeros(n) if q_null is None else np.asarray(q_null, dtype=float),
+            "joint": dict(joint or {})}
+
+
+def _joint_cfg_of(cm: CartesianModel, cfg: dict) -> dict:
+    """cfg.joint with dt = cfg.dt and Λ = I (what the C init passes on)."""
+    return {**cfg["joint"], "dt": float(cfg["dt"]), "Lambda": np.eye(cm.n)}
+
+
+def joint_init_code(cm: CartesianModel, adaptation: str, cfg: dict, a0=None) -> int:
+    """The code ``<robot>_cartesian_a_<adaptation>_init`` returns (same checks, same order)."""
+    from roboadapt.codegen.cartesian_c import JOINT_OFFSET
+
+    from .reference import init_code as joint_code
+    dt = float(cfg["dt"])
+    if not (np.isfinite(dt) and dt > 0):
+        return INIT["EINIT_DT"]
+    vals = [cfg["Lambda"], cfg["mu0"], cfg["w_min"], cfg["winv"], cfg["k_null"], cfg["q_null"]]
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals):
+        return INIT["EINIT_NONFINITE"]
+    if not _spd(cfg["Lambda"]):
+        return INIT["EINIT_LAMBDA"]
+    if not (cfg["mu0"] > 0 and cfg["w_min"] > 0):
+        return INIT["EINIT_DAMPING"]
+    if not np.all(np.asarray(cfg["winv"], dtype=float) > 0):
+        return INIT["EINIT_WINV"]
+    if cfg["k_null"] < 0:
+        return INIT["EINIT_NULL"]
+    c = joint_code("slotine-li", adaptation, _joint_cfg_of(cm, cfg), a0, cm.n, cm.model.m)
+    return 0 if c == 0 else JOINT_OFFSET + c
+
+
+class ReferenceCartesianJoint:
+    """Variant A with a joint-space adaptation, in Python: the Cartesian kernel's q̇_r, q̈_r fed to
+    the joint-space truth model (:class:`roboadapt.runtime.reference.ReferenceController`) exactly
+    as the generated wrapper feeds the generated joint-space controller."""
+
+    def __init__(self, cm: CartesianModel, adaptation: str, cfg: dict, a0=None):
+        from .reference import ReferenceController
+        code = joint_init_code(cm, adaptation, cfg, a0)
+        if code != 0:
+            raise ValueError(f"config refused: code {code}")
+        self.cm, self.adaptation, self.cfg = cm, adaptation, dict(cfg)
+        self.fn = kernel_function(cm, "cartesian-a")
+        self.n, self.k, self.m = cm.n, cm.k, cm.model.m
+        self.joint = ReferenceController(cm.model, "slotine-li", adaptation, _joint_cfg_of(cm, cfg), a0)
+        self.status = 0
+        self.s = self.xt = None
+        self.w2 = self.mu2 = 0.0
+
+    def set_measured_torque(self, tau) -> int:
+        return self.joint.set_measured_torque(tau)
+
+    def step(self, t, q, qd, xd, vd, ad) -> np.ndarray:
+        c, n = self.cfg, self.n
+        if not (np.isfinite(t) and all(np.all(np.isfinite(v)) for v in (q, qd, xd, vd, ad))):
+            self.status = STATUS["ERR_INPUT"]
+            return self.joint.tau_prev.copy()
+        z = np.zeros(max(n * n, self.m, 1))
+        out = self.fn(q, qd, xd, vd, ad, z[:self.m], c["Lambda"], z[:n * n].reshape(n, n), c["mu0"], c["w_min"],
+                      c["winv"], c["k_null"], c["q_null"], z[:n])
+        _, _, s, xt, w2, mu2, qdr, qddr = (np.array(o, dtype=float).ravel() for o in out)
+        if not all(np.all(np.isfinite(v)) for v in (qdr, qddr, s, xt, w2, mu2)):
+            self.status = STATUS["ERR_OUTPUT"]
+            return self.joint.tau_prev.copy()
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        tau = self.joint.step(t, q, qd, q, qdr, qddr + (qd - qdr))
+        code = self.joint.status
+        if code < 0:
+            self.status = code
+            return np.array(tau, dtype=float).copy()
+        self.s, self.xt, self.w2, self.mu2 = s, xt, float(w2[0]), float(mu2[0])
+        self.status = (STATUS["DAMPED"] if self.w2 < c["w_min"] ** 2 else 0) | (STATUS["AT_BOUND"] if code == 1 else 0)
+        return np.array(tau, dtype=float).copy()
+
+    @property
+    def a(self) -> np.ndarray:
+        return self.joint.a.copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(np.sqrt(max(self.w2, 0.0)))
+
+
+def build_joint_library(cm: CartesianModel, adaptations):
+    """Generate the whole folder (kernels, the joint-space controllers ``slotine-li`` + each
+    adaptation, the Cartesian wrappers) into a temporary folder, compile with the strict flags, load."""
+    from roboadapt.codegen.cartesian_c import cartesian_joint_sources
+    from roboadapt.codegen.generate import write_sources
+
+    from .build import build_shared, load
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp, "gen")
+
+        def extra():
+            files = {}
+            for ad in adaptations:
+                files.update(cartesian_joint_sources(cm, ad))
+            return files, []
+        write_sources(cm.model, [("slotine-li", ad) for ad in adaptations], out, extra=extra)
+        lib = build_shared(out, f"{cm.model.robot.name}_cartesian_joint")
+    return load(lib)
+
+
+class CompiledCartesianJoint:
+    """The compiled ``<robot>_cartesian_a_<adaptation>`` with the interface of
+    :class:`ReferenceCartesianJoint`."""
+
+    def __init__(self, lib, cm: CartesianModel, adaptation: str, cfg: dict, a0=None):
+        from roboadapt.codegen.cartesian_c import joint_prefix
+
+        from .binding import config_struct, fill_struct
+        P = joint_prefix(cm.model.robot.name, adaptation)
+        f = lambda nm: getattr(lib, f"{P}_{nm}")  # noqa: E731
+        for nm in ("n", "k", "m"):
+            f(nm).restype = ctypes.c_int
+        self.n, self.k, self.m = f("n")(), f("k")(), f("m")()
+        mm = max(self.m, 1)
+        Joint = config_struct(self.n, mm)
+        fields = [("dt", ctypes.c_double), ("Lambda", ctypes.c_double * (self.k * self.k)),
+                  ("mu0", ctypes.c_double), ("w_min", ctypes.c_double), ("winv", ctypes.c_double * self.n),
+                  ("k_null", ctypes.c_double), ("q_null", ctypes.c_double * self.n), ("joint", Joint)]
+        Config = type(f"CartJointConfig_{P}", (ctypes.Structure,), {"_fields_": fields})
+        f("config_size").restype = ctypes.c_ulong
+        f("state_size").restype = ctypes.c_ulong
+        if ctypes.sizeof(Config) != f("config_size")():
+            raise RuntimeError("config struct layout mismatch between Python and C")
+        self.cfgs = Config()
+        fill_struct(self.cfgs, {k: v for k, v in cfg.items() if k != "joint"})
+        fill_struct(self.cfgs.joint, cfg["joint"])
+        self.state = ctypes.create_string_buffer(f("state_size")())
+        self._step = f("step")
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_double] + [_DP] * 6
+        self._step.restype = ctypes.c_int
+        f("init").argtypes = [ctypes.c_void_p, ctypes.c_void_p, _DP]
+        f("init").restype = ctypes.c_int
+        self._a0 = None if a0 is None else np.ascontiguousarray(np.resize(np.asarray(a0, dtype=float), mm))
+        self.init_code = f("init")(self.state, ctypes.byref(self.cfgs),
+                                   self._a0.ctypes.data_as(_DP) if self._a0 is not None else None)
+        if self.init_code != 0:
+            raise ValueError(f"config refused: code {self.init_code}")
+        self._g = {}
+        for nm in ("estimates", "s", "task_error"):
+            g = f(nm)
+            g.argtypes = [ctypes.c_void_p]
+            g.restype = _DP
+            self._g[nm] = g
+        g = f("manipulability")
+        g.argtypes = [ctypes.c_void_p]
+        g.restype = ctypes.c_double
+        self._g["manipulability"] = g
+        self._meas = f("set_measured_torque")
+        self._meas.argtypes = [ctypes.c_void_p, _DP]
+        self._meas.restype = ctypes.c_int
+        self.tau = np.zeros(self.n)
+        self.status = 0
+
+    def set_measured_torque(self, tau) -> int:
+        t = np.ascontiguousarray(tau, dtype=float)
+        return self._meas(self.state, t.ctypes.data_as(_DP))
+
+    def step(self, t, q, qd, xd, vd, ad) -> np.ndarray:
+        args = [np.ascontiguousarray(v, dtype=float) for v in (q, qd, xd, vd, ad)]
+        self.status = self._step(self.state, float(t), *[a.ctypes.data_as(_DP) for a in args],
+                                 self.tau.ctypes.data_as(_DP))
+        return self.tau.copy()
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["s"](self.state), (self.n,)).copy()
+
+    @property
+    def xt(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._g["task_error"](self.state), (self.k,)).copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(self._g["manipulability"](self.state))
+
+
+class TimedController:
+    """Adapts a controller whose step takes t first (the joint-adaptation wrappers) to
+    :func:`closed_loop`'s step(q, q̇, x_d, ẋ_d, ẍ_d), counting samples of ``dt``."""
+
+    def __init__(self, ctl, dt: float):
+        self.ctl, self.dt, self.k = ctl, dt, 0
+
+    def step(self, q, qd, xd, vd, ad):
+        tau = self.ctl.step(self.k * self.dt, q, qd, xd, vd, ad)
+        self.k += 1
+        return tau
+
+    def __getattr__(self, name):
+        return getattr(self.ctl, name)
