@@ -38,6 +38,25 @@ close (impacts).  Decisions:
   constraint admits, plus the fraction of the rigid force it lets through); ``run_contour``
   reports that bound with the force.  A damping ratio ζ < 1 makes impacts bounce: the restitution
   of the linear spring-damper is about exp(−πζ/√(1 − ζ²)); the bounce study uses it.
+* **Friction** (line with μ > 0).  MuJoCo's contact is a convex (velocity-level) model: in a
+  sliding contact the force sits on the cone's boundary and the solver's optimality condition puts
+  the constraint residual in the *dual* cone, so the normal row's residual acceleration is μ times
+  the friction rows' residual.  That residual is the friction rows' failure to reach their
+  reference acceleration −b_f v_t; with MuJoCo's default b_f is the contact's own b = 2/(d t_c)
+  ≈ 2100 1/s, so sliding at v_t = 0.2 m/s gives a ≈ 42 m/s² *separating* acceleration and a
+  normal force far above the rigid one (measured at one sliding state: 26.3 N where the rigid model
+  and the controller have 4.8 N), the tip leaves the wall and the contact chatters (opens 54 times
+  in 0.6 s).  The cone type (elliptic or pyramidal), condim, impratio, noslip, the solver and its
+  iterations/tolerance, the substep and the sample rate leave this unchanged (measured,
+  docs/contour-control.md).  The only handle is the friction rows' own reference
+  (``solreffriction`` of an explicit contact ``pair``): b_f = 2/(d t_f) makes the spurious normal
+  force about m_n μ b_f |v_t| (m_n the effective mass along the normal), but also the time in which
+  static friction removes a slip (≈ t_f/2: below the cone the tip creeps instead of sticking).
+  There is no setting with both Coulomb's exact sticking and no normal artefact.  We choose
+  t_f = 0.5 s, ζ = 1 (``CONTACT_SOLREFFRICTION``): the artefact at the studies' 0.2 m/s is below
+  1 % of ε (0.1 · 0.5 kg · 4 1/s · 0.2 m/s ≈ 0.04 N) and a slip dies out in about 0.25 s;
+  ``solreffriction=None`` restores MuJoCo's default.  The friction force stays at the cone's
+  boundary |f_t| = μ f_n while sliding (measured).
 * **Integration.**  RK4 at T/nsub, with nsub making the step at most t_c/2.
 """
 from __future__ import annotations
@@ -54,6 +73,9 @@ from roboadapt.runtime.mujoco_plant import _fmt, mjcf, mjcf_root
 #: default contact impedance (see the module docstring)
 CONTACT_SOLREF = (0.001, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.001)
+#: the friction rows' own reference (time constant t_f, damping ratio) on a frictional line; ``None`` in
+#: the constructor gives MuJoCo's default (the friction rows use ``solref``): module docstring, "Friction"
+CONTACT_SOLREFFRICTION = (0.5, 1.0)
 
 
 def circle_of(cm: ContourModel, samples: int = 64):
@@ -80,10 +102,13 @@ class MujocoContour:
     """MuJoCo stepping a robot whose grip point meets a rigid unilateral contour (module docstring).
 
     ``pi``: the plant's true standard parameters (default nominal); ``mu``: the wall's friction
-    (default: the document's); ``solref``/``solimp``: the contact impedance; ``tip_radius``: ρ."""
+    (default: the document's); ``solref``/``solimp``: the contact impedance; ``tip_radius``: ρ;
+    ``solreffriction``: the friction rows' reference (t_f, ζ) on a frictional line, default
+    :data:`CONTACT_SOLREFFRICTION`, ``None`` for MuJoCo's default (module docstring, "Friction")."""
 
     def __init__(self, cm: ContourModel, pi=None, mu=None, solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
-                 timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None):
+                 timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None,
+                 solreffriction=CONTACT_SOLREFFRICTION):
         import mujoco
 
         self.mj, self.cm = mujoco, cm
@@ -92,6 +117,11 @@ class MujocoContour:
         self.n = cm.n
         self.mu = cm.mu if mu is None else float(mu)
         self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
+        self.solreffriction = None if solreffriction is None else tuple(float(v) for v in solreffriction)
+        if self.solreffriction is not None and (len(self.solreffriction) != 2 or
+                                                not all(math.isfinite(v) and v > 0 for v in self.solreffriction)):
+            raise ValueError(f"solreffriction: expected (time constant, damping ratio), both positive, got "
+                             f"{solreffriction!r}")
         pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
         names = [p.name for p in cm.model.params]
         root, world = mjcf_root(mech.name + "_contour", mech.gravity, timestep)
@@ -147,6 +177,14 @@ class MujocoContour:
             ET.SubElement(world, "geom", name="wall", type="plane", size="0 0 1",
                           pos=_fmt([*(r0 + self.rho * nrm), 0.0]), zaxis=_fmt([zax[0], zax[1], 0.0]),
                           contype="0", conaffinity="2", condim="3", friction=_fmt([self.mu, 0.005, 0.0001]), **imp)
+            if self.solreffriction is not None and self.mu > 0:
+                # an explicit pair carries the friction rows' own reference (MuJoCo has solreffriction on
+                # pairs only); the geoms then stop colliding by their bits so the contact is not doubled
+                node.find("geom[@name='tip']").set("contype", "0")
+                root.find(".//geom[@name='wall']").set("conaffinity", "0")
+                ET.SubElement(ET.SubElement(root, "contact"), "pair", geom1="tip", geom2="wall", condim="3",
+                              friction=_fmt([self.mu, self.mu, 0.005, 0.0001, 0.0001]),
+                              solreffriction=_fmt(self.solreffriction), **imp)
             self.normal, self.tangent = nrm, d1 / np.linalg.norm(d1)
         else:
             c, Rr = circ

@@ -52,6 +52,15 @@ def _scn(name: str, duration):
     return ms.load(SCENARIOS / f"{name}.yaml", overrides={"duration": float(duration)} if duration else None)
 
 
+def ms_load_rate(name: str, duration, rate: float):
+    """A bundled scenario with its sample rate (and optionally its duration) overridden."""
+    from . import mechanism_scenario as ms
+    ov = {"rate": float(rate)}
+    if duration:
+        ov["duration"] = float(duration)
+    return ms.load(SCENARIOS / f"{name}.yaml", overrides=ov)
+
+
 def _run(scn, progress):
     from . import mechanism_scenario as ms
     r = ms.run(scn, certify_every=5)
@@ -266,6 +275,12 @@ def compute_842(out, figures=True, progress=None, duration=None) -> dict:
         f_int = nums.pop("_f_int")
         res[key] = {**_common(scn, r), **nums}
         figs += _figure(scn, r, out, figures, {"internal_force": f_int})
+    # the Î_c ripple against the sample period: the same equal-limits run at 1 and 2 kHz (a first-order
+    # discretization error halves with T; the grip's compliance and an unexcited direction would not)
+    res["equal"]["ripple_by_rate"] = {500.0: res["equal"]["I_c_rel_err_last_third"]}
+    for rate in (1000.0, 2000.0):
+        scn = ms_load_rate("two_arms_crank_adaptive", duration, rate)
+        res["equal"]["ripple_by_rate"][rate] = _common(scn, _run(scn, progress))["I_c_rel_err_last_third"]
     return {"c842": res, "_metrics": res, "_figures": figs}
 
 
@@ -290,9 +305,13 @@ CLAIMS_842 = [
           why_not=lambda R: ("Î_c does not settle: it ripples about I_c with θ_d's period (it ends within "
                              + " and ".join(f"{100 * abs(x['I_c_hat_final'] / x['I_c_true'] - 1):.2f} %"
                                             for x in (_e(R), _w(R)))
-                             + "); the ripple halves at 1 kHz (measured once: 0.69 % over the last third of the "
-                               "equal-limits run), so it is the zero-order hold's first-order error, larger "
-                               "here than with one arm"),
+                             + "). The ripple is the sampled loop's first-order error (the zero-order hold of τ "
+                               "and the forward-Euler update): over the last third of the equal-limits run it is "
+                             + ", ".join(f"{100 * v:.3f} % at {k:g} Hz" for k, v in
+                                         sorted(_e(R)["ripple_by_rate"].items()))
+                             + ", proportional to the period; it tends to 0, so it is no unexcited direction, "
+                               "and making the MuJoCo grip 1000× softer (solimp d 0.9999 → 0.9) changed it by "
+                               "< 0.01 % (measured once, docs/mechanism-control.md)"),
           measure=lambda R: "; ".join(f"{k}: Î_c {x['I_c_hat_final']:.4g} at the end (true {x['I_c_true']:g}), worst "
                                       f"{100 * x['I_c_rel_err_last_third']:.2f} % over the last third"
                                       for k, x in (("equal limits", _e(R)), ("weak right", _w(R))))),

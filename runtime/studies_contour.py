@@ -86,8 +86,114 @@ def bounce_metrics(run, k0, e0, T):
     return {"phase_err": errs, "phase_height": scale, "phases": phases}
 
 
-def compute(out, figures, say):
+def sliding_probe(cm, v_t: float, solreffriction, y: float = 2e-7) -> dict:
+    """One sliding state of the frictional line in MuJoCo: the grip point ``y`` (m) inside the wall at
+    σ = 0, moving along it at ``v_t`` (m/s), the computed-torque law's τ (σ̇_d = v_t, ε₀ = 10).  Returns
+    MuJoCo's normal and friction forces, the controller's ε, the constraint residuals
+    jar = J q̈ − a_ref of the normal row and of the friction row along the slip, the effective mass
+    along the normal m_n = 1/(J H⁻¹ Jᵀ), and the friction rows' reference acceleration, and λ = jar + R f (the residual plus the
+    regularization's share).  In a sliding contact the convex model puts λ on the dual cone's
+    boundary, λ_n = μ |λ_t| (module docstring of ``mujoco_contour``, "Friction")."""
+    from roboadapt.runtime.contour_control import ContourController
+    from roboadapt.runtime.mujoco_contour import MujocoContour
+
+    q_on = cm.im.solve_q([0.0])
+    plant = MujocoContour(cm, None, q_ref=q_on, solreffriction=solreffriction)
+    ctl = ContourController(cm, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, 1 / 500.0)
+    Z = np.array(cm.im.function("Z")(q_on, [0.0])).ravel()
+    plant.set_state(cm.point_q(0.0, y, q_on), Z * v_t)
+    plant.forward(ctl.step(plant.q, plant.qd, 0.0, v_t, 0.0))
+    d, c = plant.data, plant.contact()
+    rows = c["rows"]
+    J = np.array(d.efc_J).reshape(d.nefc, plant.model.nv)
+    jar = J[rows] @ d.qacc - d.efc_aref[rows]
+    lam = jar + d.efc_R[rows] * d.efc_force[rows]          # the dual variable: jar plus the regularization's share
+    Minv_J = np.zeros(plant.model.nv)
+    plant.mj.mj_solveM(plant.model, d, Minv_J.reshape(1, -1), J[rows[0]].reshape(1, -1))
+    return {"normal": c["normal"], "friction": c["friction"], "eps": ctl.last["eps"], "jar_n": float(jar[0]),
+            "mu_jar_t": float(cm.mu * np.linalg.norm(jar[1:3])),
+            "lam_n": float(lam[0]), "mu_lam_t": float(cm.mu * np.linalg.norm(lam[1:3])), "m_n": float(1.0 / (J[rows[0]] @ Minv_J)),
+            "aref_t": float(np.linalg.norm(d.efc_aref[rows[1:3]])), "acc_n": float(J[rows[0]] @ d.qacc)}
+
+
+def exciting_from_rest(t):
+    """φ_d = 0.8(1 − cos 1.3t) − 0.5(1 − cos 3.7t): two frequencies, at rest at t = 0."""
+    return (0.8 * (1 - math.cos(1.3 * t)) - 0.5 * (1 - math.cos(3.7 * t)),
+            0.8 * 1.3 * math.sin(1.3 * t) - 0.5 * 3.7 * math.sin(3.7 * t),
+            0.8 * 1.69 * math.cos(1.3 * t) - 0.5 * 13.69 * math.cos(3.7 * t))
+
+
+def tangential_identifiable(cm, samples: int = 200, seed: int = 1):
+    """The parameter combinations the motion along the contour identifies, and whether the normal row
+    depends on others.  On the surface (y = ẏ = 0) at random (σ, σ̇, σ̇_r, σ̈_r): the adaptive law's
+    rows Y_U stacked into A; the normal row's model part b₂ + M₂₁σ̈ (eq. 8-19, linear in π) as a
+    gradient g_U per state.  Returns the rank of A, its singular values (relative), the projector P on
+    its row space, and max ‖(1 − P)g‖/‖g‖ (0: the normal row needs only identifiable combinations)."""
+    U = cm.unknown
+    n = len(cm.pi_nominal)
+    rng = np.random.default_rng(seed)
+    A, G = [], []
+    for _ in range(samples):
+        s = float(rng.uniform(*cm.range))
+        sd, sdr, sddr = rng.normal(size=3)
+        q = cm.im.solve_q([s])
+        qd = np.array(cm.im.function("Z")(q, [s])).ravel() * sd
+        A.append(cm.regressor(q, qd, s, 0.0, sd, 0.0, sdr, sddr)[U])
+
+        def nrow(pi):
+            M, b, _, _ = cm.quantities(q, qd, s, 0.0, sd, 0.0, pi)
+            return b[1] + M[1, 0] * sddr
+        base = nrow(np.zeros(n))
+        G.append([nrow(np.eye(n)[i]) - base for i in U])
+    A, G = np.array(A), np.array(G)
+    _, sv, Vt = np.linalg.svd(A)
+    r = int(np.sum(sv > 1e-9 * sv[0]))
+    P = Vt[:r].T @ Vt[:r]
+    res = np.linalg.norm(G - G @ P, axis=1) / np.maximum(np.linalg.norm(G, axis=1), 1e-300)
+    return {"rank": r, "n_unknown": len(U), "sv_rel": (sv / sv[0]).tolist(), "P": P, "normal_outside": float(res.max())}
+
+
+def adaptive_force_cause(cm, pi_true, traj, duration, traj_exc, duration_exc):
+    """Why the adapted model's normal force misses ε: (1) the rigid normal force of the controller's own τ
+    with the *true* model, r_n* = F_y − b₂ − M₂₁(F_x − b₁)/M₁₁ (μ = 0), against MuJoCo's; (2) its error split
+    into b₂ − b̂₂ and the inertial part; (3) the estimate error on the identifiable combinations
+    ‖P(π̂ − π)‖ (``tangential_identifiable``) at the start and the end, on the study's path and on an
+    exciting path from rest."""
+    from roboadapt.runtime.contour_control import ContourController
     from roboadapt.runtime.mujoco_contour import run_contour
+
+    ident = tangential_identifiable(cm)
+    P, U = ident["P"], cm.unknown
+
+    class Recording(ContourController):
+        def step(self, q, qd, *a):
+            tau = super().step(q, qd, *a)
+            L = self.last
+            M, b, _, _ = self.cm.quantities(q, qd, L["sig"], L["y"], L["sigd"], L["yd"], pi_true)
+            sdd = (L["Fx"] - b[0]) / M[0, 0]
+            self.rec.append((L["Fy"] - b[1] - M[1, 0] * sdd, b[1] - L["b"][1]))
+            return tau
+
+    out = {"rank": ident["rank"], "n_unknown": ident["n_unknown"], "sv_min_rel": ident["sv_rel"][ident["rank"] - 1],
+           "normal_outside": ident["normal_outside"]}
+    for name, tr, dur in (("study", traj, duration), ("exciting", traj_exc, duration_exc)):
+        ctl = Recording(cm, "adaptive", ADAPT, {"epsilon0": 10.0, "k0": 20.0}, 1 / 500.0)
+        ctl.rec = []
+        r = run_contour(cm, "adaptive", ADAPT, {"epsilon0": 10.0, "k0": 20.0}, tr, dur, pi_true=pi_true,
+                        controller=ctl)
+        a = np.array(ctl.rec)
+        w = r.t > dur - 0.5
+        out[name] = {"force_err": float(np.abs(r.rn - r.eps)[w].mean()),
+                     "rigid_vs_mujoco": float(np.abs(a[:, 0] - r.rn)[w].max()),
+                     "b2_part": float(np.abs(a[w, 1]).mean()),
+                     "ident_err_start": float(np.linalg.norm(P @ (r.pi_hat[0][U] - pi_true[U]))),
+                     "ident_err_end": float(np.linalg.norm(P @ (r.pi_hat[-1][U] - pi_true[U]))),
+                     "e_tail": float(np.abs(r.e[w]).max()), "duration": dur}
+    return out
+
+
+def compute(out, figures, say):
+    from roboadapt.runtime.mujoco_contour import CONTACT_SOLREFFRICTION, run_contour
 
     out = Path(out)
     R = {}
@@ -164,6 +270,7 @@ def compute(out, figures, say):
         ad[name] = {"e_tail": float(np.abs(r.e[w]).max()), "force_err": float(np.abs(r.rn - r.eps)[w].mean()),
                     "eps": float(r.eps[w].mean()), "losses": r.metrics["contact_losses_after_first"]}
     R["adaptive"] = ad
+    R["adaptive_cause"] = adaptive_force_cause(circ, pt, tr, 2.0, exciting_from_rest, 20.0)
     say("§8.4.3: adaptive runs done")
     # ---------------------------------------------------------------- the line
     line = _cm(LINE)
@@ -178,17 +285,41 @@ def compute(out, figures, say):
                  "within_frac": float(np.mean(np.abs(rl.rn - rl.rn_model)[wl] <= rl.bound[wl] + 1e-9)),
                  "micro": rl.metrics["micro_separations"], "losses": rl.metrics["contact_losses_after_first"],
                  "max_gap": rl.metrics["max_gap_after_first"], "e_tail": float(np.abs(rl.e[rl.t > 0.5]).max())}
+    # the line with friction: the plant's friction reference (mujoco_contour.CONTACT_SOLREFFRICTION) and
+    # MuJoCo's default (the friction rows use the contact's solref), which chatters
+    wf = (rlf.t > 0.02) & rlf.active & np.r_[False, rlf.active[:-1]]
+    ef = np.abs(rlf.rn - rlf.rn_model)
+    sd = np.gradient(rlf.sig, rlf.t)
+    sl = (rlf.t > 0.02) & rlf.active & (np.abs(sd) > 0.02)
     R["line_friction"] = {"mu": mu, "losses": rlf.metrics["contact_losses_after_first"],
+                          "micro": rlf.metrics["micro_separations"],
                           "max_gap": rlf.metrics["max_gap_after_first"],
                           "no_force_frac": float(np.mean(~rlf.active[rlf.t > 0.02])),
-                          "rn_peak": float(rlf.rn.max()), "eps": float(rlf.eps.mean())}
+                          "err_median": float(np.median(ef[wf])),
+                          "within_frac": float(np.mean(ef[wf] <= rlf.bound[wf] + 1e-9)),
+                          "err_p99": float(np.quantile(ef[wf], 0.99)),
+                          "err_median_early": float(np.median(ef[wf & (rlf.t < 0.2)])),
+                          "err_median_late": float(np.median(ef[wf & (rlf.t > 0.5)])),
+                          "within_late": float(np.mean((ef <= rlf.bound + 1e-9)[wf & (rlf.t > 0.5)])),
+                          "cone_ratio_min": float((np.abs(rlf.rt[sl]) / (mu * rlf.rn[sl])).min()),
+                          "rn_peak": float(rlf.rn.max()), "eps": float(rlf.eps.mean()),
+                          "e_tail": float(np.abs(rlf.e[rlf.t > 0.5]).max())}
+    dflt = run_contour(line, "computed-torque", CT, {"epsilon0": e0, "k0": 20.0}, sinus(0.2), 1.0,
+                       plant_options={"solreffriction": None})
+    R["line_friction"].update({"default_losses": dflt.metrics["contact_losses_after_first"],
+                               "default_no_force_frac": float(np.mean(~dflt.active[dflt.t > 0.02])),
+                               "default_rn_peak": float(dflt.rn.max()),
+                               "default_max_gap": dflt.metrics["max_gap_after_first"]})
+    R["line_friction"]["probe"] = {name: sliding_probe(line, 0.2, sf) for name, sf in
+                                   (("default", None), ("chosen", CONTACT_SOLREFFRICTION))}
     rest = run_contour(line, "computed-torque", CT, {"epsilon0": e0, "k0": 20.0}, sinus(0.0), 0.6)
     line.mu = 0.0
     nocomp = run_contour(line, "computed-torque", CT, {"epsilon0": e0, "k0": 20.0}, sinus(0.2), 0.6,
-                         plant_options={"mu": mu})
+                         plant_options={"mu": mu, "solreffriction": None})
     line.mu = mu
     wr = rest.t > 0.02
     R["line_friction"].update({"rest_err": float(np.abs(rest.rn - rest.rn_model)[wr].max()),
+                               "rest_e": float(np.abs(rest.e[wr]).max()),
                                "rest_losses": (rest.metrics["contact_losses_after_first"]
                                                + rest.metrics["micro_separations"]),
                                "nocomp_losses": nocomp.metrics["contact_losses_after_first"]})
@@ -266,6 +397,10 @@ def _c(R):
     return R["contour"]
 
 
+def _lf(R):
+    return R["contour"]["line_friction"]
+
+
 CLAIMS = [
     Claim("Off the surface the normal motion obeys ÿ + k₀ẏ = ε₀ (eq. 8-28): the approach from 1 cm and every later "
           "flight phase match the ODE to 2 % of their height (the controller's zero-order hold at 500 Hz is the "
@@ -314,10 +449,20 @@ CLAIMS = [
                              f"{_c(R)['adaptive']['ct_nominal']['e_tail']:.2e} rad")),
     Claim("With an unknown payload the force specification from the adapted model still gives r_n = ε (within 5 %)",
           lambda R: _c(R)["adaptive"]["adaptive"]["force_err"] < 0.05 * _c(R)["adaptive"]["adaptive"]["eps"],
-          why_not=lambda R: ("adaptation makes the motion along the contour converge, not the estimates: the normal "
-                             "row uses M̂₂₁, b̂₂ of parameters that the tangential error does not identify; mean "
-                             f"|r_n − ε| {_c(R)['adaptive']['adaptive']['force_err']:.2f} N. The §8.3.2 sensor option "
-                             f"brings it to {_c(R)['adaptive']['adaptive_sensor']['force_err']:.3f} N"),
+          why_not=lambda R: (lambda A: (
+              "adaptation makes the motion along the contour converge, not the estimates. The normal row needs only "
+              f"combinations the tangential motion identifies ({A['rank']} of {A['n_unknown']} unknowns; its "
+              f"gradient lies in the tangential regressor's row space to {A['normal_outside']:.0e}), but the "
+              "gradient law does not converge them in the run: the estimate error on those combinations goes "
+              f"from {A['study']['ident_err_start']:.2f} to {A['study']['ident_err_end']:.2f} in "
+              f"{A['study']['duration']:g} s (weakest direction {A['sv_min_rel']:.3f} of the strongest). The rigid "
+              f"force of the controller's own τ with the true model equals MuJoCo's to "
+              f"{A['study']['rigid_vs_mujoco']:.0e} N, and b₂ − b̂₂ makes {A['study']['b2_part']:.2f} N of it. On "
+              f"an exciting path from rest ({A['exciting']['duration']:g} s) the error on the identifiable "
+              f"combinations only falls from {A['exciting']['ident_err_start']:.2f} to "
+              f"{A['exciting']['ident_err_end']:.2f} and |r_n − ε| stays {A['exciting']['force_err']:.2f} N. "
+              f"The §8.3.2 sensor option brings it to {_c(R)['adaptive']['adaptive_sensor']['force_err']:.3f} N"))(
+              _c(R)["adaptive_cause"]),
           measure=lambda R: (f"mean |r_n − ε| over the last 0.5 s: {_c(R)['adaptive']['adaptive']['force_err']:.2f} N "
                              f"(with the sensor option {_c(R)['adaptive']['adaptive_sensor']['force_err']:.3f} N)")),
     Claim("On the frictionless line r_n = ε as well, within the soft contact's admissible error at ≥ 99 % of the "
@@ -330,20 +475,45 @@ CLAIMS = [
                              f"{100 * _c(R)['line']['within_frac']:.1f} % "
                              f"of the contact samples within the bound; {_c(R)['line']['micro']} micro-separations "
                              f"(gap ≤ {_c(R)['line']['max_gap']:.1e} m)")),
-    Claim("On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε",
-          lambda R: _c(R)["line_friction"]["losses"] == 0 and _c(R)["line_friction"]["no_force_frac"] < 0.01,
-          why_not=lambda R: ("against MuJoCo's sliding soft contact the tip chatters: the contact opens "
-                             f"{_c(R)['line_friction']['losses']} times in 1 s (gaps up to "
-                             f"{_c(R)['line_friction']['max_gap'] * 1e6:.1f} µm), no force on "
-                             f"{100 * _c(R)['line_friction']['no_force_frac']:.0f} % of the samples, peaks of "
-                             f"{_c(R)['line_friction']['rn_peak']:.1f} N for ε = "
-                             f"{_c(R)['line_friction']['eps']:.2f} N. "
-                             "Not the controller's friction model: without friction compensation it opens "
-                             f"{_c(R)['line_friction']['nocomp_losses']} times in 0.6 s as well, while at rest (σ_d "
-                             f"constant, same μ) r_n = ε to {_c(R)['line_friction']['rest_err']:.1e} N with "
-                             f"{_c(R)['line_friction']['rest_losses']} separations; only sliding friction against "
-                             "MuJoCo's soft contact does it (docs/contour-control.md)"),
-          measure=lambda R: f"{_c(R)['line_friction']['losses']} openings in 1 s"),
+    Claim("MuJoCo's sliding friction with its default friction reference chatters for a cause of the plant, not "
+          "of the controller: at a sliding state its convex contact model puts the residual on the dual cone's "
+          "boundary (λ_n = μ|λ_t| to 1e-6 relative), so the normal row is pushed apart by μ times the friction rows' "
+          "unmet reference −b v_t; with the plant's friction reference (t_f = 0.5 s) the same state has r_n within "
+          "5 % of ε",
+          lambda R: (abs(_lf(R)["probe"]["default"]["lam_n"] - _lf(R)["probe"]["default"]["mu_lam_t"])
+                     <= 1e-6 * _lf(R)["probe"]["default"]["lam_n"]
+                     and _lf(R)["probe"]["default"]["normal"] > 2 * _lf(R)["probe"]["default"]["eps"]
+                     and abs(_lf(R)["probe"]["chosen"]["normal"] - _lf(R)["probe"]["chosen"]["eps"])
+                     < 0.05 * _lf(R)["probe"]["chosen"]["eps"]),
+          measure=lambda R: (f"at 0.2 m/s: MuJoCo's default λ_n = {_lf(R)['probe']['default']['lam_n']:.3f} m/s², "
+                             f"μ|λ_t| = {_lf(R)['probe']['default']['mu_lam_t']:.3f} m/s² (reference "
+                             f"{_lf(R)['probe']['default']['aref_t']:.0f} m/s²), r_n = "
+                             f"{_lf(R)['probe']['default']['normal']:.2f} N for ε = "
+                             f"{_lf(R)['probe']['default']['eps']:.2f} N (m_n λ_n = "
+                             f"{_lf(R)['probe']['default']['m_n'] * _lf(R)['probe']['default']['lam_n']:.1f} N); "
+                             f"t_f = 0.5 s: r_n = {_lf(R)['probe']['chosen']['normal']:.3f} N. In the 1 s run "
+                             f"MuJoCo's default opens {_lf(R)['default_losses']} times "
+                             f"(without friction compensation {_lf(R)['nocomp_losses']} times in 0.6 s), peaks "
+                             f"{_lf(R)['default_rn_peak']:.1f} N")),
+    Claim("On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε (no opening, "
+          "force on ≥ 99 % of the samples, r_n = ε within the soft contact's admissible error at ≥ 99 % of the "
+          "samples in contact)",
+          lambda R: (_lf(R)["losses"] == 0 and _lf(R)["no_force_frac"] < 0.01 and _lf(R)["within_frac"] > 0.99),
+          why_not=lambda R: ("the same plant artefact, made smaller, not removed: the friction rows' residual "
+                             "λ_t also holds the tip's tangential acceleration, so while the tracking loop's start "
+                             "transient accelerates the tip along the wall the normal row still gets μ|λ_t| (median "
+                             f"|r_n − ε| {_lf(R)['err_median_early']:.1e} N before 0.2 s, "
+                             f"{_lf(R)['err_median_late']:.1e} N after 0.5 s with {100 * _lf(R)['within_late']:.0f} % "
+                             "within the bound); a slower friction reference shrinks it further but lets a slip "
+                             "creep instead of sticking (docs/contour-control.md). No MuJoCo setting gives both "
+                             "Coulomb's exact sticking and no normal artefact; the rigid Lagrange-multiplier solution "
+                             "with Coulomb friction (tests) has r_n = ε"),
+          measure=lambda R: (f"{_lf(R)['losses']} openings in 1 s, no force on {100 * _lf(R)['no_force_frac']:.1f} % "
+                             f"of the samples, median |r_n − ε| {_lf(R)['err_median']:.1e} N, 99th percentile "
+                             f"{_lf(R)['err_p99']:.2f} N, {100 * _lf(R)['within_frac']:.1f} % within the bound; "
+                             f"|f_t|/(μ r_n) ≥ {_lf(R)['cone_ratio_min']:.3f} while sliding; at rest r_n = ε to "
+                             f"{_lf(R)['rest_err']:.1e} N (|x̃| ≤ {_lf(R)['rest_e']:.1e} rad); peak "
+                             f"{_lf(R)['rn_peak']:.2f} N")),
 ]
 
 STUDIES = [Study("8.4.3", "Following a contour: force specification, bounce, disturbances (MuJoCo contact plant)",

@@ -290,8 +290,9 @@ def test_adaptive_law_with_unknown_payload(circle):
 
 def test_line_plane_contact_frictionless_and_with_sliding_friction(line):
     """The plane plant: sliding along the frictionless line, r_n = ε within the per-sample bound at every
-    sample after 20 ms and no separation.  With the document's μ = 0.1 the same sliding run chatters against
-    MuJoCo's soft Coulomb contact (the study's claim that does not hold, asserted to fail here)."""
+    sample after 20 ms and no separation.  With the document's μ = 0.1 and MuJoCo's default friction
+    reference the same sliding run chatters; with the plant's friction reference (t_f = 0.5 s) the contact
+    does not open, and the friction force sits on the cone (|f_t| = μ r_n) while sliding."""
     from roboadapt.runtime.mujoco_contour import run_contour
     from roboadapt.runtime.studies_contour import sinus
     mu = line.mu
@@ -304,9 +305,54 @@ def test_line_plane_contact_frictionless_and_with_sliding_friction(line):
     w = r.t > 0.02
     assert np.all(np.abs(r.rn - r.rn_model)[w] <= r.bound[w])
     assert r.metrics["micro_separations"] == 0 and r.metrics["contact_losses_after_first"] == 0
-    rf = run_contour(line, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, sinus(0.2), 0.3)
-    assert rf.metrics["contact_losses_after_first"] > 0          # does not hold (docs/contour-control.md)
-    assert np.mean(~rf.active[rf.t > 0.02]) > 0.1
+    rd = run_contour(line, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, sinus(0.2), 0.3,
+                     plant_options={"solreffriction": None})
+    assert rd.metrics["contact_losses_after_first"] > 0          # MuJoCo's default chatters
+    assert np.mean(~rd.active[rd.t > 0.02]) > 0.1
+    rf = run_contour(line, "computed-torque", CT, {"epsilon0": 10.0, "k0": 20.0}, sinus(0.2), 0.6)
+    assert rf.metrics["contact_losses_after_first"] == 0
+    sd = np.gradient(rf.sig, rf.t)
+    sl = (rf.t > 0.02) & rf.active & (np.abs(sd) > 0.02)
+    assert sl.sum() > 100
+    assert np.allclose(np.abs(rf.rt[sl]), mu * rf.rn[sl], rtol=1e-6)
+    late = (rf.t > 0.4) & rf.active
+    assert np.median(np.abs(rf.rn - rf.rn_model)[late]) < 0.01 * rf.eps.mean()
+
+
+def test_sliding_friction_artefact_is_the_dual_cone(line):
+    """The cause of the chatter, at one sliding state (0.2 m/s) of the frictional line: MuJoCo puts the
+    residual λ = J q̈ − a_ref + R f of its sliding contact on the dual cone's boundary, λ_n = μ|λ_t|, so the
+    normal row is pushed off by μ times the friction rows' unmet reference (≈ b v_t = 400 m/s²): the normal
+    force is several times ε and the normal acceleration separating.  With the plant's friction reference the
+    same relation holds but λ_t is small and r_n is within 5 % of ε.  Slower sliding, smaller artefact."""
+    from roboadapt.runtime.mujoco_contour import CONTACT_SOLREFFRICTION
+    from roboadapt.runtime.studies_contour import sliding_probe
+    d = sliding_probe(line, 0.2, None)
+    assert d["lam_n"] == pytest.approx(d["mu_lam_t"], rel=1e-6)
+    assert d["aref_t"] > 300 and d["acc_n"] > 30                 # separating normal acceleration
+    assert d["normal"] > 4 * d["eps"]
+    # the excess force is the normal row's share of λ_n: m_n λ_n (to 10 %: the spring and R make the rest)
+    assert d["normal"] - d["eps"] == pytest.approx(d["m_n"] * d["lam_n"], rel=0.1)
+    slow = sliding_probe(line, 0.05, None)
+    assert slow["eps"] < slow["normal"] < d["normal"]
+    c = sliding_probe(line, 0.2, CONTACT_SOLREFFRICTION)
+    assert c["lam_n"] == pytest.approx(c["mu_lam_t"], rel=1e-6)
+    assert abs(c["normal"] - c["eps"]) < 0.05 * c["eps"]
+    with pytest.raises(ValueError, match="solreffriction: expected"):
+        from roboadapt.runtime.mujoco_contour import MujocoContour
+        MujocoContour(line, solreffriction=(0.0, 1.0))
+
+
+def test_normal_row_needs_only_identifiable_combinations(circle):
+    """The adapted model's force error is not structural: on the circle the normal row's parameter gradient
+    (b₂ + M₂₁σ̈, linear in π) lies in the row space of the tangential regressor stacked over random surface
+    states (4 of the 6 unknowns identifiable), so an estimate that converged on the identifiable
+    combinations would give r_n = ε."""
+    from roboadapt.runtime.studies_contour import tangential_identifiable
+    d = tangential_identifiable(circle, samples=60)
+    assert d["rank"] == 4 and d["n_unknown"] == 6
+    assert d["normal_outside"] < 1e-9
+    assert d["sv_rel"][4] < 1e-12 < d["sv_rel"][3]
 
 
 def test_reproduce_reports_the_contour_study(tmp_path, monkeypatch):
@@ -318,8 +364,10 @@ def test_reproduce_reports_the_contour_study(tmp_path, monkeypatch):
     summary = rep.reproduce(tmp_path, only="8.4.3", figures=True)
     claims = summary["studies"]["8.4.3"]["claims"]
     failed = {c["claim"] for c in claims if not c["holds"]}
-    assert len(claims) == 11 and failed == {
+    assert len(claims) == 12 and failed == {
         "With an unknown payload the force specification from the adapted model still gives r_n = ε (within 5 %)",
-        "On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε"}, failed
+        "On the line with the document's Coulomb friction μ = 0.1 the contact is held at r_n = ε (no opening, "
+        "force on ≥ 99 % of the samples, r_n = ε within the soft contact's admissible error at ≥ 99 % of the "
+        "samples in contact)"}, failed
     assert all(c["why"] for c in claims if not c["holds"])      # each failure carries its explanation
     assert (tmp_path / "s8_4_3_bounce.png").exists() and (tmp_path / "s8_4_3_forces.png").exists()

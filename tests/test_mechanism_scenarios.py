@@ -329,10 +329,20 @@ def test_two_arm_estimate_claim_fails_on_a_ripple():
     its check fails on numbers like theirs and its reason names the ripple."""
     from roboadapt.runtime import studies_ch8 as s
     claim = next(c for c in s.CLAIMS_842 if c.text.startswith("with two arms, Î_c"))
-    x = {"I_c_rel_err_last_third": 0.0138, "I_c_hat_final": 0.3979, "I_c_true": 0.4}
+    x = {"I_c_rel_err_last_third": 0.0138, "I_c_hat_final": 0.3979, "I_c_true": 0.4,
+         "ripple_by_rate": {500.0: 0.0138, 1000.0: 0.0069, 2000.0: 0.0034}}
     R = {"c842": {"equal": x, "weak": dict(x, I_c_rel_err_last_third=0.0154, I_c_hat_final=0.4006)}}
     assert not claim.check(R)
-    assert "ripples about I_c" in claim.why_not(R)
+    assert "ripples about I_c" in claim.why_not(R) and "0.690 % at 1000 Hz" in claim.why_not(R)
+
+
+def test_two_arm_ripple_is_first_order_in_the_sample_period(studies):
+    """The Î_c ripple of the two-arm run is the sampled loop's discretization error: it halves each time the
+    rate doubles (500 → 1000 → 2000 Hz, ratio 2 within 15 %), i.e. it tends to zero with the period."""
+    _, R, _, _ = studies
+    rb = R["c842"]["equal"]["ripple_by_rate"]
+    assert rb[500.0] / rb[1000.0] == pytest.approx(2.0, rel=0.15)
+    assert rb[1000.0] / rb[2000.0] == pytest.approx(2.0, rel=0.15)
 
 
 def test_study_numbers_are_within_the_stated_bounds(studies):
