@@ -495,9 +495,9 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
 # ----------------------------------------------------------------------------- run and report
 
 
-def run(scn: MechanismScenario, certify_every: int = 10):
-    """The closed loop of the scenario (``run_mechanism`` against MuJoCo); returns the MechanismRun
-    with ``metrics`` completed (:func:`metrics`)."""
+def run(scn: MechanismScenario, certify_every: int = 10, plant_class=None):
+    """The closed loop of the scenario (``run_mechanism`` against MuJoCo, or ``plant_class``); returns
+    the MechanismRun with ``metrics`` completed (:func:`metrics`)."""
     from roboadapt.runtime.mechanism_sim import run_mechanism
 
     d = scn.doc
@@ -509,6 +509,8 @@ def run(scn: MechanismScenario, certify_every: int = 10):
         kw["plant_options"] = {"tau_max": scn.c}
     if d.engine == "c":             # only then: works with and without the generated-C engine
         kw["engine"] = "c"
+    if plant_class is not None:
+        kw["plant_class"] = plant_class
     r = run_mechanism(scn.mechanism_path, scn.law, dict(scn.gains), scn.theta_d, **kw)
     r.metrics.update(metrics(scn, r))
     return r

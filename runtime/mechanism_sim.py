@@ -78,7 +78,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
                   rate: float = 500.0, substeps: int | None = None, theta0=None, thetad0=None,
                   pi_controller=None, env_true: dict | None = None, c=None, tail: float = 1.0,
                   certify_every: int = 10, plant_options: dict | None = None, engine: str = "python",
-                  controller_options: dict | None = None) -> MechanismRun:
+                  controller_options: dict | None = None, plant_class=None) -> MechanismRun:
     """Closed loop of the θ-space ``law`` against MuJoCo (module docstring).
 
     ``law``: "adaptive" (gains Lambda, Kd, Gamma, optional a0, a_min, a_max, deadzone, and lambda_f
@@ -89,7 +89,9 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
     ``env_true``: other true crank parameters.  The plant starts at θ0 (default θ_d(0)) with
     velocity θ̇0 (default θ̇_d(0)), on the constraint.  ``substeps``: MuJoCo steps per sample
     (default: the fewest that keep the step at most half the constraints' 1 ms time constant).
-    ``plant_options``: passed to :class:`MujocoMechanism` (e.g. ``solimp``).
+    ``plant_options``: passed to :class:`MujocoMechanism` (e.g. ``solimp``).  ``plant_class``: another
+    plant with MujocoMechanism's interface (default MujocoMechanism; e.g. the rigid reduced-model plant
+    ``studies_ch8.ReducedThetaPlant`` used to tell the sampled loop's error from the grip's compliance).
     ``engine``: "python" (the reference :class:`MechanismController`) or "c" (the generated C
     of :mod:`roboadapt.codegen.mechanism_c` through :class:`MechanismControllerC`, the same law
     and gains; a rejected C sample holds the last good torque, ``metrics["c_rejected"]`` counts
@@ -120,7 +122,7 @@ def run_mechanism(mech_path, law: str, gains: dict, theta_d, I_c_true=None, dura
         raise ValueError(f"engine: {engine!r} is not one of 'python', 'c'")
     if law not in ("adaptive", "computed-torque"):
         raise ValueError(f"law: {law!r} is not one of 'adaptive', 'computed-torque'")
-    plant = MujocoMechanism(im, theta0=th0, thetad0=thd0, env=env, **(plant_options or {}))
+    plant = (plant_class or MujocoMechanism)(im, theta0=th0, thetad0=thd0, env=env, **(plant_options or {}))
     copts = dict(controller_options or {})
     if engine == "c":
         from roboadapt.runtime.mechanism_binding import MechanismControllerC

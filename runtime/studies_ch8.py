@@ -61,9 +61,83 @@ def ms_load_rate(name: str, duration, rate: float):
     return ms.load(SCENARIOS / f"{name}.yaml", overrides=ov)
 
 
-def _run(scn, progress):
+class ReducedThetaPlant:
+    """A rigid plant without MuJoCo: the reduced model M(θ)θ̈ + C_θθ̇ + g_θ + F_θ = Zᵀτ (eq. 8-3, 8-4) with
+    the true parameters, RK4 under the zero-order hold, q = Q(θ) by Newton on the closure (eq. 8-1) and
+    q̇ = Zθ̇ (eq. 8-2).  It has :class:`~roboadapt.runtime.mujoco_mechanism.MujocoMechanism`'s interface
+    for ``run_mechanism(plant_class=…)``; it has no grip compliance, so its handle forces and joint
+    accelerations are not measured (NaN) and its violations are 0.  Used once: to tell the sampled
+    loop's error from the MuJoCo grip's compliance (§8.4.2, the Î_c ripple)."""
+
+    def __init__(self, im, theta0=None, thetad0=None, env=None, tau_max=None):
+        from .mechanism_control import ThetaModel
+        if tau_max is not None:
+            raise ValueError("tau_max: the reduced plant does not saturate")
+        self.im, self.tm = im, ThetaModel(im)
+        self.pi = im.pi_nominal.copy()
+        for k, v in (env or {}).items():
+            if k in im.param_names:
+                self.pi[im.param_names.index(k)] = float(v)
+        self.th = np.atleast_1d(np.asarray(theta0, float)).copy()
+        self.thd = np.atleast_1d(np.asarray(thetad0, float)).copy()
+        self._qs, self._key = im.solve_q(self.th), None
+        self.max_violation = 0.0
+
+    def _q(self, th):
+        key = tuple(np.atleast_1d(th))
+        if key != self._key:
+            q, ok, _ = self.tm.project(self._qs, np.atleast_1d(th), 30, 1e-13)
+            if not ok:
+                raise RuntimeError(f"reduced plant: closure not solved at theta = {th}")
+            self._qs, self._key = q, key
+        return self._qs
+
+    @property
+    def q(self):
+        return self._q(self.th).copy()
+
+    @property
+    def qd(self):
+        return self.tm.Z(self._q(self.th), self.th) @ self.thd
+
+    @property
+    def theta(self):
+        return self.th.copy()
+
+    @property
+    def qdd(self):
+        return np.full(self.tm.n, np.nan)
+
+    def forward(self, tau):
+        pass
+
+    def handle_forces(self):
+        return [np.full(3, np.nan) for _ in self.im.mech.robots]
+
+    def grip_violation(self) -> float:
+        return 0.0
+
+    def loop_violation(self) -> float:
+        return 0.0
+
+    def _acc(self, th, thd, tau):
+        return self.tm.accel(self._q(th), th, thd, tau, self.pi)
+
+    def advance(self, tau, T: float, nsub: int):
+        h, tau = T / nsub, np.asarray(tau, float)
+        for _ in range(nsub):
+            x, v = self.th, self.thd
+            a1 = self._acc(x, v, tau)
+            a2 = self._acc(x + h / 2 * v, v + h / 2 * a1, tau)
+            a3 = self._acc(x + h / 2 * (v + h / 2 * a1), v + h / 2 * a2, tau)
+            a4 = self._acc(x + h * (v + h / 2 * a2), v + h * a3, tau)
+            self.th = x + h * v + h * h / 6 * (a1 + a2 + a3)
+            self.thd = v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+
+
+def _run(scn, progress, plant_class=None):
     from . import mechanism_scenario as ms
-    r = ms.run(scn, certify_every=5)
+    r = ms.run(scn, certify_every=5, plant_class=plant_class)
     (progress or (lambda line: None))(f"run {scn.name}: {scn.doc.duration:g} s against MuJoCo")
     return r
 
@@ -275,12 +349,19 @@ def compute_842(out, figures=True, progress=None, duration=None) -> dict:
         f_int = nums.pop("_f_int")
         res[key] = {**_common(scn, r), **nums}
         figs += _figure(scn, r, out, figures, {"internal_force": f_int})
+        if key == "equal":
+            a_equal = np.asarray(r.a_hat)[:, 0]
     # the Î_c ripple against the sample period: the same equal-limits run at 1 and 2 kHz (a first-order
     # discretization error halves with T; the grip's compliance and an unexcited direction would not)
     res["equal"]["ripple_by_rate"] = {500.0: res["equal"]["I_c_rel_err_last_third"]}
     for rate in (1000.0, 2000.0):
         scn = ms_load_rate("two_arms_crank_adaptive", duration, rate)
         res["equal"]["ripple_by_rate"][rate] = _common(scn, _run(scn, progress))["I_c_rel_err_last_third"]
+    # the same 500 Hz loop on the rigid reduced model (no MuJoCo, no grip compliance)
+    scn = _scn("two_arms_crank_adaptive", duration)
+    rr = _run(scn, progress, plant_class=ReducedThetaPlant)
+    res["equal"]["ripple_rigid_plant"] = _common(scn, rr)["I_c_rel_err_last_third"]
+    res["equal"]["I_c_hat_rigid_vs_mujoco"] = float(np.abs(np.asarray(rr.a_hat)[:, 0] - a_equal).max())
     return {"c842": res, "_metrics": res, "_figures": figs}
 
 
@@ -309,9 +390,10 @@ CLAIMS_842 = [
                                "and the forward-Euler update): over the last third of the equal-limits run it is "
                              + ", ".join(f"{100 * v:.3f} % at {k:g} Hz" for k, v in
                                          sorted(_e(R)["ripple_by_rate"].items()))
-                             + ", proportional to the period; it tends to 0, so it is no unexcited direction, "
-                               "and making the MuJoCo grip 1000× softer (solimp d 0.9999 → 0.9) changed it by "
-                               "< 0.01 % (measured once, docs/mechanism-control.md)"),
+                             + ", proportional to the period, so it tends to 0 (no unexcited direction); on "
+                               "the rigid reduced model instead of MuJoCo (no grip compliance) the 500 Hz run gives "
+                             + f"{100 * _e(R)['ripple_rigid_plant']:.3f} % and the same Î_c to "
+                             + f"{_e(R)['I_c_hat_rigid_vs_mujoco']:.0e}, so it is not the grip"),
           measure=lambda R: "; ".join(f"{k}: Î_c {x['I_c_hat_final']:.4g} at the end (true {x['I_c_true']:g}), worst "
                                       f"{100 * x['I_c_rel_err_last_third']:.2f} % over the last third"
                                       for k, x in (("equal limits", _e(R)), ("weak right", _w(R))))),

@@ -330,7 +330,8 @@ def test_two_arm_estimate_claim_fails_on_a_ripple():
     from roboadapt.runtime import studies_ch8 as s
     claim = next(c for c in s.CLAIMS_842 if c.text.startswith("with two arms, Î_c"))
     x = {"I_c_rel_err_last_third": 0.0138, "I_c_hat_final": 0.3979, "I_c_true": 0.4,
-         "ripple_by_rate": {500.0: 0.0138, 1000.0: 0.0069, 2000.0: 0.0034}}
+         "ripple_by_rate": {500.0: 0.0138, 1000.0: 0.0069, 2000.0: 0.0034}, "ripple_rigid_plant": 0.0138,
+         "I_c_hat_rigid_vs_mujoco": 3e-6}
     R = {"c842": {"equal": x, "weak": dict(x, I_c_rel_err_last_third=0.0154, I_c_hat_final=0.4006)}}
     assert not claim.check(R)
     assert "ripples about I_c" in claim.why_not(R) and "0.690 % at 1000 Hz" in claim.why_not(R)
@@ -340,9 +341,37 @@ def test_two_arm_ripple_is_first_order_in_the_sample_period(studies):
     """The Î_c ripple of the two-arm run is the sampled loop's discretization error: it halves each time the
     rate doubles (500 → 1000 → 2000 Hz, ratio 2 within 15 %), i.e. it tends to zero with the period."""
     _, R, _, _ = studies
-    rb = R["c842"]["equal"]["ripple_by_rate"]
+    e = R["c842"]["equal"]
+    rb = e["ripple_by_rate"]
     assert rb[500.0] / rb[1000.0] == pytest.approx(2.0, rel=0.15)
     assert rb[1000.0] / rb[2000.0] == pytest.approx(2.0, rel=0.15)
+    # and it is not MuJoCo's grip: the rigid reduced model (eq. 8-3/8-4, a second plant) gives the same Î_c
+    assert e["I_c_hat_rigid_vs_mujoco"] < 1e-4 * e["I_c_true"]
+    assert e["ripple_rigid_plant"] == pytest.approx(rb[500.0], rel=0.02)
+
+
+def test_reduced_theta_plant_against_mujoco():
+    """The rigid reduced plant of the ripple experiment against the MuJoCo plant (a second method): the
+    four-bar crank swinging freely under a constant τ from the same state for 0.2 s; θ agrees to the
+    grip's compliance, and q stays on the closure (eq. 8-1) with q̇ = Zθ̇ (eq. 8-2)."""
+    from roboadapt.runtime import studies_ch8 as s
+    from roboadapt.runtime.mechanism_sim import integrated
+    from roboadapt.runtime.mujoco_mechanism import MujocoMechanism
+    im = integrated(str(Path(s.__file__).resolve().parent.parent / "robots/mechanisms/fourbar_crank.yaml"))
+    tau = np.full(sum(t.model.n for t in im.terms), 0.3)
+    p = s.ReducedThetaPlant(im, theta0=[0.2], thetad0=[0.5], env={})
+    m = MujocoMechanism(im, theta0=np.array([0.2]), thetad0=np.array([0.5]), env={})
+    th_r, th_m = [], []
+    for _ in range(100):
+        p.advance(tau, 0.002, 4)
+        m.advance(tau, 0.002, 4)
+        th_r.append(p.theta[0])
+        th_m.append(float(np.atleast_1d(m.theta)[0]))
+    assert abs(th_r[-1] - 0.2) > 0.05                          # it moved
+    assert np.abs(np.array(th_r) - th_m).max() < 1e-8             # measured 4e-10 rad
+    phi = np.array(im.function("closure")(p.q, p.theta)).ravel()
+    assert np.abs(phi).max() < 1e-10
+    assert np.allclose(p.qd, p.tm.Z(p.q, p.theta) @ p.thd)
 
 
 def test_study_numbers_are_within_the_stated_bounds(studies):
