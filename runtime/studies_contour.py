@@ -13,7 +13,10 @@ K₂ = 100, 500 Hz, 4 RK4 substeps, the exact model unless said otherwise):
   plant gets τ + Jᵀ(d_x, d_y)), without and with the §8.3.2 force-sensor option;
 * ``below`` / ``above``: regulation at φ = 0 with d_x = +D_x = 1, d_y = −D_y = −1.5 and a constant
   ε at 0.95 and 1.05 times the threshold ε* = D_y + M₁₁⁻¹M₂₁D_x at that point;
-* ``line`` / ``line_friction``: the straight wall, frictionless and with the document's μ = 0.1.
+* ``line`` / ``line_friction``: the straight wall, frictionless and with the document's μ = 0.1 (the
+  plant's friction reference t_f = 0.5 s; also once with MuJoCo's default reference, which chatters,
+  and one sliding state probed for the cause: :func:`sliding_probe`);
+* ``adaptive_cause``: why the adapted model's normal force misses ε (:func:`adaptive_force_cause`).
 """
 from __future__ import annotations
 
