@@ -44,6 +44,52 @@ CONTROLLER_KERNELS = ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")
 PLANT_KERNELS = ("plant_H", "plant_bias")
 
 
+def _shared_trig(inputs: list[ca.SX], outputs: list[ca.SX]) -> list[ca.SX]:
+    """The expressions ``outputs`` of ``inputs`` rebuilt operation by operation, with
+    sin(b − a) taken as −sin(a − b) and cos(b − a) as cos(a − b) when sin or cos of a − b is
+    already in the graph (``casadi.cse`` cannot see that the two arguments are opposite).
+
+    Exact in IEEE arithmetic: b − a is −(a − b) to the bit, the C library's sin is odd and its
+    cos even to the bit (they reduce |x| and apply the sign), and a negation is exact, so
+    every value of the rebuilt graph is the value of the original; only sin/cos calls go (the
+    four-bar's kinematics uses both q₁ − q₂ and q₂ − q₁: four calls per derivative become two).
+    Every other operation is re-applied as it is (``SX.unary``/``SX.binary``)."""
+    f = ca.Function("shared_trig", inputs, outputs)
+    work: dict[int, ca.SX] = {}
+    outs = [[ca.SX(0)] * f.nnz_out(i) for i in range(f.n_out())]
+    subs: dict[int, tuple[int, int]] = {}      # element hash of a − b -> (hash a, hash b)
+    trig: dict[tuple[int, int, int], ca.SX] = {}
+    h = lambda e: e.element_hash()              # noqa: E731
+    for k in range(f.n_instructions()):
+        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = inputs[i[0]].nz[i[1]]
+        elif op == ca.OP_OUTPUT:
+            outs[o[0]][o[1]] = work[i[0]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = ca.SX(f.instruction_constant(k))
+        elif op in (ca.OP_SIN, ca.OP_COS) and h(work[i[0]]) in subs:
+            a, b = subs[h(work[i[0]])]
+            if (op, b, a) in trig:
+                v = trig[(op, b, a)]
+                work[o[0]] = -v if op == ca.OP_SIN else v
+            else:
+                v = ca.SX.unary(op, work[i[0]])
+                trig[(op, a, b)] = v
+                work[o[0]] = v
+        elif len(i) == 1:
+            work[o[0]] = ca.SX.unary(op, work[i[0]])
+        elif len(i) == 2:
+            x, y = work[i[0]], work[i[1]]
+            v = ca.SX.binary(op, x, y)
+            if op == ca.OP_SUB and v.is_op(ca.OP_SUB):
+                subs[h(v)] = (h(x), h(y))
+            work[o[0]] = v
+        else:
+            raise NotImplementedError(f"CasADi operation {op} with {len(i)} operands")
+    return [ca.vertcat(*o) if o else ca.SX(0, 1) for o in outs]
+
+
 def plant_forward_dynamics(model: Model) -> ca.Function:
     """The plant's forward dynamics in one kernel: q̈ = H(q, π)⁻¹ (τ − (C q̇ + g + F)(q, q̇, π)
     − f_v∘q̇ − f_c∘sgn q̇), H = L Lᵀ by Cholesky, then the two triangular solves.
@@ -87,7 +133,7 @@ def plant_forward_dynamics(model: Model) -> ca.Function:
         for k in range(i + 1, n):
             v = v - L[k][i] * x[k]
         x[i] = v / L[i][i]
-    out = ca.cse(ca.vertcat(*x, *piv))
+    out = ca.cse(_shared_trig([q, qd, tau, pi, fv, fc], [ca.vertcat(*x, *piv)])[0])
     return ca.Function(f"{model.robot.name}_plant_fd", [q, qd, tau, pi, fv, fc], [out[:n], out[n:]],
                        ["q", "qd", "tau", "pi", "fv", "fc"], ["qdd", "pivots"])
 

@@ -81,6 +81,8 @@ LOOP_CONFIG_FIELDS = [
     ("int", "decimate", None, "log every decimate-th sample (>= 1), and always the last one"),
     ("long", "last_sample", None, "index of the run's last sample (always logged)"),
     ("int", "gain_varies", None, "0: P is constant, ‖P‖ is computed once"),
+    ("double", "err_scale", "N", "position error to display units for the statistics: 180/π (revolute, "
+                                 "degrees) or 1 (prismatic, metres)"),
 ]
 
 
@@ -115,7 +117,8 @@ _H = r"""/* @L@.h — the closed loop of controller @P@ against the @R@ plant, N
  *   @L@_stop_time(&st)  t of the divergence (t_k + Δ), as the Python loop reports it
  *   @L@_samples(&st), @L@_rows(&st)   samples run and log rows written so far
  *   @L@_stats(&st, out) full-rate statistics over every sample, also when decimating:
- *       out[0..N) peak |q − q_d| signed, [N..2N) Σ(q − q_d)², [2N..3N) peak |τ|, rad and N m
+ *       with e = (q − q_d)·err_scale (display units: deg or m), out[0..N) the first peak
+ *       |e| signed, [N..2N) Σ e² summed sample after sample, [2N..3N) peak |τ| (N m or N)
  *   @L@_controller(&st), @L@_plant(&st)   the embedded states
  */
 #ifndef @LU@_H
@@ -455,7 +458,7 @@ long @L@_run(@L@_state *st, long nsteps, const double *noise, const @L@_log *log
     st->ring_head = (st->ring_head + 1) % cap;
     tau_next = late ? st->ring + st->ring_head * N : tau_app;
     for (i = 0; i < N; ++i) {
-      const double err = st->plant.q[i] - qd_des[i];
+      const double err = (st->plant.q[i] - qd_des[i]) * c->err_scale[i];   /* display units */
       if (fabs(err) > fabs(st->err_peak[i])) st->err_peak[i] = err;
       st->err_sumsq[i] += err * err;
       if (fabs(tau[i]) > st->tau_peak[i]) st->tau_peak[i] = fabs(tau[i]);
@@ -668,7 +671,7 @@ long @L@_ct_run(@L@_state *st, long nsteps, int nct, const @L@_log *log)
     if (ct_eval(st, t0, x, k1, tau, s, deliv, e, ahat) != 0) { st->status = 2; st->stop_time = t0; break; }
     (void)trajectory(c, t0, qdes, qddes, qdddes);
     for (i = 0; i < N; ++i) {
-      const double err = x[i] - qdes[i];
+      const double err = (x[i] - qdes[i]) * c->err_scale[i];   /* display units */
       if (fabs(err) > fabs(st->err_peak[i])) st->err_peak[i] = err;
       st->err_sumsq[i] += err * err;
       if (fabs(tau[i]) > st->tau_peak[i]) st->tau_peak[i] = fabs(tau[i]);

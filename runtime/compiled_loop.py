@@ -20,9 +20,9 @@ Decisions (docs/compiled-loop.md):
   sequence), handed to C in blocks of at most ``noise_block`` values; without noise the whole run
   is one C call.
 * ``decimate = k`` keeps every k-th log row and the last sample's (and, at a divergence, the
-  diverging sample's); the peak, RMS and peak-torque metrics are then taken
-  from full-rate statistics the C loop accumulates at every sample (RMS to rounding of the sum's
-  order), the others from the kept rows.
+  diverging sample's); the peak, RMS and peak-torque metrics are taken from full-rate
+  statistics the C loop accumulates at every sample with the Python accumulator's operations
+  (the same doubles, decimated or not), the others from the kept rows.
 """
 from __future__ import annotations
 
@@ -235,6 +235,8 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     lc.decimate = decimate
     lc.last_sample = steps - 1
     lc.gain_varies = int(ADAPTATIONS[scn.adaptation].gain != "constant")
+    pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
+    lc.err_scale[:] = [1.0 if p else 180.0 / np.pi for p in pris]   # np.degrees(x) is x·(180/π) to the bit
     keep_alive = [tach_coef]
     if isinstance(traj, Sinusoid):
         lc.traj = TRAJ_SINUSOID
@@ -313,21 +315,22 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
         out[k] = v[:nrows] if v is not None else np.zeros((0,) if k in ("t", "gain_norm", "forgetting") else (0, n))
     a_true = model.base.K_array() @ pi_true[model.base.unknown] if m else np.zeros(0)
     out["a_true"] = a_true
+    # the error and torque statistics of simulate.metrics: accumulated in C at every sample with
+    # the Python accumulator's operations in its order (display units, first strict peak,
+    # sequential sum of squares), so the same doubles; a full-rate log with a non-finite value
+    # goes through the Python accumulator, whose NaN rules (np.maximum) differ from C's
     acc = None
-    if decimate > 1:    # the error and torque metrics cover every sample (accumulated in C), as simulate.run's
-        samples = api.f("samples")(state)
+    samples = api.f("samples")(state)
+    full = decimate == 1 and samples == nrows
+    if decimate > 1 or (full and all(np.isfinite(out[k]).all() for k in ("q", "q_d", "tau"))):
         st = np.zeros(3 * n)
         api.f("stats")(state, _ptr(st))
-        pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
-        scale = np.where(pris, 1.0, 180.0 / np.pi)
         acc = _Accumulator(n, pris)
         acc.count = samples
-        acc.peak_signed = st[:n] * scale
+        acc.peak_signed = st[:n]
         acc.peak_abs = np.abs(acc.peak_signed)
-        acc.sq = st[n:2 * n] * scale ** 2
-        acc.peak_tau = st[2 * n:].copy()
-    else:
-        acc = _full_rate_accumulator(out, scn, n)
+        acc.sq = st[n:2 * n]
+        acc.peak_tau = st[2 * n:]
     met = metrics(out, model, scn, a_true, acc)
     met["diverged_at"] = None
     if status != 0:
@@ -342,28 +345,6 @@ def run_compiled(scn: Scenario, model: Model | None = None, lib=None, decimate: 
     out.update(log_metadata(model, decimate))
     del keep_alive
     return Result(out, met)
-
-
-def _full_rate_accumulator(log: dict, scn: Scenario, n: int) -> _Accumulator | None:
-    """simulate.metrics' per-sample accumulator over a full-rate log, vectorized with the same
-    operations in the same order (so the same doubles): the squared errors summed row after
-    row by ``cumsum`` (sequential, where ``sum`` would be pairwise), the peaks by max and the
-    first row that reaches them (the accumulator keeps a peak until a strictly larger one).
-    None (the caller's per-sample loop) when a value is not finite."""
-    pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
-    err = log["q"] - log["q_d"]
-    if len(err) == 0 or not (np.all(np.isfinite(err)) and np.all(np.isfinite(log["tau"]))):
-        return None
-    e = np.where(pris, err, np.degrees(err))
-    acc = _Accumulator(n, pris)
-    acc.count = len(e)
-    acc.sq = np.cumsum(e * e, axis=0)[-1]
-    a = np.abs(e)
-    acc.peak_abs = a.max(axis=0)
-    first = a.argmax(axis=0)
-    acc.peak_signed = np.where(acc.peak_abs > 0.0, e[first, np.arange(n)], 0.0)
-    acc.peak_tau = np.abs(log["tau"]).max(axis=0)
-    return acc
 
 
 #: the metrics whose change under step halving decides the continuous-time step

@@ -433,17 +433,25 @@ def metrics(log: dict, model: Model, scn: Scenario, a_true, acc: _Accumulator | 
     keys (null for revolute ones), so a key's name is always its unit."""
     from roboadapt.symbolic.base_parameters import format_expression
     pris = np.array([c.type == "prismatic" for c in scn.robot.coordinates])
-    err = _display(log["q"] - log["q_d"], pris)
+    # only the rows used below (the final window, every stride-th row, the last): each row's
+    # numbers are computed alone, so they are those of the whole log's arrays
     tail = log["t"] >= log["t"][-1] - 0.1 * (log["t"][-1] - log["t"][0])
-    a_err = np.linalg.norm(log["a_hat"] - a_true, axis=1) if model.m else np.zeros(len(log["t"]))
+    err_tail = _display(log["q"][tail] - log["q_d"][tail], pris)
+    err_last = _display(log["q"][-1] - log["q_d"][-1], pris)
     stride = max(1, len(log["t"]) // 200)
+    rows = np.arange(0, len(log["t"]), stride)
+    if model.m:
+        a_err = np.linalg.norm(log["a_hat"][rows] - a_true, axis=1)
+        a_err_last = float(np.linalg.norm(log["a_hat"][-1:] - a_true, axis=1)[0])
+    else:
+        a_err, a_err_last = np.zeros(len(rows)), 0.0
     if acc is None:
         acc = _Accumulator(model.n, pris)
         for t, e, tau in zip(log["t"], log["q"] - log["q_d"], log["tau"]):
             acc.add(t, e, tau)
     values = {"peak_error": acc.peak_signed, "peak_abs_error": acc.peak_abs,
-              "rms_error": np.sqrt(acc.sq / max(acc.count, 1)), "final_error": err[-1],
-              "final_window_max_abs_error": np.abs(err[tail]).max(axis=0)}
+              "rms_error": np.sqrt(acc.sq / max(acc.count, 1)), "final_error": err_last,
+              "final_window_max_abs_error": np.abs(err_tail).max(axis=0)}
     _, disp, eff = joint_units(scn.robot)
     out = {
         "scenario": scn.name, "robot": model.robot.name, "law": scn.law, "adaptation": scn.adaptation,
@@ -460,8 +468,8 @@ def metrics(log: dict, model: Model, scn: Scenario, a_true, acc: _Accumulator | 
         "base_parameter_expressions": [format_expression(e) for e in model.base.expressions],
         "a_true": np.asarray(a_true).tolist(),
         "final_a_hat": log["a_hat"][-1].tolist() if model.m else [],
-        "param_error_norm": {"t": log["t"][::stride].tolist(), "value": a_err[::stride].tolist()},
-        "final_param_error_norm": float(a_err[-1]),
+        "param_error_norm": {"t": log["t"][rows].tolist(), "value": a_err.tolist()},
+        "final_param_error_norm": a_err_last,
         "log_every": int(scn.log_every),
     })
     return out

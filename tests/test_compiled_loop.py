@@ -245,9 +245,9 @@ def test_divergence_state(tmp_path):
 
 
 def test_decimation(tmp_path):
-    """decimate = k keeps rows 0, k, 2k, … and the last of the full log; peak errors and torques
-    are the full-rate ones (the C loop accumulates them at every sample), the RMS equal to
-    rounding."""
+    """decimate = k keeps rows 0, k, 2k, … and the last of the full log; peak errors, RMS and
+    peak torques are the full-rate ones, to the bit (the C loop accumulates them at every
+    sample with the Python accumulator's operations)."""
     scn = scenario_file(tmp_path, variant(**FEATURES["half_sample_delay_everything_on"]))
     model = model_of(scn)
     lib = loop_library(model, scn.law, scn.adaptation)
@@ -256,10 +256,54 @@ def test_decimation(tmp_path):
     rows = list(range(0, 200, 7)) + [199]
     for k in LOG_KEYS:
         assert np.array_equal(c.log[k], np.asarray(py.log[k])[rows]), k
-    for k in ("peak_error_deg", "peak_abs_error_deg", "peak_torque"):
+    for k in ("peak_error_deg", "peak_abs_error_deg", "peak_torque", "rms_error_deg"):
         assert c.metrics[k] == py.metrics[k], k
-    assert np.allclose(c.metrics["rms_error_deg"], py.metrics["rms_error_deg"], rtol=1e-12, atol=0)
     assert c.metrics["log_every"] == 7
+
+
+_SLIDER = """
+name: rp_slider_stats
+planar: true
+coordinates:
+  - {name: q1, type: revolute, limits: [-pi, pi], torque_limit: 20}
+  - {name: d2, type: prismatic, limits: [0, 1], torque_limit: 50}
+bodies:
+  - {name: link1, parent: base, joint: {type: revolute, axis: [0, 0, 1], position: q1},
+     mass: 1.0, com: [0.2, 0], inertia: 0.02}
+  - {name: slider, parent: link1, joint: {type: prismatic, axis: [1, 0, 0], position: d2},
+     mass: 0.5, com: [0, 0], inertia: 0.01}
+"""
+
+
+@pytest.mark.parametrize("decimate", [1, 4])
+def test_statistics_in_display_units_revolute_and_prismatic(tmp_path, decimate):
+    """The C loop's full-rate statistics are the Python accumulator's doubles for a revolute
+    coordinate (degrees) and a prismatic one (metres), decimated or not, and they are the
+    statistics of the full-rate log recomputed here with numpy (first peak, sequential sum)."""
+    (tmp_path / "slider.yaml").write_text(_SLIDER)
+    scn = scenario_file(tmp_path, {
+        "robot": "slider.yaml", "law": "slotine-li", "adaptation": "gradient",
+        "gains": {"Kd": 3, "Lambda": 10, "Gamma": 0.1}, "duration": 0.6,
+        "trajectory": {"type": "sinusoid", "offset": [0, 0.3], "amplitude": [0.5, 0.1], "omega": [2, 3]},
+        "initial_state": {"q": [0.05, 0.32]}})
+    model = model_of(scn)
+    lib = loop_library(model, scn.law, scn.adaptation)
+    py = run(scn, model, lib=lib)
+    c = run_compiled(scn, model, lib=lib, decimate=decimate)
+    for k in ("peak_error_deg", "peak_abs_error_deg", "rms_error_deg", "peak_error_m", "peak_abs_error_m",
+              "rms_error_m", "peak_torque"):
+        assert c.metrics[k] == py.metrics[k], k
+    err = np.asarray(py.log["q"]) - np.asarray(py.log["q_d"])
+    e = np.column_stack([np.degrees(err[:, 0]), err[:, 1]])
+    first = np.abs(e).argmax(axis=0)
+    assert c.metrics["peak_error_deg"][0] == e[first[0], 0] and c.metrics["peak_error_m"][1] == e[first[1], 1]
+    sq = [0.0, 0.0]
+    for row in e:
+        sq = [sq[0] + row[0] * row[0], sq[1] + row[1] * row[1]]
+    assert c.metrics["rms_error_deg"][0] == np.sqrt(sq[0] / len(e))
+    assert c.metrics["rms_error_m"][1] == np.sqrt(sq[1] / len(e))
+    assert c.metrics["peak_error_m"][0] is None and c.metrics["peak_error_deg"][1] is None
+    assert abs(c.metrics["peak_error_deg"][0]) > 1.0      # the initial offset, in degrees, not radians
 
 
 def test_second_run_starts_from_the_first(tmp_path):
