@@ -16,8 +16,10 @@ kernel                 inputs                               outputs
 ``<r>_Yb``             q, qd                                Y_b, b0: −Cᵀq̇ + g + F = Y_b a + b0
 ``<r>_plant_H``        q, pi                                H (n×n)            (plant side)
 ``<r>_plant_bias``     q, qd, pi                            C q̇ + g + F (n)    (plant side)
-``<r>_plant_fd``       q, qd, tau, pi, fv, fc               q̈ (n), Cholesky pivots (n) (plant side,
-                                                            :func:`plant_forward_dynamics`)
+``<r>_plant_fd``       q, qd, tau, pi, fv, fc               q̈ (n), pivots (n) (plant side, by the
+                                                            articulated-body algorithm or H's
+                                                            Cholesky factorization:
+                                                            :func:`plant_algorithm`)
 =====================  ===================================  ===========================================
 
 (computed torque calls ``tau_hat`` with q̇_r = q̇ and q̈_r = its commanded acceleration.)
@@ -38,7 +40,10 @@ import tempfile
 
 import casadi as ca
 
-from roboadapt.symbolic.model import Model
+from roboadapt.symbolic import articulated_body
+from roboadapt.symbolic.friction import friction_torque
+from roboadapt.symbolic.kinematics import ConstantTable
+from roboadapt.symbolic.model import Model, _pi_by_body
 
 CONTROLLER_KERNELS = ("tau_hat", "Yts", "tau_hat_m", "Ymts", "Yp", "Yb")
 PLANT_KERNELS = ("plant_H", "plant_bias")
@@ -138,6 +143,42 @@ def plant_forward_dynamics(model: Model) -> ca.Function:
                        ["q", "qd", "tau", "pi", "fv", "fc"], ["qdd", "pivots"])
 
 
+def plant_forward_dynamics_aba(model: Model) -> ca.Function:
+    """The plant's forward dynamics by the articulated-body algorithm (Featherstone 2008,
+    Table 7.1; :func:`roboadapt.symbolic.articulated_body.forward_dynamics`), O(n), with the
+    signature and outputs of :func:`plant_forward_dynamics`: q̈ = H⁻¹(τ − F(q̇, π) − f_v∘q̇ −
+    f_c∘sgn q̇ − C q̇ − g) and, as pivots, the articulated inertias D_i (H positive definite iff
+    all > 0).  Built from the description's kinematic steps and the standard parameters π, the
+    constants substituted by their values; equal to the Cholesky kernel to rounding."""
+    robot, n, npi = model.robot, model.n, len(model.params)
+    table = ConstantTable()
+    q, qd, tau = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("tau", n)
+    pi, fv, fc = ca.SX.sym("pi", npi), ca.SX.sym("fv", n), ca.SX.sym("fc", n)
+    by_body, fv_pi, fc_pi = _pi_by_body(robot, model.params, pi)
+    F = friction_torque(qd, fv_pi, fc_pi)
+    tau_eff = ca.vertcat(*[tau[i] - F[i] - fv[i] * qd[i] - fc[i] * ca.sign(qd[i]) for i in range(n)])
+    qdd, piv = articulated_body.forward_dynamics(robot, by_body, q, qd, tau_eff, table)
+    out = ca.vertcat(qdd, piv)
+    if table.vector.numel():
+        out = ca.substitute(out, table.vector, ca.DM(table.values))
+    out = ca.cse(_shared_trig([q, qd, tau, pi, fv, fc], [out])[0])
+    return ca.Function(f"{robot.name}_plant_fd", [q, qd, tau, pi, fv, fc], [out[:n], out[n:]],
+                       ["q", "qd", "tau", "pi", "fv", "fc"], ["qdd", "pivots"])
+
+
+def plant_algorithm(model: Model) -> str:
+    """Which forward dynamics ``<robot>_plant_fd`` is: ``"articulated-body"``
+    (:func:`plant_forward_dynamics_aba`) whenever the algorithm applies to the robot (every
+    joint driven by one coordinate with unit coefficient, θ = q_j + θ₀), else ``"cholesky"``
+    (:func:`plant_forward_dynamics`; the four-bar's absolute angles, θ₂ = q₂ − q₁, are such a
+    robot).  Decided by measurement (bench/README.md, ``bench_loop.py`` section): per
+    derivative, best of 15 rounds of 10⁵ calls by the thread's CPU clock, the articulated-body
+    kernel took 4.7 against 4.8 ns (one_link), 31.5 / 38.9 (two_link_gravity), 69 / 81
+    (planar_3link), 82 / 107 (spatial_elbow), 291 / 338 (UR5), 308 / 436 ns (Panda): never
+    slower, so no size threshold."""
+    return "articulated-body" if articulated_body.applicable(model.robot) else "cholesky"
+
+
 def kernel_functions(model: Model) -> dict[str, ca.Function]:
     """Name -> dense numeric CasADi Function, named ``<robot>_<kernel>``."""
     r = model.robot.name
@@ -146,7 +187,8 @@ def kernel_functions(model: Model) -> dict[str, ca.Function]:
         f = model.function(k)
         outs = [ca.densify(o) for o in f.call(f.sx_in())]
         out[k] = ca.Function(f"{r}_{k}", f.sx_in(), outs, f.name_in(), f.name_out())
-    out["plant_fd"] = plant_forward_dynamics(model)
+    out["plant_fd"] = (plant_forward_dynamics_aba(model) if plant_algorithm(model) == "articulated-body"
+                       else plant_forward_dynamics(model))
     return out
 
 

@@ -6,8 +6,12 @@ substep finer than the controller's sample period:
 
     q̈ = H(q, π)⁻¹ (τ_a − C(q, q̇, π)q̇ − g(q, π) − F(q̇, π) − f_v q̇ − f_c sgn q̇)
 
-solved by Cholesky factorization of H (H⁻¹ is never formed), all in one CasADi kernel
-``<robot>_plant_fd`` (:func:`roboadapt.codegen.kernels.plant_forward_dynamics`).  Optional
+in one CasADi kernel ``<robot>_plant_fd``, H⁻¹ never formed: by the articulated-body
+algorithm, O(n) (:func:`roboadapt.codegen.kernels.plant_forward_dynamics_aba`), on every robot
+it applies to, else by Cholesky factorization of H
+(:func:`roboadapt.codegen.kernels.plant_forward_dynamics`); the rule is
+:func:`roboadapt.codegen.kernels.plant_algorithm`.  Both return pivots that are all > 0 iff H
+is positive definite, which the plant checks at every derivative.  Optional
 non-idealities of thesis §3.4.7 and §5.1: unmodeled viscous and Coulomb
 friction (f_v, f_c), torque saturation |τ| ≤ τ_max (applied to the commanded
 torque), and first-order actuator dynamics τ̇_a = ω_a(sat(τ_cmd) − τ_a)
@@ -72,9 +76,9 @@ unsigned long @R@_plant_config_size(void) { return (unsigned long)sizeof(@R@_pla
 
 int @R@_plant_accel(@R@_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd)
 {
-  /* one kernel: H and the bias with their shared terms computed once, the friction, the
-     Cholesky factorization H = L Lᵀ and the two triangular solves (codegen/kernels.py,
-     plant_forward_dynamics); H is positive definite iff every pivot is > 0 */
+  /* one kernel (codegen/kernels.py, plant_algorithm): the articulated-body algorithm, or H and
+     the bias with their shared terms computed once, the Cholesky factorization H = L Lᵀ and
+     the two triangular solves; either way H is positive definite iff every pivot is > 0 */
   const double *arg[@SZ_ARG@];
   double *res[@SZ_RES@];
   double piv[N];
