@@ -15,8 +15,13 @@ scenario at 1 kHz with 4 substeps), in interleaved rounds, best round reported:
   trajectory, so the same work), ns per step;
 * ``plant``: the nsub plant substeps of one sample alone, in C, replaying the applied torques,
   ns per sample;
+* ``plant_fd``: one derivative alone (``<robot>_plant_accel``: the forward-dynamics kernel and
+  its pivot test), replaying the logged states, ns;
 * ``overhead`` = c / (ctrl + plant) − 1: what the loop adds (trajectory, sensors, delay queue,
   log copies, divergence tests);
+* ``C/python``: the best C figure over the best Python figure (and the median of the rounds'
+  own ratios); an untimed warm-up round runs first (the Python loop's first call loads its
+  library);
 * every figure twice: by the wall clock, and by the thread's CPU clock (the work done, without
   the time the thread spent preempted; on an oversubscribed machine the two differ widely);
 * ``fixed``: the per-run fixed cost of run_compiled with the model and the library cached (a
@@ -88,6 +93,24 @@ double bench_ctrl(const @P@_state *init, const double *in, long K, int reps)
   return best;
 }
 
+/* best ns per derivative (<robot>_plant_accel: one plant_fd call and its pivot test) over
+   the K logged states (rows of q, qd, tau: 3N doubles) */
+double bench_fd(const @R@_plant_state *init, const double *x, long K, int reps)
+{
+  static @R@_plant_state st;
+  double qdd[N], best = 1e300;
+  int r;
+  long k;
+  memcpy(&st, init, sizeof st);
+  for (r = 0; r < reps; ++r) {
+    double t0 = now_ns();
+    for (k = 0; k < K; ++k) (void)@R@_plant_accel(&st, x + k * 3 * N, x + k * 3 * N + N, x + k * 3 * N + 2 * N, qdd);
+    t0 = (now_ns() - t0) / (double)K;
+    if (t0 < best) best = t0;
+  }
+  return best;
+}
+
 /* best ns per sample of nsub plant substeps of h, replaying K applied torques */
 double bench_plant(const @R@_plant_state *init, const double *tau, long K, int nsub, double h, int reps)
 {
@@ -127,8 +150,9 @@ def prepare(path, c_duration, py_duration):
     P = c_name(model.robot.name, scn.law, scn.adaptation)
     harness = (_HARNESS.replace("@P@", P).replace("@R@", model.robot.name).replace("@N@", str(model.n)))
     lib = loop_library(model, scn.law, scn.adaptation, extra={"bench_harness.c": harness})
-    for name in ("bench_ctrl", "bench_plant"):
+    for name in ("bench_ctrl", "bench_plant", "bench_fd"):
         getattr(lib, name).restype = ctypes.c_double
+    lib.bench_fd.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int]
     lib.bench_ctrl.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int]
     lib.bench_plant.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_double,
                                 ctypes.c_int]
@@ -174,14 +198,16 @@ def one_round(scn, model, lib, c_duration, py_duration, reps):
     inputs = np.ascontiguousarray(np.hstack([res.log["t"][:, None], res.log["q"], res.log["qd"], res.log["q_d"],
                                              res.log["qd_d"], qdd]))
     tau = np.ascontiguousarray(res.log["tau_applied"])
+    states = np.ascontiguousarray(np.hstack([res.log["q"], res.log["qd"], res.log["tau_delivered"]]))
     nsub = doc.rates.plant_substeps
     h = (1.0 / doc.rates.controller_hz) / nsub
     for cpu, pre in ((0, ""), (1, "cpu_")):
         lib.bench_clock(cpu)
         out[pre + "ctrl_ns"] = lib.bench_ctrl(templates["ctrl"], inputs.ctypes.data, K, reps)
         out[pre + "plant_ns_per_sample"] = lib.bench_plant(templates["plant"], tau.ctypes.data, K, nsub, h, reps)
+        out[pre + "fd_ns"] = lib.bench_fd(templates["plant"], states.ctypes.data, K, reps)
         out[pre + "overhead"] = out[pre + "c_ns_per_sample"] / (out[pre + "ctrl_ns"] + out[pre + "plant_ns_per_sample"]) - 1.0
-        out[pre + "c_over_python"] = out[pre + "c_sim_s_per_s"] / out[pre + "python_sim_s_per_s"]
+        out[pre + "c_over_python"] = out[pre + "c_sim_s_per_s"] / out[pre + "python_sim_s_per_s"]   # this round
     # fixed cost: a one-sample run with everything cached
     doc.duration = 1.0 / doc.rates.controller_hz
     best = 1e9
@@ -204,6 +230,8 @@ def main(argv=None):
            "panda_payload_1kHz": (2.0, 0.2) if args.quick else (10.0, 0.5)}
     report = {"load_average_start": load_average(), "rounds": rounds, "scenarios": {}}
     prepared = {name: prepare(path, *dur[name]) for name, path in SCENARIOS}
+    for name, (scn, model, lib) in prepared.items():       # warm-up, untimed: the Python loop's library,
+        one_round(scn, model, lib, 0.05, 0.05, reps=1)     # the first calls of each engine
     per = {name: [] for name in prepared}
     for _ in range(rounds):
         for name, (scn, model, lib) in prepared.items():
@@ -212,10 +240,10 @@ def main(argv=None):
     print(f"load average at start {report['load_average_start']}, at end {report['load_average_end']}; "
           f"best of {rounds} rounds")
     hdr = ("scenario", "python sim s/s", "C sim s/s", "C/python", "C ns/sample", "ctrl ns", "plant ns/sample",
-           "overhead", "fixed ms")
+           "plant_fd ns", "overhead", "fixed ms")
     print(" | ".join(hdr))
     for name, rs in per.items():
-        best = {k: (min if k.endswith(("ns_per_sample", "ctrl_ns", "fixed_ms")) else max)(
+        best = {k: (min if k.endswith(("ns_per_sample", "ctrl_ns", "fd_ns", "fixed_ms")) else max)(
             r[k] for r in rs) for k in rs[0]}
         # the overhead and ratio of the best rounds, and of each round (same-time measurements)
         for pre in ("", "cpu_"):
@@ -223,6 +251,8 @@ def main(argv=None):
                 best[pre + "ctrl_ns"] + best[pre + "plant_ns_per_sample"]) - 1
             best[pre + "overhead_median_round"] = float(np.median([r[pre + "overhead"] for r in rs]))
             best[pre + "c_over_python_median_round"] = float(np.median([r[pre + "c_over_python"] for r in rs]))
+            # the ratio of the best figures (the best of each engine over the rounds)
+            best[pre + "c_over_python"] = best[pre + "c_sim_s_per_s"] / best[pre + "python_sim_s_per_s"]
         scn = prepared[name][0]
         report["scenarios"][name] = {"scenario": str(SCENARIOS[[n for n, _ in SCENARIOS].index(name)][1]),
                                      "controller_hz": scn.doc.rates.controller_hz,
@@ -233,7 +263,8 @@ def main(argv=None):
             print(f"{name} ({clock}) | {best[pre + 'python_sim_s_per_s']:.1f} | {best[pre + 'c_sim_s_per_s']:.0f} | "
                   f"{best[pre + 'c_over_python']:.0f}x (median round {best[pre + 'c_over_python_median_round']:.0f}x) | "
                   f"{best[pre + 'c_ns_per_sample']:.0f} | {best[pre + 'ctrl_ns']:.0f} | "
-                  f"{best[pre + 'plant_ns_per_sample']:.0f} | {100 * best[pre + 'overhead_best_pieces']:+.1f}% "
+                  f"{best[pre + 'plant_ns_per_sample']:.0f} | {best[pre + 'fd_ns']:.1f} | "
+                  f"{100 * best[pre + 'overhead_best_pieces']:+.1f}% "
                   f"(median round {100 * best[pre + 'overhead_median_round']:+.1f}%) | "
                   + (f"{best['fixed_ms']:.2f}" if not pre else "-"))
     if args.json:
