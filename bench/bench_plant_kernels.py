@@ -6,7 +6,8 @@
 For each robot, both CasADi kernels of ``<robot>_plant_fd`` (codegen.kernels:
 ``plant_forward_dynamics_aba`` where the articulated-body algorithm applies, and
 ``plant_forward_dynamics``, H and the bias factorized by Cholesky) are generated into one C
-file with the generated Makefile's flags (runtime.build's cache) and timed in C on the same
+file, post-processed as ``generate_kernels`` does, with the generated Makefile's flags
+(runtime.build's cache), and timed in C on the same
 2,000 random states (q uniform in [−π, π], q̇ and τ normal, nominal π), ns per derivative,
 best of ``--rounds`` passes by the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID: the work done,
 without the time the thread was preempted) and by the wall clock.  The two kernels are checked
@@ -97,8 +98,10 @@ def measure(name: str, rounds: int, states: int) -> dict:
             f = fs.get(key, fs["chol"])      # without ABA, time the Cholesky kernel twice
             cg.add(ca.Function(f"fd_{key}", f.sx_in(), f.call(f.sx_in())))
         cg.generate(tmp + "/")
+        k = Path(tmp, "k.c")
+        k.write_text(kernels._silence_unused(k.read_text()))     # as generate_kernels writes them
         Path(tmp, "harness.c").write_text(_HARNESS)
-        lib = load(build_shared(Path(tmp), f"benchfd_{name}", ("-Wno-unused-parameter",)))
+        lib = load(build_shared(Path(tmp), f"benchfd_{name}"))
     lib.bench_fd.restype = ctypes.c_double
     lib.bench_fd.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p,
                              ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,

@@ -171,11 +171,11 @@ def plant_algorithm(model: Model) -> str:
     (:func:`plant_forward_dynamics_aba`) whenever the algorithm applies to the robot (every
     joint driven by one coordinate with unit coefficient, θ = q_j + θ₀), else ``"cholesky"``
     (:func:`plant_forward_dynamics`; the four-bar's absolute angles, θ₂ = q₂ − q₁, are such a
-    robot).  Decided by measurement (bench/README.md, ``bench_loop.py`` section): per
-    derivative, best of 15 rounds of 10⁵ calls by the thread's CPU clock, the articulated-body
-    kernel took 4.7 against 4.8 ns (one_link), 31.5 / 38.9 (two_link_gravity), 69 / 81
-    (planar_3link), 82 / 107 (spatial_elbow), 291 / 338 (UR5), 308 / 436 ns (Panda): never
-    slower, so no size threshold."""
+    robot).  Decided by measurement (``bench/bench_plant_kernels.py``, bench/README.md): per
+    derivative, on the same random states, the articulated-body kernel took 0.75× the Cholesky
+    kernel's time on the Panda, 0.88× on the UR5, 0.81× on the spatial elbow, 0.94× on the planar
+    three-link, 0.89× on the two-link arm and 0.91× on one link: faster on every bundled robot it
+    applies to, so no size threshold."""
     return "articulated-body" if articulated_body.applicable(model.robot) else "cholesky"
 
 
