@@ -28,7 +28,8 @@ CasADi 3.8.2 (pinned) writes every kernel with the generic signature
 ``int f(const double** arg, double** res, long* iw, double* w, int mem)``;
 some kernels do not use all of those parameters, which ``-Wextra -Werror``
 rejects, so :func:`_silence_unused` adds ``(void)`` casts at the top of each
-function body.  Nothing else in CasADi's output is changed.  The generated
+function body; it also makes CasADi's scalar helpers (``casadi_sign``, ``casadi_sq``)
+``static`` so that they inline.  Nothing else in CasADi's output is changed.  The generated
 code has no global mutable state and allocates nothing; the caller passes
 the work arrays (sizes in :func:`work_sizes`).
 """
