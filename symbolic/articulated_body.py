@@ -113,7 +113,6 @@ def forward_dynamics(robot: Robot, pi_by_body: dict, q: ca.SX, qd: ca.SX, tau: c
                          "θ = q_j + θ₀")
     merged = merged_parameters(robot, steps, pi_by_body)
     gravity = ca.vertcat(*[table.get(float(x)) for x in robot.gravity])
-    eye6 = ca.SX.eye(6)
     # per body: anchor = the moving body whose joint frame its frame is rigidly fixed to (or
     # "base"), tail = the Plücker transforms of the steps from the anchor's joint frame to the
     # body's frame.  Transforms are applied step by step (each is sparse: a translation, a
