@@ -2,7 +2,8 @@
 
 * The articulated-body kernel (Featherstone's algorithm, symbolic/articulated_body.py) against
   the Cholesky kernel (H and the bias of the model, factorized) at random states and random
-  physical parameters on the Panda, the UR5, the spatial elbow and two planar arms, to 1e-12;
+  physical parameters on the Panda, the UR5, the spatial elbow, two planar arms and a
+  revolute–prismatic arm with a merged payload, to 1e-12;
   and against Pinocchio's ``aba`` (the URDF models for the Panda and the UR5, the hand-made
   oracle spec for the spatial elbow), skipped when Pinocchio is not installed.
 * Its pivots (the articulated inertias D_i) decide positive definiteness as the Cholesky
@@ -28,9 +29,33 @@ ROOT = Path(__file__).resolve().parents[1]
 _MODELS: dict = {}
 
 
-def model_of(name):
+#: a revolute joint, then a prismatic slider with a payload at a rotated offset (a fixed body
+#: merged into the slider), gravity in the plane: a robot no bundled file covers
+SLIDER = """
+name: rp_slider_fd
+gravity: [0, -9.81, 0]
+coordinates:
+  - {name: q1, type: revolute, limits: [-pi, pi], friction: {viscous: 0.2}}
+  - {name: d2, type: prismatic, limits: [0, 1]}
+bodies:
+  - {name: link1, parent: base, joint: {type: revolute, axis: [0, 0, 1], position: q1},
+     mass: 1.0, com: [0.2, 0, 0], inertia: {ixx: 0.01, iyy: 0.02, izz: 0.02}}
+  - {name: slider, parent: link1, joint: {type: prismatic, axis: [1, 0, 0], position: d2},
+     mass: 0.5, com: [0, 0.05, 0], inertia: {ixx: 0.002, iyy: 0.01, izz: 0.01}}
+payloads:
+  - {name: pl, body: slider, origin: {xyz: [0.1, 0, 0.02], rpy: [0.3, 0, 0.5]}, mass: 0.7,
+     com: [0.02, 0, 0], inertia: {ixx: 0.001, iyy: 0.002, izz: 0.003}}
+"""
+
+
+def model_of(name, tmp_path_factory=None):
     if name not in _MODELS:
-        _MODELS[name] = build_model(load(ROOT / "robots" / f"{name}.yaml"))
+        if name == "rp_slider":
+            path = tmp_path_factory.mktemp("slider") / "rp_slider.yaml"
+            path.write_text(SLIDER)
+        else:
+            path = ROOT / "robots" / f"{name}.yaml"
+        _MODELS[name] = build_model(load(path))
     return _MODELS[name]
 
 
@@ -61,12 +86,12 @@ def evaluate(f, *args):
     return [np.asarray(v, dtype=float).ravel() for v in f(*args)]
 
 
-ARMS = ["panda", "ur5", "spatial_elbow", "planar_3link", "two_link_gravity"]
+ARMS = ["panda", "ur5", "spatial_elbow", "planar_3link", "two_link_gravity", "rp_slider"]
 
 
 @pytest.mark.parametrize("name", ARMS)
-def test_articulated_body_equals_cholesky(name):
-    model = model_of(name)
+def test_articulated_body_equals_cholesky(name, tmp_path_factory):
+    model = model_of(name, tmp_path_factory)
     assert articulated_body.applicable(model.robot)
     aba, chol = kernels.plant_forward_dynamics_aba(model), kernels.plant_forward_dynamics(model)
     rng = np.random.default_rng(11)
