@@ -11,9 +11,9 @@ unsigned long fourbar_arm_plant_config_size(void) { return (unsigned long)sizeof
 
 int fourbar_arm_plant_accel(fourbar_arm_plant_state *st, const double *q, const double *qd, const double *tau, double *qdd)
 {
-  /* one kernel: H and the bias with their shared terms computed once, the friction, the
-     Cholesky factorization H = L Lᵀ and the two triangular solves (codegen/kernels.py,
-     plant_forward_dynamics); H is positive definite iff every pivot is > 0 */
+  /* one kernel (codegen/kernels.py, plant_algorithm): the articulated-body algorithm, or H and
+     the bias with their shared terms computed once, the Cholesky factorization H = L Lᵀ and
+     the two triangular solves; either way H is positive definite iff every pivot is > 0 */
   const double *arg[6];
   double *res[2];
   double piv[N];

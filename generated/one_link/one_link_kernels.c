@@ -57,7 +57,7 @@ extern "C" {
   #endif
 #endif
 
-casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+static casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void one_link_kernels__casadi_version(int* major, int* minor, int* patch) {
@@ -826,9 +826,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a1=(a1*a4);
   a0=(a0-a1);
   a1=arg[3]? arg[3][3] : 0;
-  a4=sqrt(a1);
-  a0=(a0/a4);
-  a0=(a0/a4);
+  a0=(a0/a1);
   if (res[0]!=0) res[0][0]=a0;
   if (res[1]!=0) res[1][0]=a1;
   return 0;
