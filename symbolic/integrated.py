@@ -94,7 +94,7 @@ import sympy as sp
 from . import expressions as ex
 from .description import float_value
 from .kinematics import CASADI_FUNCS, SYMPY_FUNCS, ConstantTable, sympy_constants
-from .mechanism import Mechanism, constraint_geometry, grip_functions, newton
+from .mechanism import Mechanism, constraint_geometry, grip_functions, newton, plane_point
 from .model import Model, build_model
 from .trigpoly import NotExact, TrigRing, normal_forms
 
@@ -263,6 +263,10 @@ class IntegratedModel:
             p, _ = self._fcache[key](q[offs[i]:offs[i + 1]])
             guess = (0.5 * (co.range[0] + co.range[1]) if theta_guess is None
                      else float(np.atleast_1d(theta_guess)[j]))
+            if k.kind == "contour" and k.shape == "plane":   # σ_i = a_i · (p − p0): the foot on the plane
+                ax = k.plane["axes"][0 if j == k.coordinate else 1]
+                out[j] = float(ax @ (np.asarray(p) - k.plane["point"]))
+                continue
             if k.kind == "crank":
                 c = np.array([float_value(x, self.mech.constant_values) for x in k.pivot[:2]])
                 a = math.atan2(p[1] - c[1], p[0] - c[0])
@@ -288,17 +292,24 @@ class IntegratedModel:
         for t in self.terms:
             pr = self.mech.robots[[r.name for r in self.mech.robots].index(t.name)]
             co = self.mech.coordinates[t.coordinate]
+            kconst = self.mech.constraints[co.constraint]
+            plane = kconst.kind == "contour" and kconst.shape == "plane"
             if q_seed is not None:
                 seed = np.asarray(q_seed, dtype=float)[k:k + t.model.n]
+            elif plane:
+                pts, qs = self.mech.samples[f"plane:{kconst.name}"]
+                want = theta[[kconst.coordinate, kconst.coordinate2]]
+                seed = qs[int(np.argmin(np.linalg.norm(pts - want, axis=1)))]
             else:
                 grid = self.mech.samples[co.name]
                 seed = self.mech.samples[(pr.name, co.name)][int(np.argmin(np.abs(grid - theta[t.coordinate])))]
             k += t.model.n
-            kconst = self.mech.constraints[co.constraint]
-            geo = constraint_geometry(self.mech, kconst)
             g = next(g for g in (kconst.grips if kconst.kind == "crank" else [kconst.grip]) if g.robot == pr.index)
             at = grip_functions(self.mech, g)
-            target = np.array(geo(theta[t.coordinate])[0]).ravel()
+            if plane:
+                target = plane_point(kconst, theta[kconst.coordinate], theta[kconst.coordinate2])
+            else:
+                target = np.array(constraint_geometry(self.mech, kconst)(theta[t.coordinate])[0]).ravel()
 
             def res(qq, at=at, target=target):
                 p, J = at(qq)
@@ -311,6 +322,35 @@ class IntegratedModel:
 
 
 # ----------------------------------------------------------------------------- construction
+
+
+def _adjugate(P: ca.SX):
+    """(adj P, det P) of a square 2 × 2 or 3 × 3 closure Jacobian, as polynomials in its entries
+    (cofactors), so that Z = −adj(Φ_q) Φ_θ / det Φ_q stays a ratio of polynomials."""
+    n = P.shape[0]
+    if n == 2:
+        return (ca.vertcat(ca.horzcat(P[1, 1], -P[0, 1]), ca.horzcat(-P[1, 0], P[0, 0])),
+                P[0, 0] * P[1, 1] - P[0, 1] * P[1, 0])
+    if n != 3:
+        raise ValueError(f"closure Jacobian of size {n}: only 2 × 2 (planar) and 3 × 3 (point in space)")
+    adj = ca.SX.zeros(3, 3)
+    for i in range(3):
+        for j in range(3):
+            r = [a for a in range(3) if a != j]
+            cl = [b for b in range(3) if b != i]
+            minor = P[r[0], cl[0]] * P[r[1], cl[1]] - P[r[0], cl[1]] * P[r[1], cl[0]]
+            adj[i, j] = minor if (i + j) % 2 == 0 else -minor      # adj = cofactor matrixᵀ
+    det = P[0, 0] * adj[0, 0] + P[0, 1] * adj[1, 0] + P[0, 2] * adj[2, 0]
+    return adj, det
+
+
+def _rpy_matrix(table: ConstantTable, rpy) -> ca.SX:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) with exact cos/sin where they are rational (the base pose of a
+    spatial robot in a mechanism; the same convention as ``mechanism.rot_rpy``)."""
+    (cr, sr), (cp, sp_), (cy, sy) = (_cos_sin_const(table, a) for a in rpy)
+    return ca.vertcat(ca.horzcat(cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr),
+                      ca.horzcat(sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr),
+                      ca.horzcat(-sp_, cp * sr, cp * cr))
 
 
 def _cos_sin_const(table: ConstantTable, value: sp.Expr):
@@ -346,6 +386,13 @@ def build_integrated(mech: Mechanism) -> IntegratedModel:
     for ci, co in enumerate(mech.coordinates):
         k = mech.constraints[co.constraint]
         th = th_list[ci]
+        if k.kind == "contour" and k.shape == "plane":
+            if ci == k.coordinate:      # r(σ1, σ2) = p0 + σ1 a1 + σ2 a2 (both coordinates at once)
+                pl = k.plane
+                p0, a1, a2 = ([table.get(float(v)) for v in vec] for vec in (pl["point"], *pl["axes"]))
+                s1, s2 = th_list[k.coordinate], th_list[k.coordinate2]
+                targets[co.constraint] = ca.vertcat(*[p0[i] + s1 * a1[i] + s2 * a2[i] for i in range(3)])
+            continue
         if k.kind == "crank":
             cx, cy = const(k.pivot[0]), const(k.pivot[1])
             r = const(k.radius)
@@ -370,21 +417,29 @@ def build_integrated(mech: Mechanism) -> IntegratedModel:
         g = next(g for g in (k.grips if k.kind == "crank" else [k.grip]) if g.robot == pr.index)
         r_env = sympy_constants(pr.robot)
         local = ca.vertcat(*[table.of_sympy(ex.evaluate(x, r_env, SYMPY_FUNCS, sp.Rational)) for x in g.point])
-        p_robot = (model.kin.p[g.body] + ca.mtimes(model.kin.R[g.body], local))[:2]
-        yaw = ex.evaluate(pr.yaw, sym_env, SYMPY_FUNCS, sp.Rational)
-        cy, sy = _cos_sin_const(table, yaw)
-        t = [const(x) for x in pr.xyz[:2]]
-        p_world = ca.vertcat(cy * p_robot[0] - sy * p_robot[1] + t[0], sy * p_robot[0] + cy * p_robot[1] + t[1])
+        if mech.planar:
+            p_robot = (model.kin.p[g.body] + ca.mtimes(model.kin.R[g.body], local))[:2]
+            yaw = ex.evaluate(pr.yaw, sym_env, SYMPY_FUNCS, sp.Rational)
+            cy, sy = _cos_sin_const(table, yaw)
+            t = [const(x) for x in pr.xyz[:2]]
+            p_world = ca.vertcat(cy * p_robot[0] - sy * p_robot[1] + t[0], sy * p_robot[0] + cy * p_robot[1] + t[1])
+        else:       # a spatial robot: p = R(rpy) p_robot + xyz (3 closure equations)
+            p_robot = model.kin.p[g.body] + ca.mtimes(model.kin.R[g.body], local)
+            R = _rpy_matrix(table, [ex.evaluate(x, sym_env, SYMPY_FUNCS, sp.Rational) for x in pr.rpy])
+            p_world = ca.mtimes(R, p_robot) + ca.vertcat(*[const(x) for x in pr.xyz])
         phi = p_world - targets[pr.constraint]
         Pq = ca.jacobian(phi, model.q)
         Pt = ca.jacobian(phi, theta)
-        adj = ca.vertcat(ca.horzcat(Pq[1, 1], -Pq[0, 1]), ca.horzcat(-Pq[1, 0], Pq[0, 0]))
-        d = Pq[0, 0] * Pq[1, 1] - Pq[0, 1] * Pq[1, 0]
+        adj, d = _adjugate(Pq)
         Zn = -ca.mtimes(adj, Pt)
         Z = Zn / d
         Zdot = ca.jtimes(Z, model.q, ca.mtimes(Z, thd)) + ca.jtimes(Z, theta, thd)
         Z_normal = None
-        if k.kind == "contour":
+        if k.kind == "contour" and k.shape == "plane":
+            # the plane's normal coordinate y: the grip point at r(σ1, σ2) + y ν, ∂q/∂y = Φ_q⁻¹ ν
+            nu = ca.vertcat(*[table.get(float(v)) for v in k.plane["normal"]])
+            Z_normal = ca.mtimes(adj, nu) / d
+        elif k.kind == "contour":
             # §8.4.3's normal coordinate y: the grip point at r(σ) + y ν(σ), ν the unit normal into
             # free space; at y = 0, ∂q/∂y = Φ_q⁻¹ ν (for the force resolution of §8.3.2/§8.4.3)
             tang = ca.jacobian(targets[pr.constraint], theta[k.coordinate])

@@ -123,12 +123,19 @@ class Curve(_Strict):
     y: Scalar
 
 
+class Plane(_Strict):
+    point: list[Scalar]
+    normal: list[Scalar]
+    axes: Optional[list[list[Scalar]]] = None
+
+
 class Contour(_Strict):
     type: Literal["contour"]
     name: str
     grip: Grip
     line: Optional[Line] = None
     curve: Optional[Curve] = None
+    plane: Optional[Plane] = None
     free_side: Literal["left", "right"] = "left"
     friction: Scalar = 0
 
@@ -165,6 +172,7 @@ class PlacedRobot:
     index: int            # position in Mechanism.robots
     constraint: int = -1  # index of the constraint holding it
     known: bool = False   # the robot's parameters are known (nominal): only the environment is adapted
+    rpy: tuple = ()       # 3 ASTs (roll, pitch, yaw; spatial mechanisms), R = Rz(yaw) Ry(pitch) Rx(roll)
 
 
 @dataclass
@@ -192,7 +200,7 @@ class CrankData:
 class ContourData:
     name: str
     grip: GripData
-    shape: str            # "line" | "curve"
+    shape: str            # "line" | "curve" | "plane"
     line_point: tuple | None
     line_direction: tuple | None
     curve_x: tuple | None
@@ -201,6 +209,15 @@ class ContourData:
     friction: tuple
     coordinate: int = -1
     kind: str = "contour"
+    #: plane only: numeric point p0, unit normal ν into free space and in-plane orthonormal axes a1, a2
+    #: (so a1 × a2 = ν); the coordinates (σ1, σ2) are the indices ``coordinate``, ``coordinate2``
+    plane: dict | None = None
+    coordinate2: int = -1
+
+    @property
+    def coordinates(self) -> list[int]:
+        """Indices of this contour's coordinates in Mechanism.coordinates (two for a plane)."""
+        return [c for c in (self.coordinate, self.coordinate2) if c >= 0]
 
 
 @dataclass
@@ -225,6 +242,7 @@ class Mechanism:
     dof_terms: list[tuple[str, int]]
     source: str = ""
     samples: dict = field(default_factory=dict)   # validation scan: theta grid and q per robot
+    planar: bool = True   # False: a spatial mechanism (robots in space, plane contours)
 
     @property
     def n1(self) -> int:
@@ -271,15 +289,26 @@ def _rot2(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def robot_point_function(robot: Robot, body: str, point):
-    """Numeric p(q) (world-of-robot x, y) and its Jacobian for a body point, via CasADi."""
+def rot_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll): a spatial robot's base orientation in a mechanism (the URDF
+    convention: fixed-axis roll about x, then pitch about y, then yaw about z)."""
+    cr, sr, cp, sp_, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                               math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr],
+                     [sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr],
+                     [-sp_, cp * sr, cp * cr]])
+
+
+def robot_point_function(robot: Robot, body: str, point, dims: int = 2):
+    """Numeric p(q) (in the robot's base frame: x, y, and z when ``dims`` = 3) and its Jacobian for a
+    body point, via CasADi."""
     import casadi as ca
     from .kinematics import ConstantTable, forward_kinematics, point_position
 
     q = ca.SX.sym("q", robot.n)
     table = ConstantTable()
     kin = forward_kinematics(robot, q, table)
-    p = point_position(kin, robot, body, point)[:2]
+    p = point_position(kin, robot, body, point)[:dims]
     p = ca.substitute(p, table.vector, ca.DM(table.values)) if table.symbols else p
     return ca.Function("p", [q], [p, ca.jacobian(p, q)])
 
@@ -340,13 +369,12 @@ def validate(doc: Any, source: str = "") -> Mechanism:
     c = _Collector()
     names: dict[str, str] = {}
     _check_name(c, "name", d.name, {})
-    if not d.planar:
-        c.add("planar", "spatial mechanisms are not supported yet (only planar: true)")
+    planar = d.planar
     gravity = np.zeros(3) if d.gravity is None else np.array(d.gravity, dtype=float)
     if gravity.shape != (3,):
         c.add("gravity", f"expected 3 components, got {gravity.size}")
         gravity = np.zeros(3)
-    elif abs(gravity[2]) > 0:
+    elif planar and abs(gravity[2]) > 0:
         c.add("gravity", "a planar mechanism has no gravity along z")
 
     constants, constant_values = {}, {}
@@ -404,7 +432,7 @@ def validate(doc: Any, source: str = "") -> Mechanism:
                 inner = f"{p}: " if p and not p.startswith("<") else ""
                 c.add(f"{path}.description", f"{r.description}: {inner}{why}")
             continue
-        if not robot.planar:
+        if planar and not robot.planar:
             c.add(f"{path}.description", f"{r.description}: spatial robots in mechanisms are not supported yet "
                                          "(the robot must be planar: true)")
             continue
@@ -417,15 +445,18 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             c.add(f"{path}.base.rpy", f"expected 3 components, got {len(r.base.rpy)}")
         if xyz is None or rpy is None or any(x is None for x in xyz + rpy):
             continue
-        if abs(float_value(xyz[2], constant_values)) > 0:
+        if planar and abs(float_value(xyz[2], constant_values)) > 0:
             c.add(f"{path}.base.xyz[2]", "a planar mechanism places robots in the x-y plane (z must be 0)")
         for k in (0, 1):
-            if abs(float_value(rpy[k], constant_values)) > 0:
+            if planar and abs(float_value(rpy[k], constant_values)) > 0:
                 c.add(f"{path}.base.rpy[{k}]", "a planar mechanism rotates robots about z only (roll, pitch must be 0)")
         yaw = float_value(rpy[2], constant_values)
         g_robot = np.array(robot.gravity, dtype=float)
-        R = np.eye(3)
-        R[:2, :2] = _rot2(yaw)
+        if planar:
+            R = np.eye(3)
+            R[:2, :2] = _rot2(yaw)
+        else:
+            R = rot_rpy(*[float_value(x, constant_values) for x in rpy])
         if np.max(np.abs(R @ g_robot - gravity)) > 1e-9:
             fmt = lambda v: "[" + ", ".join(f"{float(x):g}" for x in v) + "]"  # noqa: E731
             c.add(f"{path}.description", f"{r.description}: its gravity {fmt(g_robot)} (in its base frame; "
@@ -440,7 +471,7 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             seed = np.array([0.5 * (co.limits[0] + co.limits[1]) if co.limits else 0.0 for co in robot.coordinates]) + 0.3
         by_name[r.name] = len(robots)
         robots.append(PlacedRobot(r.name, str(base_dir / r.description), robot, tuple(xyz), rpy[2], seed, len(robots),
-                                  known=r.parameters == "known"))
+                                  known=r.parameters == "known", rpy=tuple(rpy)))
     robot_paths = {r.name: f"robots[{i}]" for i, r in enumerate(d.robots)}
 
     def grip(path, g: Grip) -> GripData | None:
@@ -464,7 +495,7 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             if node is None:
                 return None
             nodes.append(node)
-        if abs(float_value(nodes[2], pr.robot.constant_values)) > 0:
+        if planar and abs(float_value(nodes[2], pr.robot.constant_values)) > 0:
             c.add(f"{path}.point[2]", "a planar grip point has z = 0")
         return GripData(pr.index, g.body, tuple(nodes))
 
@@ -492,6 +523,11 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             constraints.append(None)
             continue
         _check_name(c, f"{path}.name", k.name, names)
+        if kind == "crank" and not planar:
+            c.add(f"{path}.type", "a crank in a spatial mechanism (planar: false) is not supported yet: cranks "
+                                  "are planar (axis +z, robots planar: true)")
+            constraints.append(None)
+            continue
         if kind == "crank":
             if [float(a) for a in k.axis] != [0.0, 0.0, 1.0]:
                 c.add(f"{path}.axis", "a planar crank turns about +z ([0, 0, 1]); other axes are not supported yet")
@@ -525,13 +561,31 @@ def validate(doc: Any, source: str = "") -> Mechanism:
         else:
             g = grip(f"{path}.grip", k.grip)
             mu = physical(f"{path}.friction", k.friction)
-            if (k.line is None) == (k.curve is None):
-                c.add(path, "a contour needs exactly one of 'line' or 'curve'")
+            if sum(x is not None for x in (k.line, k.curve, k.plane)) != 1:
+                c.add(path, "a contour needs exactly one of 'line', 'curve' (planar) or 'plane' (spatial)")
                 constraints.append(None)
                 continue
-            data = ContourData(k.name, g, "line" if k.line else "curve", None, None, None, None,
-                               1 if k.free_side == "left" else -1, mu)
-            if k.line is not None:
+            if planar and k.plane is not None:
+                c.add(f"{path}.plane", "a plane in space needs a spatial mechanism (planar: false); a planar "
+                                       "mechanism's contour is a 'line' or a 'curve'")
+                constraints.append(None)
+                continue
+            if not planar and k.plane is None:
+                c.add(f"{path}.{'line' if k.line is not None else 'curve'}", "a spatial mechanism's contour is a "
+                      "'plane' (planar curves need planar: true)")
+                constraints.append(None)
+                continue
+            data = ContourData(k.name, g, "line" if k.line else ("curve" if k.curve else "plane"), None, None, None,
+                               None, 1 if k.free_side == "left" else -1, mu)
+            if k.plane is not None:
+                if "free_side" in raw:
+                    c.add(f"{path}.free_side", "a plane's free side is given by its normal (it points into free "
+                                               "space); free_side is for planar curves")
+                data.plane = _plane(c, f"{path}.plane", k.plane, known, constant_values)
+                if data.plane is None:
+                    constraints.append(None)
+                    continue
+            elif k.line is not None:
                 for key in ("point", "direction"):
                     vals = getattr(k.line, key)
                     if len(vals) not in (2, 3):
@@ -578,6 +632,17 @@ def validate(doc: Any, source: str = "") -> Mechanism:
             continue
         if k is None:
             continue
+        if k.kind == "contour" and k.shape == "plane":
+            if k.coordinate2 >= 0:
+                c.add(f"{path}.of", f"plane {co.of!r} already has its two coordinates "
+                                    f"{coords[k.coordinate].name!r}, {coords[k.coordinate2].name!r}")
+                continue
+            if k.coordinate >= 0:
+                k.coordinate2 = len(coords)
+            else:
+                k.coordinate = len(coords)
+            coords.append(CoordinateData(co.name, cnames[co.of], (lo, hi), False))
+            continue
         if k.coordinate >= 0:
             c.add(f"{path}.of", f"constraint {co.of!r} already has the coordinate {coords[k.coordinate].name!r}")
             continue
@@ -621,6 +686,16 @@ def validate(doc: Any, source: str = "") -> Mechanism:
         if pr.constraint < 0:
             c.add(f"robots[{pr.index}]", f"robot {pr.name!r} is not held by any constraint (free robots in a "
                                          "mechanism are not supported yet)")
+        elif not planar:
+            k = constraints[pr.constraint]
+            if pr.robot.n != 3:
+                c.add(f"robots[{pr.index}]", f"robot {pr.name!r} has {pr.robot.n} joint(s) but its plane contact "
+                                             f"{k.name!r} determines exactly 3 (p(q) = r(σ1, σ2): 3 equations, "
+                                             "position only): its joints would not follow from θ"
+                                             + (" (redundant for this constraint)" if pr.robot.n > 3 else ""))
+            elif k.coordinate2 < 0:
+                c.add(f"constraints[{pr.constraint}]", f"the plane {k.name!r} needs two coordinates (σ1 along "
+                                                       "axes[0], σ2 along axes[1]) in 'coordinates'")
         elif pr.robot.n != 2:
             k = constraints[pr.constraint]
             c.add(f"robots[{pr.index}]", f"robot {pr.name!r} has {pr.robot.n} joint(s) but its {k.kind} "
@@ -628,9 +703,10 @@ def validate(doc: Any, source: str = "") -> Mechanism:
                                          "point): its joints would not follow from θ"
                                          + (" (redundant for this constraint)" if pr.robot.n > 2 else ""))
     mech = Mechanism(d.name, d.title, gravity, constants, constant_values, params, robots, constraints, coords,
-                     dof_terms, source)
+                     dof_terms, source, planar=planar)
     if mech.dof != mech.n1:
-        c.add("coordinates", f"the mechanism has {mech.dof} degree(s) of freedom (Grübler–Kutzbach, planar: "
+        c.add("coordinates", f"the mechanism has {mech.dof} degree(s) of freedom (Grübler–Kutzbach, "
+                             f"{'planar' if planar else 'spatial, point contact on a plane: 1 equation'}: "
                              f"{mech.dof_statement()}) but {mech.n1} generalized coordinate(s) are declared")
     if c.problems:
         raise DescriptionError(c.problems)
@@ -638,6 +714,78 @@ def validate(doc: Any, source: str = "") -> Mechanism:
     if c.problems:
         raise DescriptionError(c.problems)
     return mech
+
+
+#: in-plane axes must be orthogonal to the normal and to each other to this tolerance (cosines)
+AXES_TOL = 1e-9
+
+
+def default_plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The documented orthonormal completion of a plane's unit normal ν: a1 is the world x axis
+    projected onto the plane and normalized (the world y axis when |ν·x| > 0.9), a2 = ν × a1, so
+    that (a1, a2, ν) is a right-handed orthonormal frame."""
+    e = np.array([1.0, 0, 0]) if abs(normal[0]) <= 0.9 else np.array([0, 1.0, 0])
+    a1 = e - (e @ normal) * normal
+    a1 = a1 / np.linalg.norm(a1)
+    return a1, np.cross(normal, a1)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v if abs(n - 1.0) < 1e-15 else v / n
+
+
+def _plane(c: _Collector, path: str, pl: Plane, known, constant_values) -> dict | None:
+    """Validate ``plane: {point, normal, axes}``: numeric point, unit normal ν (normalized; it points into
+    free space), in-plane unit axes a1, a2 (normalized; orthogonal to ν and to each other)."""
+    vals = {}
+    for key in ("point", "normal"):
+        raw = getattr(pl, key)
+        if len(raw) != 3:
+            c.add(f"{path}.{key}", f"expected 3 components [x, y, z], got {len(raw)}")
+            return None
+        nodes = [known(f"{path}.{key}[{j}]", v) for j, v in enumerate(raw)]
+        if any(x is None for x in nodes):
+            return None
+        vals[key] = np.array([float_value(x, constant_values) for x in nodes])
+    if not np.all(np.isfinite(vals["normal"])) or np.linalg.norm(vals["normal"]) == 0:
+        c.add(f"{path}.normal", "zero normal")
+        return None
+    nu = _unit(vals["normal"])
+    if pl.axes is None:
+        a1, a2 = default_plane_axes(nu)
+    else:
+        if len(pl.axes) != 2:
+            c.add(f"{path}.axes", f"expected two in-plane axes [[..], [..]], got {len(pl.axes)}")
+            return None
+        ax = []
+        for j, raw in enumerate(pl.axes):
+            if len(raw) != 3:
+                c.add(f"{path}.axes[{j}]", f"expected 3 components, got {len(raw)}")
+                return None
+            nodes = [known(f"{path}.axes[{j}][{i}]", v) for i, v in enumerate(raw)]
+            if any(x is None for x in nodes):
+                return None
+            v = np.array([float_value(x, constant_values) for x in nodes])
+            if np.linalg.norm(v) == 0:
+                c.add(f"{path}.axes[{j}]", "zero axis")
+                return None
+            v = _unit(v)
+            if abs(v @ nu) > AXES_TOL:
+                c.add(f"{path}.axes[{j}]", f"not in the plane: its cosine with the normal is {v @ nu:.3g}")
+                return None
+            ax.append(v)
+        if abs(ax[0] @ ax[1]) > AXES_TOL:
+            c.add(f"{path}.axes", f"the two axes are not orthogonal (cosine {ax[0] @ ax[1]:.3g})")
+            return None
+        a1, a2 = ax
+    return {"point": vals["point"], "normal": nu, "axes": (a1, a2)}
+
+
+def plane_point(k: ContourData, s1, s2, y=0.0):
+    """r(σ1, σ2) + y ν = p0 + σ1 a1 + σ2 a2 + y ν (numbers or CasADi expressions)."""
+    pl = k.plane
+    return pl["point"] + s1 * pl["axes"][0] + s2 * pl["axes"][1] + y * pl["normal"]
 
 
 def _enters_as_angle(nodes, sigma: str, constants) -> bool:
@@ -692,9 +840,28 @@ def constraint_geometry(mech: Mechanism, k):
     return ca.Function("r", [th], [p, dp, ca.jacobian(dp, th)])
 
 
+def base_rotation(mech: Mechanism, pr: PlacedRobot) -> np.ndarray:
+    """3 × 3 base orientation of a placed robot in the world (planar: a yaw about z)."""
+    if mech.planar or not pr.rpy:
+        R = np.eye(3)
+        R[:2, :2] = _rot2(float_value(pr.yaw, mech.constant_values))
+        return R
+    return rot_rpy(*[float_value(x, mech.constant_values) for x in pr.rpy])
+
+
 def grip_functions(mech: Mechanism, g: GripData):
-    """Numeric world position of a grip point and its Jacobian in the robot's joints."""
+    """Numeric world position of a grip point and its Jacobian in the robot's joints (x, y in a planar
+    mechanism; x, y, z in a spatial one)."""
     pr = mech.robots[g.robot]
+    if not mech.planar:
+        f3 = robot_point_function(pr.robot, g.body, g.point, dims=3)
+        t3 = np.array([float_value(x, mech.constant_values) for x in pr.xyz])
+        R3 = base_rotation(mech, pr)
+
+        def at3(q):
+            p, J = f3(q)
+            return R3 @ np.array(p).ravel() + t3, R3 @ np.array(J)
+        return at3
     f = robot_point_function(pr.robot, g.body, g.point)
     t = np.array([float_value(x, mech.constant_values) for x in pr.xyz[:2]])
     R = _rot2(float_value(pr.yaw, mech.constant_values))
@@ -711,6 +878,10 @@ def _scan(mech: Mechanism, c: _Collector):
     for ci, co in enumerate(mech.coordinates):
         k = mech.constraints[co.constraint]
         path = f"constraints[{co.constraint}]"
+        if k.kind == "contour" and k.shape == "plane":
+            if ci == k.coordinate:
+                _scan_plane(mech, k, path, c, grid)
+            continue
         ths = np.linspace(co.range[0], co.range[1], REACH_SAMPLES)
         geo = constraint_geometry(mech, k)
         r = [np.array(v) for v in zip(*[[np.array(x).ravel() for x in geo(t)] for t in ths])]
@@ -765,6 +936,64 @@ def _scan(mech: Mechanism, c: _Collector):
             else:
                 grid[(pr.name, co.name)] = np.array(qs)
     mech.samples = grid
+
+
+#: samples per in-plane coordinate of the plane-contact scan (a serpentine PLANE_SAMPLES² grid)
+PLANE_SAMPLES = 41
+
+
+def _scan_plane(mech: Mechanism, k: ContourData, path: str, c: _Collector, grid: dict):
+    """The reachability / singular-Z / branch / joint-limit scan of a plane contact over the declared
+    σ box: a serpentine grid of PLANE_SAMPLES² points (continuation: each sample seeds the next).
+    Stores ``grid["plane:<name>"] = (σ points (N² × 2), q (N² × n))`` for seeding solve_q."""
+    c1, c2 = mech.coordinates[k.coordinate], mech.coordinates[k.coordinate2]
+    s1 = np.linspace(*c1.range, PLANE_SAMPLES)
+    s2 = np.linspace(*c2.range, PLANE_SAMPLES)
+    pts = [(a, b) for i, a in enumerate(s1) for b in (s2 if i % 2 == 0 else s2[::-1])]
+    g = k.grip
+    pr = mech.robots[g.robot]
+    at = grip_functions(mech, g)
+    where = f"{path}.grip"
+    q = pr.q_seed.copy()
+    qs = []
+    step = max((c1.range[1] - c1.range[0]), (c2.range[1] - c2.range[0])) / (PLANE_SAMPLES - 1)
+    for idx, (a, b) in enumerate(pts):
+        target = plane_point(k, a, b)
+        at_txt = f"{c1.name} = {a:.6g}, {c2.name} = {b:.6g}"
+
+        def res(qq, target=target):
+            p, J = at(qq)
+            return p - target, J
+        q_new, ok, nr = newton(res, q)
+        if not ok and idx == 0:
+            for sd in np.random.default_rng(0).uniform(-math.pi, math.pi, (40, pr.robot.n)):
+                q_new, ok, nr = newton(res, sd)
+                if ok:
+                    break
+        if not ok:
+            c.add(where, f"robot {pr.name!r} cannot reach the plane point at {at_txt} (closest residual "
+                         f"{nr:.3g} m from the previous configuration)")
+            return
+        if idx and np.max(np.abs(q_new - q)) > max(0.5, 20 * step):
+            c.add(where, f"robot {pr.name!r} jumps to another assembly branch near {at_txt} (the closure "
+                         "passes through or near a singular configuration)")
+            return
+        _, J = at(q_new)
+        scale = float(np.prod(np.linalg.norm(J, axis=0))) or 1.0
+        det = abs(float(np.linalg.det(J)))
+        if det / scale < SINGULAR_TOL:
+            c.add(where, f"singular closure Jacobian (Z = dq/dθ undefined) for robot {pr.name!r} at {at_txt}: "
+                         f"|det| / scale = {det / scale:.2e}")
+            return
+        bad = _within_limits(_wrap_into(q_new, pr.robot), pr.robot)
+        if bad is not None:
+            c.add(where, f"robot {pr.name!r} needs {pr.robot.coordinates[bad].name} = "
+                         f"{_wrap_into(q_new, pr.robot)[bad]:.4g} outside its limits at {at_txt}")
+            return
+        q = q_new
+        qs.append(q_new)
+    grid[c1.name], grid[c2.name] = s1, s2
+    grid[f"plane:{k.name}"] = (np.array(pts), np.array(qs))
 
 
 # ----------------------------------------------------------------------------- entry points

@@ -187,17 +187,29 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
     im = im or build_integrated(mech)
     ok = mech.dof == mech.n1
     out.append(CheckResult("degrees_of_freedom", ok, "exact (counting)",
-                           f"Grübler–Kutzbach (planar): {mech.dof_statement()}; coordinates: "
+                           f"Grübler–Kutzbach ({'planar' if mech.planar else 'spatial; a point contact on a plane is 1 equation'}): "
+                           f"{mech.dof_statement()}; coordinates: "
                            + ", ".join(f"{co.name} (of {mech.constraints[co.constraint].name}, range "
                                        f"[{co.range[0]:.4g}, {co.range[1]:.4g}])" for co in mech.coordinates)))
     scanned = [k for k in mech.samples if isinstance(k, tuple)]
     branches = "; ".join(f"{rob}: q = ({', '.join(f'{x:.3f}' for x in mech.samples[(rob, co)][0])}) at {co} = "
                          f"{mech.samples[co][0]:.4g}" for rob, co in scanned)
-    out.append(CheckResult("closure_scan", True, "sampled",
-                           f"{len(scanned)} robot closure(s) solved by Newton continuation at "
-                           f"{len(next(iter(mech.samples.values())))} θ per coordinate: reachable within the joint "
-                           f"limits, Φ_q non-singular (Z defined), no branch jump; assembly branch {branches}",
-                           time.perf_counter() - t0))
+    planes = [k for k in mech.samples if isinstance(k, str) and k.startswith("plane:")]
+    if planes:      # a plane contact: a 2-D grid of (σ1, σ2)
+        branches = "; ".join(f"{k[6:]}: q = ({', '.join(f'{x:.3f}' for x in mech.samples[k][1][0])}) at "
+                             f"(σ1, σ2) = ({mech.samples[k][0][0][0]:.4g}, {mech.samples[k][0][0][1]:.4g})"
+                             for k in planes)
+        out.append(CheckResult("closure_scan", True, "sampled",
+                               f"{len(planes)} plane contact closure(s) solved by Newton continuation on a serpentine "
+                               f"grid of {len(mech.samples[planes[0]][0])} (σ1, σ2) points of the declared box: "
+                               "reachable within the joint limits, Φ_q non-singular (Z defined), no branch jump; "
+                               f"assembly branch {branches}", time.perf_counter() - t0))
+    else:
+        out.append(CheckResult("closure_scan", True, "sampled",
+                               f"{len(scanned)} robot closure(s) solved by Newton continuation at "
+                               f"{len(next(iter(mech.samples.values())))} θ per coordinate: reachable within the joint "
+                               f"limits, Φ_q non-singular (Z defined), no branch jump; assembly branch {branches}",
+                               time.perf_counter() - t0))
     ring = _Ring(im)
     scaled = {}
     for t in im.terms:
@@ -231,7 +243,7 @@ def check_mechanism(mech: Mechanism, im: IntegratedModel | None = None) -> list[
         # the concrete normal form was out of reach: prove the factorization's property for every
         # robot (free symbols) and the premise Ḣᵢ − 2Cᵢ skew on each robot, as for large robots
         t1 = time.perf_counter()
-        lemma_ok, lemma = skew_lemma(2, im.n1)
+        lemma_ok, lemma = skew_lemma(max(t.model.n for t in im.terms), im.n1)
         prem = [(t.name, *robot_skew(t.model)) for t in im.terms]
         if lemma_ok and all(ok for _, ok, _ in prem):
             res.method = "exact (by construction)"
