@@ -506,7 +506,7 @@ def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
     scn = ms.load(path, overrides=overrides, allow_long=args.allow_long)
     from roboadapt.runtime import contour_scenario as cs
     contour = isinstance(scn, cs.ContourScenario)      # §8.4.3 (runtime/contour_scenario.py)
-    mod = cs if contour else ms
+    mod = getattr(scn, "module", None) or (cs if contour else ms)   # a plane contact: its own module
     say(f"running {scn.name} ({scn.doc.duration:g} s simulated at {scn.doc.rate:g} Hz against MuJoCo)")
     res = mod.run(scn)
     m = res.metrics
@@ -527,7 +527,7 @@ def _simulate_mechanism(args, path: Path, outputs: dict, say) -> int:
         from roboadapt.runtime.mechanism_plot import plot as mplot
         say(f"plotting to {outputs['--plot']}")
         if contour:
-            write_atomic(outputs["--plot"], lambda p: cs.plot(log, m, p, title=f"{scn.name} ({scn.law}, §8.4.3)"),
+            write_atomic(outputs["--plot"], lambda p: mod.plot(log, m, p, title=f"{scn.name} ({scn.law}, §8.4.3)"),
                          "--plot")
         else:
             write_atomic(outputs["--plot"], lambda p: mplot(log, m, p, title=f"{scn.name} ({scn.law} in θ)"),

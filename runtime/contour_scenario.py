@@ -159,7 +159,11 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
     """Validate a contour scenario (module docstring); ``im``: the mechanism's integrated model."""
     from roboadapt.runtime import mechanism_scenario as ms
     from roboadapt.runtime.contour_control import ContourConfigError, ContourController, ContourModel
+    from roboadapt.runtime.contour_plane import is_plane_mechanism
 
+    if is_plane_mechanism(im.mech):     # a plane in space: runtime/contour_plane_scenario.py
+        from roboadapt.runtime import contour_plane_scenario
+        return contour_plane_scenario.from_document(raw, path, mpath, im, allow_long=allow_long)
     try:
         doc = Document.model_validate(raw)
     except ValidationError as err:
