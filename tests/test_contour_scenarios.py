@@ -18,7 +18,8 @@ from roboadapt.runtime.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCN = ROOT / "robots" / "scenarios" / "mechanisms"
-FORCE = sorted(SCN.glob("*_force.yaml"))
+#: the planar contour scenarios (a plane in space, elbow_plane_force, is tested in test_contour_plane.py)
+FORCE = [p for p in sorted(SCN.glob("*_force.yaml")) if not p.stem.startswith("elbow_plane")]
 
 
 def _doc(name):
