@@ -98,9 +98,12 @@ def c_prefix(mech: str, law: str) -> str:
 
 
 def check_contour(cm) -> None:
-    if cm.n != 2:
-        raise MechanismCodegenError(f"robots[{cm.k.grip.robot}]: the contour controller needs a planar arm with "
-                                    f"two joints (J is 2 × 2), this one has {cm.n}")
+    """The robot's joint count must equal the contact's coordinate count (J square): (σ, y) on a planar
+    curve, 2; (σ₁, σ₂, y) on a plane in space, 3 (:mod:`roboadapt.codegen.contour_plane_c`)."""
+    need = 3 if getattr(cm.k, "shape", None) == "plane" else 2
+    if cm.n != need:
+        raise MechanismCodegenError(f"robots[{cm.k.grip.robot}]: the contact has {need} coordinates and the contour "
+                                    f"controller needs as many joints (J is {need} × {need}), this robot has {cm.n}")
 
 
 def kernel_functions(cm) -> dict[str, ca.Function]:
@@ -460,10 +463,14 @@ def write_contour(mech_path, laws, out_dir, progress=None) -> list[Path]:
     out_dir = check_out_dir(Path(out_dir))
     say("integrated model")
     im = build_integrated(load(mech_path))
-    cm = ContourModel(im)
     laws = list(laws) if laws else list(CONTOUR_LAWS)
     say("contour kernels and controllers")
-    files = contour_sources(cm, laws, CFLAGS)
+    from roboadapt.runtime.contour_plane import PlaneContourModel, is_plane_mechanism
+    if is_plane_mechanism(im.mech):      # a plane in space: codegen/contour_plane_c.py
+        from .contour_plane_c import plane_sources
+        files = plane_sources(PlaneContourModel(im), laws, CFLAGS)
+    else:
+        files = contour_sources(ContourModel(im), laws, CFLAGS)
     pairs = [(law, "none") for law in laws]
     return replace_folder(out_dir, files, lambda folder: _manifest(im, pairs, folder, mech_path))
 

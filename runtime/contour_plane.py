@@ -218,6 +218,11 @@ class PlaneContourController:
         if unknown:
             raise ContourConfigError(f"contour.{sorted(unknown)[0]}", "unknown key")
         self.guarantee = check_plane_guarantee(cm, force) if ("D_x" in force or "D_y" in force) else None
+        #: (D_x, D_y) when stated: every sample then also records the guarantee's margin at its state,
+        #: ε − (D_y + ‖M₁₁⁻¹M₁₂‖D_x) (``last["margin"]``; the generated C returns a status when it is < 0)
+        self.bounds = ((_positive(force, "D_x", "contour", 0.0, allow_zero=True),
+                        _positive(force, "D_y", "contour", 0.0, allow_zero=True))
+                       if ("D_x" in force or "D_y" in force) else None)
         sensor = force.get("sensor")
         self.sensor = None
         if sensor is not None:
@@ -275,4 +280,6 @@ class PlaneContourController:
         tau = J.T @ np.array([Fx[0], Fx[1], Fy])
         self.last = {"sig": sig, "y": y, "sigd": sigd, "yd": yd, "e": e, "s": s, "eps": eps, "eps_cmd": eps_cmd,
                      "k3": k3, "m_y": my, "ratio": w, "r_f": r_f, "Fx": Fx, "Fy": Fy, "J": J, "M": M, "b": b}
+        if self.bounds is not None:
+            self.last["margin"] = eps - (self.bounds[1] + float(np.linalg.norm(w)) * self.bounds[0])
         return tau

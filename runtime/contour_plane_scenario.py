@@ -19,7 +19,7 @@ planar contour scenario's, with two in-plane coordinates::
     duration: 2
     tail: 1
     settle: 0.1
-    engine: python                       # python only (the plane's generated C is not available yet)
+    engine: python                       # python | c (the generated controller, codegen/contour_plane_c.py)
 
 Decisions:
 
@@ -138,8 +138,6 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
             gains[k] = float(v)
     if doc.law == "adaptive" and doc.model is not None:
         problems.append(("model", "used by law computed-torque only (the adaptive law learns its model)"))
-    if doc.engine == "c":
-        problems.append(("engine", "the generated C of a plane contact is not available yet; use engine: python"))
     force = {k: v for k, v in doc.contour.model_dump(exclude_none=True).items()}
     if (doc.contour.epsilon is None) == (doc.contour.epsilon0 is None):
         problems.append(("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)"))
@@ -235,9 +233,14 @@ def run(scn: PlaneContourScenario):
 
     d = scn.doc
     dist = scn.disturbance
+    kw = {}
+    if d.engine == "c":
+        from roboadapt.runtime.contour_plane_binding import PlaneContourControllerC
+        kw["controller"] = PlaneContourControllerC(scn.cm, scn.law, dict(scn.gains), dict(scn.force), 1.0 / d.rate,
+                                                   scn.pi_controller)
     r = run_plane_contour(scn.cm, scn.law, dict(scn.gains), dict(scn.force), scn.traj, d.duration, rate=d.rate,
                           pi_true=scn.pi_true, pi_controller=scn.pi_controller, y0=-d.initial_gap,
-                          disturbance=(lambda t: (np.array(dist[:2]), dist[2])) if any(dist) else None)
+                          disturbance=(lambda t: (np.array(dist[:2]), dist[2])) if any(dist) else None, **kw)
     r.metrics.update(metrics(scn, r))
     return r
 
@@ -273,6 +276,8 @@ def metrics(scn: PlaneContourScenario, r) -> dict:
         names = [p.name for p in scn.cm.model.params]
         out["pi_hat_final"] = {names[i]: float(r.pi_hat[-1][i]) for i in scn.cm.unknown}
         out["pi_true"] = {names[i]: float(scn.pi_true[i]) for i in scn.cm.unknown}
+    if getattr(r, "c_rejected", 0):
+        out["c_rejected"] = int(r.c_rejected)
     return out
 
 

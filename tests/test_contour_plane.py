@@ -16,7 +16,10 @@ Truth used here, independent of roboadapt's symbolic code:
 from __future__ import annotations
 
 import copy
+import filecmp
 import json
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -424,10 +427,113 @@ def test_plane_scenario_refusals(tmp_path, capsys):
     for key, val, where in [("plant", {"disturbance": [0.1, 0.2]}, "plant.disturbance: expected 3 values"),
                             ("trajectory", {"type": "circle", "center": [0, 0], "radius": 0.3},
                              "trajectory: σ_d (s1) leaves the coordinate range"),
-                            ("engine", "c", "engine: the generated C of a plane contact")]:
+                            ("contour", {"epsilon0": 0.05, "k0": 20, "D_x": 5.0, "D_y": 1.0},
+                             "contour.epsilon0: below the contact guarantee")]:
         bad = {**d, key: val}
         p = tmp_path / "bad.yaml"
         p.write_text(yaml.safe_dump(bad, allow_unicode=True))
         out = tmp_path / "o.json"
         assert main(["--quiet", "simulate", str(p), "--json", str(out)]) == 2
         assert where in capsys.readouterr().err and not out.exists()
+
+
+# ----------------------------------------------------------------------------- generated C
+
+
+C_LAWS = [("computed-torque", {"K1": 20.0, "K2": 100.0}), ("adaptive", {"Lambda": 10.0, "Kd": 2.0, "Gamma": 20.0})]
+
+
+@pytest.mark.parametrize("law, gains", C_LAWS, ids=[l for l, _ in C_LAWS])
+@pytest.mark.parametrize("force", [{"epsilon0": 10.0, "k0": 20.0, "sensor": {"period": 3, "alpha": 0.5},
+                                    "D_x": 1.0, "D_y": 1.0},
+                                   {"epsilon": 4.0, "k0": 5.0, "v_eps": 0.05}], ids=["eps0+sensor+bounds", "eps"])
+def test_c_random_states_match_python(cm, law, gains, force):
+    """τ, π̂, σ, F, ε, k₃, the guarantee margin and δ̂ of the generated C step equal the Python reference's
+    to 1e-12 (relative) on random states off the table and moving, friction μ = 0.2 (every term is used)."""
+    from roboadapt.runtime.contour_plane_binding import PlaneContourControllerC
+    c2 = copy.copy(cm)
+    c2.mu = 0.2
+    py = PlaneContourController(c2, law, gains, force, 0.002)
+    c = PlaneContourControllerC(c2, law, gains, force, 0.002)
+    rng = np.random.default_rng(7)
+    q0 = cm.im.solve_q([0.02, -0.01])
+    for _ in range(25):
+        q, qd, x = q0 + rng.normal(0, 0.01, 3), rng.normal(0, 0.5, 3), rng.normal(0, 0.1, 6)
+        a, b = py.step(q, qd, x[:2], x[2:4], x[4:]), c.step(q, qd, x[:2], x[2:4], x[4:])
+        assert c.last_status in (0, 1)
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.abs(a).max())
+        assert np.max(np.abs(py.pi - c.pi)) <= 1e-12 * max(1.0, np.abs(py.pi).max())
+        for k in ("sig", "Fx", "Fy", "eps", "k3", "m_y", "r_f", "y", "yd", "ratio") + (("margin",) if "D_x" in force
+                                                                                      else ()):
+            ref = np.asarray(py.last[k])
+            assert np.max(np.abs(ref - np.asarray(c.last[k]))) <= 1e-12 * max(1.0, np.abs(ref).max()), k
+        rn = rng.normal(5, 1)
+        py.sense(rn)
+        c.sense(rn)
+        assert abs(py.delta_hat - c.delta_hat) <= 1e-12 * max(1.0, abs(py.delta_hat))
+
+
+def test_c_closed_loop_replay_against_mujoco(cm):
+    """Both controllers in the same MuJoCo loop (1 cm approach, impact, the circle; adaptive law with a
+    heavier forearm in the plant): the torques stay equal to ~1e-10 along the whole run."""
+    from roboadapt.runtime.contour_plane_binding import PlaneContourControllerC
+    from roboadapt.runtime.contour_plane_scenario import circle_trajectory
+    from roboadapt.runtime.mujoco_contour_space import run_plane_contour
+    pt = cm.pi_nominal.copy()
+    names = [p.name for p in cm.model.params]
+    pt[names.index("m_forearm")] = 1.5
+    law, gains = C_LAWS[1]
+    force = {"epsilon0": 10.0, "k0": 20.0}
+    traj = circle_trajectory([-0.05, 0.0], 0.05, 2.0)
+    kw = dict(duration=0.3, y0=-0.01, pi_true=pt)
+    a = run_plane_contour(cm, law, gains, force, traj, **kw)
+    ctl = PlaneContourControllerC(cm, law, gains, force, 1.0 / 500)
+    b = run_plane_contour(cm, law, gains, force, traj, controller=ctl, **kw)
+    assert a.metrics["first_contact_time"] is not None
+    assert np.max(np.abs(a.tau - b.tau)) < 1e-10 * np.abs(a.tau).max()
+    assert np.max(np.abs(a.pi_hat - b.pi_hat)) < 1e-10
+    assert ctl.rejected == 0
+
+
+def test_c_status_codes(cm):
+    """Non-finite input and a singular J (the elbow stretched, q3 = 0) hold the last good torque and
+    leave π̂ untouched; with stated bounds that the state violates (the guarantee not checked over the
+    box: range_check=False) the step returns WARN_GUARANTEE with τ and the margin Python computes."""
+    from roboadapt.runtime.contour_plane_binding import PlaneContourControllerC
+    c = PlaneContourControllerC(cm, "adaptive", C_LAWS[1][1], {"epsilon0": 10.0, "k0": 20.0}, 0.002)
+    q = cm.im.solve_q([0.0, 0.0])
+    z = np.zeros(2)
+    good = c.step(q, np.zeros(3), z, z, z)
+    pi0 = c.pi
+    code, tau = c.step_status([np.nan, q[1], q[2]], np.zeros(3), z, z, z)
+    assert code == -1 and np.array_equal(tau, good)
+    code, tau = c.step_status(q, np.zeros(3), [np.inf, 0], z, z)
+    assert code == -1 and np.array_equal(tau, good)
+    code, tau = c.step_status([q[0], q[1], 0.0], np.zeros(3), z, z, z)
+    assert code == -4 and np.array_equal(tau, good) and np.array_equal(c.pi, pi0)
+    force = {"epsilon0": 1.0, "k0": 20.0, "D_x": 50.0, "D_y": 1.0}
+    with pytest.raises(ContourConfigError):
+        PlaneContourControllerC(cm, "computed-torque", C_LAWS[0][1], force, 0.002)
+    w = PlaneContourControllerC(cm, "computed-torque", C_LAWS[0][1], force, 0.002, range_check=False)
+    py = PlaneContourController(cm, "computed-torque", C_LAWS[0][1], {"epsilon0": 1.0, "k0": 20.0}, 0.002)
+    code, tau = w.step_status(q, np.zeros(3), z, z, z)
+    ref = py.step(q, np.zeros(3), z, z, z)
+    margin = py.last["eps"] - (1.0 + np.linalg.norm(py.last["ratio"]) * 50.0)
+    assert margin < 0 and code == 1 and np.allclose(tau, ref, rtol=1e-12)
+    w.step(q, np.zeros(3), z, z, z)
+    assert w.last["margin"] == pytest.approx(margin, rel=1e-12) and w.warnings == 1
+
+
+def test_c_generate_compiles_strict_and_regenerates_identically(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out in (a, b):
+        assert main(["--quiet", "generate", str(MECH), "--law", "contour-adaptive", "--out", str(out)]) == 0
+    names = sorted(p.name for p in a.iterdir())
+    assert "elbow_plane_contour_adaptive.c" in names and "MANIFEST.txt" in names
+    assert [n for n in names if not filecmp.cmp(a / n, b / n, shallow=False)] == []
+    src = (a / "elbow_plane_contour_adaptive.c").read_text()
+    assert "malloc" not in src and "printf" not in src
+    if shutil.which("make") and shutil.which("cc"):
+        r = subprocess.run(["make", "-s"], cwd=a, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert "-Werror" in (a / "Makefile").read_text() and (a / "libelbow_plane.so").exists()

@@ -475,7 +475,8 @@ def test_generate_bundled_writes_the_crank_mechanisms(tmp_path):
     for r in ("fourbar_arm", "two_link_gravity"):
         shutil.copy(ROOT / "robots" / f"{r}.yaml", tmp_path / "robots")
     for p in MECHS.glob("*.yaml"):
-        shutil.copy(p, tmp_path / "robots" / "mechanisms")
+        if p.stem != "elbow_plane":     # the spatial robot's plane contact: tests/test_contour_plane.py
+            shutil.copy(p, tmp_path / "robots" / "mechanisms")
     assert main(["--quiet", "generate", "--bundled", "--root", str(tmp_path)]) == 0
     gen = tmp_path / "generated"
     # the contour mechanisms get their folders too (codegen/contour_c.py, tests/test_contour_c.py)
