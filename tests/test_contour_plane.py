@@ -537,3 +537,33 @@ def test_c_generate_compiles_strict_and_regenerates_identically(tmp_path, capsys
         r = subprocess.run(["make", "-s"], cwd=a, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         assert "-Werror" in (a / "Makefile").read_text() and (a / "libelbow_plane.so").exists()
+
+
+def test_adaptive_law_on_the_plane_learns_a_heavier_forearm(cm):
+    """MuJoCo plant with a forearm of 1.8 kg (nominal 1.2): with adaptation (Γ = 5) the in-plane error
+    over the last second of a 6 s circle is below 2e-4 m; the same law with Γ = 0 stays above 1e-2 m."""
+    from roboadapt.runtime.contour_plane_scenario import circle_trajectory
+    from roboadapt.runtime.mujoco_contour_space import run_plane_contour
+    pt = cm.pi_nominal.copy()
+    pt[[p.name for p in cm.model.params].index("m_forearm")] = 1.8
+    traj = circle_trajectory([-0.05, 0.0], 0.05, 2.0)
+    tails = {}
+    for gamma in (5.0, 0.0):
+        r = run_plane_contour(cm, "adaptive", {"Lambda": 10.0, "Kd": 5.0, "Gamma": gamma},
+                              {"epsilon0": 10.0, "k0": 20.0}, traj, 6.0, y0=-0.01, pi_true=pt)
+        tails[gamma] = float(np.linalg.norm(r.e[-500:], axis=1).max())
+        assert r.metrics["contact_losses_after_first"] <= 1
+    assert tails[5.0] < 2e-4 and tails[0.0] > 1e-2
+
+
+def test_finding_frictional_plane_chatters_in_mujoco(cm):
+    """An open finding (docs/contour-control.md): with μ = 0.3 on the table, MuJoCo's frictional contact
+    opens and closes many times while the grip point slides (as on the planar line); the bundled
+    scenario is frictionless.  If this stops holding, the docs must be updated."""
+    from roboadapt.runtime.contour_plane_scenario import circle_trajectory
+    from roboadapt.runtime.mujoco_contour_space import run_plane_contour
+    c2 = copy.copy(cm)
+    c2.mu = 0.3
+    r = run_plane_contour(c2, "computed-torque", {"K1": 20.0, "K2": 100.0}, {"epsilon0": 10.0, "k0": 20.0},
+                          circle_trajectory([-0.05, 0.0], 0.05, 2.0), 1.5, y0=-0.01)
+    assert r.metrics["contact_losses_after_first"] > 10
