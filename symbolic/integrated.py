@@ -12,7 +12,8 @@ are relations between them, never solved symbolically.  By the implicit-function
 
     Zᵢ = ∂qᵢ/∂θ = −Φᵢ,q⁻¹ Φᵢ,θ = Z̃ᵢ / dᵢ,   Z̃ᵢ = −adj(Φᵢ,q) Φᵢ,θ,   dᵢ = det Φᵢ,q,
 
-so Zᵢ is a rational function of (qᵢ, θ) whose numerator Z̃ᵢ and denominator dᵢ are polynomials
+(adj: the 2 × 2 or 3 × 3 cofactors; a spatial robot on a plane has a 3 × 3 Φ_q), so Zᵢ is a
+rational function of (qᵢ, θ) whose numerator Z̃ᵢ and denominator dᵢ are polynomials
 in cos/sin of the joints and θ.  Time derivatives are taken *along the closure*:
 ḟ = ∂f/∂qᵢ (Zᵢθ̇) + ∂f/∂θ θ̇ (the direction (Zᵢθ̇, θ̇) is tangent to every level set of Φᵢ).
 
@@ -61,7 +62,7 @@ generalized coordinates in document order, π as above):
 =============  ===================================  ===========================================
 name           inputs                               outputs
 =============  ===================================  ===========================================
-``closure``    q, theta                             Φ (2 per robot)
+``closure``    q, theta                             Φ (2 per robot; 3 in a spatial mechanism)
 ``closure_jac`` q, theta                            ∂Φ/∂q (n × n), ∂Φ/∂θ (n × n₁)
 ``Z``          q, theta                             Z = ∂q/∂θ (n × n₁)
 ``Zdot``       q, theta, thd                        Ż along the closure

@@ -9,10 +9,16 @@ every problem as ``path: reason``.
 
 Decisions written down here (a robotics engineer's reading where the thesis is silent):
 
-* **Planar only, for now.**  Every robot must be a ``planar: true`` description, base poses are
-  a translation in the x-y plane and a yaw, the crank axis is +z and contours are curves in the
-  x-y plane.  A spatial mechanism (or a contour that is a plane in space) is refused as "not
-  supported yet".
+* **Planar, or a plane in space.**  With ``planar: true`` (default) every robot must be a
+  ``planar: true`` description, base poses are a translation in the x-y plane and a yaw, the crank
+  axis is +z and contours are curves in the x-y plane.  With ``planar: false`` (a spatial
+  mechanism) robots may be spatial, base poses are xyz + rpy (R = Rz(yaw) Ry(pitch) Rx(roll)), and
+  the one supported constraint is a contour ``plane: {point, normal, axes}``: a point contact on a
+  rigid unilateral plane with coordinates σ₁, σ₂ along the in-plane unit axes (default: the
+  orthonormal completion of :func:`default_plane_axes`), y along the unit normal (into free space).
+  A spatial crank is refused.  Spatial Grübler count: Σ nᵢ − 1 per point contact on a plane; the
+  closure p(q) = p₀ + σ₁a₁ + σ₂a₂ is 3 equations, so the robot must have exactly 3 joints (the
+  grip holds position only, not orientation).  The σ box is scanned on a PLANE_SAMPLES² grid.
 * **Constraint types.**
   - ``crank``: a body turning about a fixed pivot; its angle θ is the angle of the handle
     (at ``radius`` from the pivot) from the world x axis.  Its handle is gripped by a named
