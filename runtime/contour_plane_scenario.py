@@ -297,6 +297,38 @@ def summary_lines(m: dict) -> list[str]:
 
 
 def plot(log: dict, metrics: dict, path, title: str = "") -> None:
-    """The planar contour's figure (x̃ per in-plane coordinate, y, r_n with ε and eq. 8-32, τ)."""
-    from roboadapt.runtime import contour_scenario as cs
-    cs.plot(log, metrics, path, title)
+    """The thesis-style figure of a plane-contact run as PNG: x̃ per in-plane coordinate, the normal
+    coordinate y (mm), the normal force r_n with ε, ε_cmd and eq. 8-32's prediction, the joint torques."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(log["t"])
+    fig, axes = plt.subplots(4, 1, figsize=(8.5, 8.2), sharex=True)
+    cmap = plt.get_cmap("tab10")
+    leg = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    e = np.asarray(log["sigma_err"])
+    for j, nm in enumerate(metrics.get("coordinate", "σ1, σ2").split(", ")):
+        axes[0].plot(t, 1e3 * e[:, j], color=cmap(j), lw=1.0, label=f"x̃ ({nm})")
+    axes[0].axhline(0, color="0.6", lw=0.5)
+    axes[0].set_ylabel("x̃ (mm)")
+    axes[1].plot(t, 1e3 * np.asarray(log["y"]), color=cmap(4), lw=1.0, label="y (into the table > 0)")
+    axes[1].axhline(0, color="0.6", lw=0.5)
+    axes[1].set_ylabel("y (mm)")
+    axes[2].plot(t, log["rn"], color=cmap(2), lw=1.0, label="r_n (MuJoCo)")
+    axes[2].plot(t, log["eps"], color="0.5", lw=0.9, label="ε (specified)")
+    axes[2].plot(t, log["eps_cmd"], color="0.2", ls="--", lw=0.9, label="ε_cmd")
+    axes[2].plot(t, log["rn_theory"], color=cmap(3), ls=":", lw=0.9, label="eq. 8-32")
+    axes[2].set_ylabel("normal force (N)")
+    tau = np.asarray(log["tau"])
+    for j in range(tau.shape[1]):
+        axes[3].plot(t, tau[:, j], color=cmap(j), lw=1.0, label=metrics.get("joints", [f"q{j + 1}"] * 9)[j])
+    axes[3].set_ylabel("τ (N·m)")
+    axes[3].set_xlabel("t (s)")
+    for ax in axes:
+        ax.legend(**leg)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)

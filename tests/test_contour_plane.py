@@ -567,3 +567,33 @@ def test_finding_frictional_plane_chatters_in_mujoco(cm):
     r = run_plane_contour(c2, "computed-torque", {"K1": 20.0, "K2": 100.0}, {"epsilon0": 10.0, "k0": 20.0},
                           circle_trajectory([-0.05, 0.0], 0.05, 2.0), 1.5, y0=-0.01)
     assert r.metrics["contact_losses_after_first"] > 10
+
+
+def test_base_pitch_against_gravity_refused():
+    d = _doc()
+    d["robots"][0]["base"]["rpy"] = [0, 0.2, 0]
+    probs = _problems(d)
+    assert any(p == "robots[0].description" and "differs from the mechanism's gravity" in r for p, r in probs), probs
+
+
+def test_a_moved_base_with_the_plane_moved_alike_has_the_same_dynamics(im):
+    """Base pose (xyz + rpy) handling: translating and yawing the robot and the table by the same rigid
+    motion (gravity along z is invariant under it) leaves M(σ), g_θ and the joint solution unchanged."""
+    from roboadapt.symbolic.mechanism import rot_rpy
+    d = _doc()
+    R, t = rot_rpy(0.0, 0.0, 0.7), np.array([0.1, -0.2, 0.0])
+    pl = d["constraints"][0]["plane"]
+    pl["point"] = (R @ np.array(pl["point"], float) + t).tolist()
+    pl["normal"] = (R @ np.array(pl["normal"], float)).tolist()
+    pl["axes"] = [(R @ np.array(a, float)).tolist() for a in pl["axes"]]
+    d["robots"][0]["base"] = {"xyz": t.tolist(), "rpy": [0, 0, 0.7]}
+    im2 = build_integrated(validate(d, str(MECH)))
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        th = rng.uniform(-0.1, 0.1, 2)
+        q, q2 = im.solve_q(th), im2.solve_q(th)
+        assert np.allclose(q, q2, atol=1e-10)
+        assert np.allclose(np.array(im.function("M")(q, th, im.pi_nominal)),
+                           np.array(im2.function("M")(q2, th, im2.pi_nominal)), atol=1e-12)
+        assert np.allclose(np.array(im.function("g")(q, th, im.pi_nominal)),
+                           np.array(im2.function("g")(q2, th, im2.pi_nominal)), atol=1e-10)
