@@ -238,10 +238,15 @@ def test_plane_model_partitions_on_the_surface(cm, im):
         assert np.allclose(sig, th, atol=1e-12) and abs(y) < 1e-12 and np.allclose(sigd, thd) and abs(yd) < 1e-12
 
 
-def test_check_on_the_bundled_plane(im):
+def test_check_on_the_bundled_plane(im, monkeypatch):
     """`roboadapt check`'s identities on elbow_plane: exact where the fragment allows (the arm is a
-    trigonometric polynomial and the plane's frame rational): Z, M symmetric, skew, Coriolis."""
+    trigonometric polynomial and the plane's frame rational): Z, M symmetric, skew, Coriolis.  The
+    exact budgets are raised so that a loaded machine cannot turn the proof into its sampled fallback
+    (about 20 s of normal forms when idle; timing belongs in bench/)."""
+    from roboadapt.symbolic import mechanism_checks
     from roboadapt.symbolic.mechanism_checks import check_mechanism
+    monkeypatch.setattr(mechanism_checks, "EXACT_BUDGET_MECHANISM", 900.0)
+    monkeypatch.setattr(mechanism_checks, "EXACT_BUDGET_PER_CHECK", 600.0)
     res = {r.name: r for r in check_mechanism(im.mech, im)}
     assert all(r.holds for r in res.values()), [r.name for r in res.values() if not r.holds]
     for name in ("Z_solves_closure_arm", "M_symmetric", "Mdot_minus_2C_skew_symmetric", "C_thetad_equals_b"):
