@@ -98,6 +98,30 @@ def circle_of(cm: ContourModel, samples: int = 64):
     return cs.mean(axis=0), float(Rs.mean())
 
 
+
+def checked_solreffriction(value):
+    """``None`` or a (time constant, damping ratio) pair of positive finite numbers, else ValueError."""
+    out = None if value is None else tuple(float(v) for v in value)
+    if out is not None and (len(out) != 2 or not all(math.isfinite(v) and v > 0 for v in out)):
+        raise ValueError(f"solreffriction: expected (time constant, damping ratio), both positive, got {value!r}")
+    return out
+
+
+def friction_pair(root, mu: float, solreffriction, imp: dict) -> None:
+    """Give the ``tip``–``wall`` contact of the MJCF ``root`` its friction rows' own reference
+    ``solreffriction`` (module docstring, *Friction*): MuJoCo has ``solreffriction`` on explicit
+    contact pairs only, so the pair is added and the two geoms stop colliding by their bits (the
+    contact is not doubled).  Nothing is changed without friction or with ``solreffriction=None``."""
+    if solreffriction is None or mu <= 0:
+        return
+    root.find(".//geom[@name='tip']").set("contype", "0")
+    root.find(".//geom[@name='wall']").set("conaffinity", "0")
+    contact = root.find("contact")
+    if contact is None:
+        contact = ET.SubElement(root, "contact")
+    ET.SubElement(contact, "pair", geom1="tip", geom2="wall", condim="3",
+                  friction=_fmt([mu, mu, 0.005, 0.0001, 0.0001]), solreffriction=_fmt(solreffriction), **imp)
+
 class MujocoContour:
     """MuJoCo stepping a robot whose grip point meets a rigid unilateral contour (module docstring).
 
@@ -117,11 +141,7 @@ class MujocoContour:
         self.n = cm.n
         self.mu = cm.mu if mu is None else float(mu)
         self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
-        self.solreffriction = None if solreffriction is None else tuple(float(v) for v in solreffriction)
-        if self.solreffriction is not None and (len(self.solreffriction) != 2 or
-                                                not all(math.isfinite(v) and v > 0 for v in self.solreffriction)):
-            raise ValueError(f"solreffriction: expected (time constant, damping ratio), both positive, got "
-                             f"{solreffriction!r}")
+        self.solreffriction = checked_solreffriction(solreffriction)
         pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
         names = [p.name for p in cm.model.params]
         root, world = mjcf_root(mech.name + "_contour", mech.gravity, timestep)
@@ -177,14 +197,7 @@ class MujocoContour:
             ET.SubElement(world, "geom", name="wall", type="plane", size="0 0 1",
                           pos=_fmt([*(r0 + self.rho * nrm), 0.0]), zaxis=_fmt([zax[0], zax[1], 0.0]),
                           contype="0", conaffinity="2", condim="3", friction=_fmt([self.mu, 0.005, 0.0001]), **imp)
-            if self.solreffriction is not None and self.mu > 0:
-                # an explicit pair carries the friction rows' own reference (MuJoCo has solreffriction on
-                # pairs only); the geoms then stop colliding by their bits so the contact is not doubled
-                node.find("geom[@name='tip']").set("contype", "0")
-                root.find(".//geom[@name='wall']").set("conaffinity", "0")
-                ET.SubElement(ET.SubElement(root, "contact"), "pair", geom1="tip", geom2="wall", condim="3",
-                              friction=_fmt([self.mu, self.mu, 0.005, 0.0001, 0.0001]),
-                              solreffriction=_fmt(self.solreffriction), **imp)
+            friction_pair(root, self.mu, self.solreffriction, imp)
             self.normal, self.tangent = nrm, d1 / np.linalg.norm(d1)
         else:
             c, Rr = circ

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from roboadapt.runtime.contour_plane import PlaneContourController, PlaneContourModel
-from roboadapt.runtime.mujoco_contour import CONTACT_SOLIMP, CONTACT_SOLREF, MujocoContour
+from roboadapt.runtime.mujoco_contour import (CONTACT_SOLIMP, CONTACT_SOLREF, CONTACT_SOLREFFRICTION, MujocoContour,
+                                              checked_solreffriction, friction_pair)
 from roboadapt.runtime.mujoco_plant import _fmt, _quat, mjcf, mjcf_root
 from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.mechanism import base_rotation
@@ -41,10 +42,13 @@ class MujocoPlaneContour(MujocoContour):
     """MuJoCo stepping a spatial robot whose grip point meets a rigid unilateral plane (module docstring).
 
     ``pi``: the plant's true standard parameters (default nominal); ``mu``: the table's friction
-    (default: the document's); ``solref``/``solimp``: the contact impedance; ``tip_radius``: ρ."""
+    (default: the document's); ``solref``/``solimp``: the contact impedance; ``tip_radius``: ρ;
+    ``solreffriction``: the friction rows' own reference on a frictional table, as on the planar
+    line (:mod:`roboadapt.runtime.mujoco_contour`, *Friction*; ``None``: MuJoCo's default)."""
 
     def __init__(self, cm: PlaneContourModel, pi=None, mu=None, solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
-                 timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None):
+                 timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None,
+                 solreffriction=CONTACT_SOLREFFRICTION):
         import mujoco
 
         self.mj, self.cm = mujoco, cm
@@ -53,6 +57,7 @@ class MujocoPlaneContour(MujocoContour):
         self.n = cm.n
         self.mu = cm.mu if mu is None else float(mu)
         self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
+        self.solreffriction = checked_solreffriction(solreffriction)
         pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
         names = [p.name for p in cm.model.params]
         root, world = mjcf_root(mech.name + "_plane", mech.gravity, timestep)
@@ -96,6 +101,7 @@ class MujocoPlaneContour(MujocoContour):
         ET.SubElement(world, "geom", name="wall", type="box", size=_fmt([max(half), max(half), h]),
                       pos=_fmt(mid - (self.rho + h) * nu), quat=_fmt(_quat(Rt)),
                       contype="0", conaffinity="2", condim="3", friction=fr, **imp)
+        friction_pair(root, self.mu, self.solreffriction, imp)
         self.normal = -nu                     # into the wall
         self.axes = np.column_stack([a1, a2])
         ET.indent(root)

@@ -561,17 +561,28 @@ def test_adaptive_law_on_the_plane_learns_a_heavier_forearm(cm):
     assert tails[5.0] < 2e-4 and tails[0.0] > 1e-2
 
 
-def test_finding_frictional_plane_chatters_in_mujoco(cm):
-    """An open finding (docs/contour-control.md): with μ = 0.3 on the table, MuJoCo's frictional contact
-    opens and closes many times while the grip point slides (as on the planar line); the bundled
-    scenario is frictionless.  If this stops holding, the docs must be updated."""
+def test_finding_frictional_plane_in_mujoco(cm):
+    """An open finding (docs/contour-control.md): with μ = 0.3 on the table and MuJoCo's default friction
+    reference the contact opens and closes many times while the grip point slides (the planar line's
+    dual-cone artefact); with the plant's own friction reference (the line's explicit pair) it stays
+    closed and r_n follows eq. 8-32, but the friction force creeps below the cone.  The bundled scenario
+    is frictionless.  If either behaviour changes, the docs must be updated."""
     from roboadapt.runtime.contour_plane_scenario import circle_trajectory
     from roboadapt.runtime.mujoco_contour_space import run_plane_contour
     c2 = copy.copy(cm)
     c2.mu = 0.3
-    r = run_plane_contour(c2, "computed-torque", {"K1": 20.0, "K2": 100.0}, {"epsilon0": 10.0, "k0": 20.0},
-                          circle_trajectory([-0.05, 0.0], 0.05, 2.0), 1.5, y0=-0.01)
-    assert r.metrics["contact_losses_after_first"] > 10
+    runs = {key: run_plane_contour(c2, "computed-torque", {"K1": 20.0, "K2": 100.0}, {"epsilon0": 10.0, "k0": 20.0},
+                                   circle_trajectory([-0.05, 0.0], 0.05, 2.0), 1.5, y0=-0.01, plant_options=opt)
+            for key, opt in (("mujoco_default", {"solreffriction": None}), ("ours", {}))}
+    assert runs["mujoco_default"].metrics["contact_losses_after_first"] > 10
+    r = runs["ours"]
+    assert r.metrics["contact_losses_after_first"] <= 2
+    late = np.asarray(r.t) > 0.5
+    rn = np.asarray(r.rn)[late]
+    assert np.median(np.abs(rn - np.asarray(r.rn_theory)[late])) < 0.2
+    on = rn > 1e-6
+    ratio = np.linalg.norm(np.asarray(r.rt)[late][on], axis=1) / rn[on]
+    assert on.mean() > 0.95 and np.median(ratio) < 0.9 * c2.mu          # below the cone: creep, not Coulomb sliding
 
 
 def test_base_pitch_against_gravity_refused():
