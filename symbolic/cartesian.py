@@ -473,13 +473,15 @@ def law_form_nc():
     return Kt * (H * qddr + C * qdr + G)
 
 
-def prove_any_n(cm: "CartesianModel | None" = None, Cc_override=None, budgets=None) -> list:
+def prove_any_n(cm: "CartesianModel | None" = None, Cc_override=None, budgets=None, law_override=None) -> list:
     """Exact proofs of the Cartesian skew property for every n (thesis §3.7B), in the free algebra of
     :mod:`roboadapt.symbolic.noncommutative` (letters = matrices of any size, no commutation used):
 
     * ``cartesian_law_Hc_Cc_any_n`` — the law form (:func:`law_form_nc`) is H_c ẍ_r + C_c ẋ_r + g_c
       with H_c = J⁻ᵀHJ⁻¹, C_c = J⁻ᵀ(C − HJ⁻¹J̇)J⁻¹ (eq. 3-42/3-44), read off as the coefficients of
-      ẍ_r and ẋ_r (``Cc_override``, an element of the algebra, replaces C_c from here on);
+      ẍ_r and ẋ_r, and nothing else is left (F − H_cẍ_r − C_cẋ_r − g_c reduces to 0); the law form is a
+      transcription of what the generated law evaluates (``law_override`` replaces it, for tests;
+      ``Cc_override``, an element of the algebra, replaces C_c from here on);
     * ``cartesian_skew_identity_any_n`` — Ḣ_c − 2C_c = J⁻ᵀ(Ḣ − 2C)J⁻¹ + (A − Aᵀ), A = J⁻ᵀHJ⁻¹J̇J⁻¹,
       for every invertible J and symmetric H (Ḣ_c by Leibniz' rule with d/dt J⁻¹ = −J⁻¹J̇J⁻¹);
     * ``cartesian_Hcdot_minus_2Cc_skew_any_n`` — for every C with Ḣ − 2C = N skew (C = ½(Ḣ − N)):
@@ -501,13 +503,14 @@ def prove_any_n(cm: "CartesianModel | None" = None, Cc_override=None, budgets=No
     K, Kt, H, Hd, C, N, Jd, Jdt = (L(x) for x in ("K", "Kt", "H", "Hd", "C", "N", "Jd", "Jdt"))
     out = []
     t0 = time.perf_counter()
-    F = law_form_nc()
+    F = law_form_nc() if law_override is None else law_override
     Hc_law, Cc_law = F.right_coefficient("X2"), F.without(["X2"]).right_coefficient("X1")
     gc_law = F.without(["X1", "X2"])
     Hc = Kt * H * K
     Cc_thesis = Kt * C * K - Kt * H * K * Jd * K
     Cc = Cc_law if Cc_override is None else Cc_override
-    r1 = (Hc_law - Hc, Cc - Cc_thesis, gc_law - Kt * L("G"))
+    rest = F - (Hc_law * L("X2") + Cc_law * L("X1") + gc_law)     # terms the three coefficients missed
+    r1 = (Hc_law - Hc, Cc - Cc_thesis, gc_law - Kt * L("G"), rest)
     ok1 = all(r.is_zero() for r in r1)
     out.append(CheckResult("cartesian_law_Hc_Cc_any_n", ok1, "exact",
                            "free algebra: J⁻ᵀτ̂(q, q̇, J⁻¹ẋ_r, J⁻¹(ẍ_r − J̇J⁻¹ẋ_r)) = J⁻ᵀHJ⁻¹ ẍ_r + "

@@ -48,6 +48,17 @@ def test_any_n_proof_catches_a_wrong_Cc():
     assert res["cartesian_skew_identity_any_n"].holds is False and res["cartesian_law_Hc_Cc_any_n"].holds is False
 
 
+def test_any_n_law_form_refuses_a_term_that_is_no_coefficient():
+    """A law with an extra term that contains ẋ_r but does not end in it (ẋ_rᵀẋ_r·J⁻ᵀg, quadratic in
+    ẋ_r) is neither H_c ẍ_r, C_c ẋ_r nor g_c: the law-form proof must refuse it (reviewer's case)."""
+    from roboadapt.symbolic.cartesian import law_form_nc
+    al, L, NC = _cartesian_alphabet()
+    extra = L("X1").T * L("X1") * L("Kt") * L("G")
+    res = {r.name: r for r in prove_any_n(law_override=law_form_nc() + extra)}
+    assert res["cartesian_law_Hc_Cc_any_n"].holds is False
+    assert {r.name: r for r in prove_any_n()}["cartesian_law_Hc_Cc_any_n"].holds is True
+
+
 def _evaluate(x, vals):
     """Σ c_w Π_L vals[L] for an element of the free algebra (matrices in ``vals``)."""
     n = next(iter(vals.values())).shape[0]
