@@ -69,10 +69,26 @@ import math
 import casadi as ca
 import numpy as np
 
+from roboadapt.codegen.contour_c import DEFAULTS as _C_DEFAULTS
 from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.integrated import IntegratedModel
 from roboadapt.symbolic.mechanism import constraint_geometry, newton, robot_point_function
 
+
+
+#: the generated step's default relative threshold of det J (``codegen.contour_c.DEFAULTS``)
+SINGULAR_TOL = _C_DEFAULTS["singular_tol"]
+
+
+def singular_jacobian(J, tol: float) -> bool:
+    """The generated step's ``ERR_SINGULAR`` test, for the Python controllers: |det J| below
+    ``tol``·max|J_ij|ⁿ (n = J's size), or J not finite.  Where it holds, a controller returns the last
+    good torque and leaves its state untouched (``status = "singular"``), as the C does."""
+    J = np.asarray(J, float)
+    if not np.all(np.isfinite(J)):
+        return True
+    jmax = float(np.max(np.abs(J)))
+    return not (jmax > 0 and abs(float(np.linalg.det(J))) >= tol * jmax ** J.shape[0])
 
 class ContourConfigError(ValueError):
     """A contour controller configuration that cannot be used: ``path: reason``."""
@@ -282,6 +298,8 @@ class ContourController:
         self._window: list[float] = []
         self.sig = None
         self.last: dict = {}
+        self.status, self.singular_samples = "ok", 0
+        self.tau_last = np.zeros(cm.n)
 
     def sense(self, rn_measured: float):
         """§8.3.2 uncertainty cancellation: feed the measured normal force of the last sample."""
@@ -300,6 +318,9 @@ class ContourController:
         sig, y, sigd, yd = cm.measure(q, qd, self.sig)
         self.sig = sig
         M, b, J, md = cm.quantities(q, qd, sig, y, sigd, yd, self.pi)
+        if singular_jacobian(J, SINGULAR_TOL) or not (np.all(np.isfinite(M)) and np.all(np.isfinite(b))):
+            self.status, self.singular_samples = "singular", self.singular_samples + 1
+            return self.tau_last.copy()
         my = M[1, 1] - M[0, 1] ** 2 / M[0, 0]
         k3 = my * self.k0
         eps = my * self.eps_value if self.eps_key == "epsilon0" else self.eps_value
@@ -325,4 +346,5 @@ class ContourController:
         self.last = {"sig": sig, "y": y, "sigd": sigd, "yd": yd, "e": e, "s": s, "eps": eps, "eps_cmd": eps_cmd,
                      "k3": k3, "m_y": my, "ratio": M[1, 0] / M[0, 0], "r_f": r_f, "Fx": Fx, "Fy": Fy, "J": J,
                      "M": M, "b": b}
+        self.status, self.tau_last = "ok", np.array(tau, float)
         return tau

@@ -34,7 +34,8 @@ model's M(σ) (eq. 8-3; Z = J⁻¹[e₁ e₂]); the tests check it.
     F_y = ε − k₃ẏ + b₂ + M₂₁M₁₁⁻¹(F_x − b₁ − r_f),   τ = Jᵀ(F_x, F_y),
 
 so that the model's contact force r_n = F_y − b₂ − M₂₁M₁₁⁻¹(F_x − b₁ − r_f) + k₃ẏ equals ε on
-the surface, and off it ÿ + k₀ẏ = ε₀ with k₃ = m_y k₀, ε = m_y ε₀,
+the surface, and off it ÿ + k₀ẏ = ε₀ (without friction; the friction compensation r_f, which the
+controller applies also in flight since it cannot tell contact, adds −wᵀr_f/m_y) with k₃ = m_y k₀, ε = m_y ε₀,
 m_y = M₂₂ − M₂₁M₁₁⁻¹M₁₂ (the Schur complement; the scalar M₂₂ − M₁₂²/M₁₁ of the planar case).
 
 **Friction on the plane.**  Coulomb friction of coefficient μ opposes the sliding *velocity
@@ -60,7 +61,7 @@ from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.integrated import IntegratedModel
 from roboadapt.symbolic.mechanism import base_rotation, newton, robot_point_function
 
-from .contour_control import ContourConfigError, _positive
+from .contour_control import SINGULAR_TOL, ContourConfigError, _positive, singular_jacobian
 
 #: points per in-plane coordinate of the contact-guarantee grid
 GUARANTEE_GRID = 21
@@ -236,6 +237,8 @@ class PlaneContourController:
         self.delta_hat = 0.0
         self._window: list[float] = []
         self.last: dict = {}
+        self.status, self.singular_samples = "ok", 0
+        self.tau_last = np.zeros(cm.n)
 
     def sense(self, rn_measured: float):
         """§8.3.2 uncertainty cancellation: feed the measured normal force of the last sample."""
@@ -253,6 +256,9 @@ class PlaneContourController:
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         x_d, xd_d, xdd_d = (np.asarray(v, float).reshape(2) for v in (x_d, xd_d, xdd_d))
         M, b, J, Cx = cm.quantities(q, qd, self.pi)
+        if singular_jacobian(J, SINGULAR_TOL) or not (np.all(np.isfinite(M)) and np.all(np.isfinite(b))):
+            self.status, self.singular_samples = "singular", self.singular_samples + 1
+            return self.tau_last.copy()
         xi = cm.A.T @ (np.array(cm.f_grip(q)[0]).ravel() - cm.p0)
         xid = J @ qd
         sig, y, sigd, yd = xi[:2], float(xi[2]), xid[:2], float(xid[2])
@@ -282,4 +288,5 @@ class PlaneContourController:
                      "k3": k3, "m_y": my, "ratio": w, "r_f": r_f, "Fx": Fx, "Fy": Fy, "J": J, "M": M, "b": b}
         if self.bounds is not None:
             self.last["margin"] = eps - (self.bounds[1] + float(np.linalg.norm(w)) * self.bounds[0])
+        self.status, self.tau_last = "ok", np.array(tau, float)
         return tau

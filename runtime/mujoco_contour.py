@@ -389,7 +389,8 @@ def run_contour(cm: ContourModel, law: str, gains: dict, force: dict, traj, dura
         # eq. 8-32, plus the Coulomb term: the true friction is μ|r'| r_n sgn, the model's μ|r'| ε sgn
         ratio = L["ratio"]
         fr = L["r_f"] / L["eps"] if L["eps"] else 0.0          # μ|r'|sgn
-        rn_th = L["eps_cmd"] + (dy - ratio * dx) / (1.0 - ratio * fr)
+        # (solving r_n(1 − ratio·fr) = ε_cmd − ε·ratio·fr + d_y − ratio·d_x: the model's friction uses ε)
+        rn_th = (L["eps_cmd"] - L["eps"] * ratio * fr + dy - ratio * dx) / (1.0 - ratio * fr)
         rec["t"].append(t); rec["sig"].append(L["sig"]); rec["y"].append(L["y"]); rec["e"].append(L["e"])
         rec["tau"].append(tau); rec["rn"].append(c["normal"]); rec["rt"].append(c["friction"])
         rec["rn_model"].append(L["eps_cmd"]); rec["rn_theory"].append(rn_th)

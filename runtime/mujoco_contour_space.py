@@ -161,6 +161,17 @@ class PlaneRun:
     metrics: dict = field(default_factory=dict)
 
 
+def predicted_normal_force(last: dict, dx, dy) -> float:
+    """Eq. 8-32 on a plane, with the Coulomb correction, for the controller's last sample ``last``
+    (:attr:`PlaneContourController.last`) under the unmodelled generalized forces (d_x (2), d_y):
+    the model's friction μεv̂ uses ε, the true one μ r_n v̂, so r_n(1 − w·μv̂) = ε_cmd − ε w·μv̂ + d_y − w·d_x
+    with w = M₁₁⁻¹M₁₂ and μv̂ = r_f/ε."""
+    w = np.asarray(last["ratio"])
+    fr = np.asarray(last["r_f"]) / last["eps"] if last["eps"] else np.zeros(2)
+    dx = np.asarray(dx, float)
+    return (last["eps_cmd"] - last["eps"] * float(w @ fr) + float(dy) - float(w @ dx)) / (1.0 - float(w @ fr))
+
+
 def run_plane_contour(cm: PlaneContourModel, law: str, gains: dict, force: dict, traj, duration: float,
                       rate: float = 500.0, nsub: int = 4, pi_true=None, pi_controller=None, sig0=None,
                       y0: float = 0.0, disturbance=None, plant_options: dict | None = None,
@@ -170,7 +181,7 @@ def run_plane_contour(cm: PlaneContourModel, law: str, gains: dict, force: dict,
     ``traj(t) -> (σ_d, σ̇_d, σ̈_d)`` (2-vectors); the robot starts at rest at σ₀ (default σ_d(0)) a
     distance −y0 off the table (y0 < 0: in free space).  ``disturbance(t) -> (d_x (2), d_y)``:
     unmodelled generalized forces added to the plant's torque as Jᵀ(d_x, d_y).  The predicted contact
-    force (eq. 8-32) is r_n = ε_cmd + (d_y − w·d_x)/(1 − w·μv̂), w = M₁₁⁻¹M₁₂, μv̂ = r_f/ε (the true
+    force (eq. 8-32) is r_n = (ε_cmd − ε w·μv̂ + d_y − w·d_x)/(1 − w·μv̂), w = M₁₁⁻¹M₁₂, μv̂ = r_f/ε (the true
     friction is μ r_n v̂, the model's μ ε v̂).  Metrics as ``run_contour``'s."""
     T = 1.0 / rate
     pi_true = cm.pi_nominal if pi_true is None else np.asarray(pi_true, float)
@@ -194,9 +205,7 @@ def run_plane_contour(cm: PlaneContourModel, law: str, gains: dict, force: dict,
         plant.forward(tau_plant)
         c = plant.contact()
         ctl.sense(c["normal"])
-        w = np.asarray(L["ratio"])
-        fr = np.asarray(L["r_f"]) / L["eps"] if L["eps"] else np.zeros(2)
-        rn_th = L["eps_cmd"] + (float(dy) - float(w @ dx)) / (1.0 - float(w @ fr))
+        rn_th = predicted_normal_force(L, dx, dy)
         rec["t"].append(t); rec["sig"].append(L["sig"]); rec["y"].append(L["y"]); rec["e"].append(L["e"])
         rec["tau"].append(tau); rec["rn"].append(c["normal"]); rec["rt"].append(c["friction"])
         rec["rn_model"].append(L["eps_cmd"]); rec["rn_theory"].append(rn_th)

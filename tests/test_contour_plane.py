@@ -613,3 +613,43 @@ def test_a_moved_base_with_the_plane_moved_alike_has_the_same_dynamics(im):
                            np.array(im2.function("M")(q2, th, im2.pi_nominal)), atol=1e-12)
         assert np.allclose(np.array(im.function("g")(q, th, im.pi_nominal)),
                            np.array(im2.function("g")(q2, th, im2.pi_nominal)), atol=1e-10)
+
+
+def test_python_controller_holds_the_last_torque_at_a_singular_jacobian(cm):
+    """At q = (0, 0.6, 0) det J ≈ 1e-17 and at q = 0 det J = 0 (reviewer's states): the Python
+    controller returns the last good torque with ``status = "singular"`` and leaves π̂ untouched, as the
+    generated step's ERR_SINGULAR does; it used to return 1e16 N·m or NaN."""
+    ctl = PlaneContourController(cm, "adaptive", {"Lambda": 5.0, "Kd": 10.0, "Gamma": 1.0},
+                                 {"epsilon0": 10.0, "k0": 20.0}, 0.002)
+    xd = (np.array([-0.05, 0.0]), np.zeros(2), np.zeros(2))
+    q_good = np.array(cm.im.solve_q(np.array([0.5 * (lo + hi) for lo, hi in cm.ranges])), float)
+    tau_good = ctl.step(q_good, np.zeros(3), *xd)
+    assert ctl.status == "ok" and np.all(np.isfinite(tau_good))
+    pi_before = ctl.pi.copy()
+    for q in (np.array([0.0, 0.6, 0.0]), np.zeros(3)):
+        tau = ctl.step(q, np.array([0.1, -0.2, 0.3]), *xd)
+        assert ctl.status == "singular"
+        assert np.array_equal(tau, tau_good) and np.array_equal(ctl.pi, pi_before)
+    assert ctl.singular_samples == 2
+    ctl.step(q_good, np.zeros(3), *xd)
+    assert ctl.status == "ok"
+
+
+def test_predicted_normal_force_with_sensor_estimate_and_friction(im, cm):
+    """Eq. 8-32 as the plane run reports it (``predicted_normal_force``) against the rigid Lagrange-
+    multiplier solution, with a sensor estimate δ̂ = 2 N, μ = 0.3 and a disturbance: the model's friction
+    uses ε, not ε_cmd (the form ε_cmd + (d_y − w·d_x)/(1 − w·μv̂) was off by ε·w·μv̂·δ̂/… here)."""
+    from roboadapt.runtime.mujoco_contour_space import predicted_normal_force
+    rng = np.random.default_rng(7)
+    c2 = copy.copy(cm)
+    c2.mu = 0.3
+    dx, dy = np.array([0.4, -0.3]), -0.8
+    for _ in range(4):
+        th, thd, q, qd, A = _surface_state(im, c2, rng)
+        ctl = PlaneContourController(c2, "computed-torque", {"K1": 20.0, "K2": 100.0}, {"epsilon0": 10.0, "k0": 20.0},
+                                     0.002)
+        ctl.delta_hat = 2.0
+        tau = ctl.step(q, qd, th, thd, np.zeros(2))
+        Jx = A.T @ tip_jac(q)
+        _, rn = rigid(q, qd, tau + Jx.T @ np.array([dx[0], dx[1], dy]), A, 0.3)
+        assert rn == pytest.approx(predicted_normal_force(ctl.last, dx, dy), rel=1e-7)
