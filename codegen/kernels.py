@@ -57,7 +57,10 @@ def _shared_trig(inputs: list[ca.SX], outputs: list[ca.SX]) -> list[ca.SX]:
 
     Exact in IEEE arithmetic: b − a is −(a − b) to the bit, the C library's sin is odd and its
     cos even to the bit (they reduce |x| and apply the sign), and a negation is exact, so
-    every value of the rebuilt graph is the value of the original; only sin/cos calls go (the
+    every value of the rebuilt graph is the value of the original — with one exception: when
+    a = b, −sin(a − b) is −0.0 where sin(b − a) is +0.0, which only a division by that sine
+    (or copysign) could tell apart; the plants' graphs multiply by these sines and never
+    divide by them — and only sin/cos calls go (the
     four-bar's kinematics uses both q₁ − q₂ and q₂ − q₁: four calls per derivative become two).
     Every other operation is re-applied as it is (``SX.unary``/``SX.binary``)."""
     f = ca.Function("shared_trig", inputs, outputs)

@@ -132,14 +132,18 @@ class PlaneContourModel:
     # ------------------------------------------------------------------ evaluation
     def measure(self, q, qd):
         """(σ (2), y, σ̇ (2), ẏ) from the joints: ξ = Aᵀ(p − p₀), ξ̇ = J q̇ (no Newton: the plane is flat)."""
-        M, b, J, Cx, xi, xid = self.f_quant(q, qd, self.pi_nominal)
-        xi, xid = np.array(xi).ravel(), np.array(xid).ravel()
+        *_, xi, xid = self.evaluate(q, qd, self.pi_nominal)
         return xi[:2], float(xi[2]), xid[:2], float(xid[2])
+
+    def evaluate(self, q, qd, pi):
+        """(M, b, J, C_ξ, ξ, ξ̇) at the parameters π, as numpy arrays (the controller's one path)."""
+        M, b, J, Cx, xi, xid = self.f_quant(q, qd, pi)
+        return (np.array(M), np.array(b).ravel(), np.array(J), np.array(Cx), np.array(xi).ravel(),
+                np.array(xid).ravel())
 
     def quantities(self, q, qd, pi):
         """(M (3 × 3), b (3), J (3 × 3), C_ξ (3 × 3)) of the module docstring at the parameters π."""
-        M, b, J, Cx, _, _ = self.f_quant(q, qd, pi)
-        return np.array(M), np.array(b).ravel(), np.array(J), np.array(Cx)
+        return self.evaluate(q, qd, pi)[:4]
 
     def regressor(self, q, qd, sdr, sddr):
         """Y (2 × n_π) with Y π = M₁₁σ̈_r + C₁₁σ̇_r + b₁ − C₁₁σ̇ (the adaptive law's rows)."""
@@ -255,12 +259,10 @@ class PlaneContourController:
         cm = self.cm
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         x_d, xd_d, xdd_d = (np.asarray(v, float).reshape(2) for v in (x_d, xd_d, xdd_d))
-        M, b, J, Cx = cm.quantities(q, qd, self.pi)
+        M, b, J, Cx, xi, xid = cm.evaluate(q, qd, self.pi)
         if singular_jacobian(J, SINGULAR_TOL) or not (np.all(np.isfinite(M)) and np.all(np.isfinite(b))):
             self.status, self.singular_samples = "singular", self.singular_samples + 1
             return self.tau_last.copy()
-        xi = cm.A.T @ (np.array(cm.f_grip(q)[0]).ravel() - cm.p0)
-        xid = J @ qd
         sig, y, sigd, yd = xi[:2], float(xi[2]), xid[:2], float(xid[2])
         M11 = M[:2, :2]
         w = np.linalg.solve(M11, M[:2, 2])            # M₁₁⁻¹M₁₂ (M₂₁M₁₁⁻¹ = wᵀ: M symmetric)

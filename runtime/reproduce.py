@@ -160,10 +160,14 @@ def compute_all(studies, out: Path, figures: bool, workers, say):
     done = {}
     with ProcessPoolExecutor(max_workers=workers) as ex:
         futs = [ex.submit(_compute_one, st.key, out, figures) for st in order]
-        for fut in as_completed(futs):
-            key, res = fut.result()
-            say(f"study §{key}: computed")
-            done[key] = res
+        try:
+            for fut in as_completed(futs):
+                key, res = fut.result()
+                say(f"study §{key}: computed")
+                done[key] = res
+        except BaseException:
+            ex.shutdown(wait=False, cancel_futures=True)      # a failed study fails the report now
+            raise
     for st in studies:
         yield st.key, done[st.key]
 

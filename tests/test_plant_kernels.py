@@ -165,7 +165,9 @@ def test_shared_trig_is_exact(monkeypatch):
     for _ in range(300):
         args = [rng.uniform(-4, 4, 2), rng.normal(size=2) * 3, rng.normal(size=2) * 5, model.pi_nominal,
                 rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)]
-        assert all(np.array_equal(a, b) for a, b in zip(evaluate(shared, *args), evaluate(plain, *args)))
+        # bit patterns, so that a signed zero would count (the docstring's one exception needs q₁ = q₂)
+        assert all(np.array_equal(np.asarray(a, float).view(np.uint64), np.asarray(b, float).view(np.uint64))
+                   for a, b in zip(evaluate(shared, *args), evaluate(plain, *args)))
 
 
 # ------------------------------------------------------------------ Pinocchio
