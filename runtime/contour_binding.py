@@ -28,70 +28,93 @@ class ContourStepError(RuntimeError):
         return (ContourStepError, (self.code, self.message))
 
 
+def _step_message(codes, code: int) -> str:
+    """The message of C step status ``code`` in a codegen module's STEP_CODES table."""
+    return next((m for _, v, m in codes if v == code), f"unknown status {code}")
+
+
+def _init_message(codes, code: int) -> str:
+    """The ``field: reason`` message of C init code ``code`` in a codegen module's INIT_CODES table."""
+    return next((f"{f + ': ' if f else ''}{m}" for _, v, f, m in codes if v == code), f"unknown code {code}")
+
+
 def step_message(code: int) -> str:
-    return next((m for _, v, m in cc.STEP_CODES if v == code), f"unknown status {code}")
+    return _step_message(cc.STEP_CODES, code)
 
 
 def init_message(code: int) -> str:
-    return next((f"{f + ': ' if f else ''}{m}" for _, v, f, m in cc.INIT_CODES if v == code), f"unknown code {code}")
+    return _init_message(cc.INIT_CODES, code)
 
 
-def library(cm, law: str):
-    """(ctypes library, C prefix) of one generated contour law of the ContourModel ``cm``."""
+def _library(cache: dict, cm, law: str, sources, c_prefix, tmp_prefix: str):
+    """(ctypes library, C prefix) of one generated law of ``cm``, built once per (model, law) into ``cache``.
+
+    ``sources(cm, [law], CFLAGS)`` gives the C files, ``c_prefix(name, law)`` their symbol prefix; the
+    model's ``im`` is kept in the cache so that its id() stays unique while the entry lives."""
     from roboadapt.codegen.generate import CFLAGS
     from roboadapt.runtime.build import build_shared, load
 
     key = (id(cm.im), law)
-    if key not in _LIBS:
-        files = cc.contour_sources(cm, [law], CFLAGS)
-        with tempfile.TemporaryDirectory(prefix="roboadapt-contour-") as tmp:
+    if key not in cache:
+        files = sources(cm, [law], CFLAGS)
+        with tempfile.TemporaryDirectory(prefix=tmp_prefix) as tmp:
             for name, text in files.items():
                 Path(tmp, name).write_text(text)
             lib = load(build_shared(Path(tmp), cm.im.mech.name + "_contour"))
-        _LIBS[key] = (lib, cc.c_prefix(cm.im.mech.name, law), cm.im)
-    return _LIBS[key][:2]
+        cache[key] = (lib, c_prefix(cm.im.mech.name, law), cm.im)
+    return cache[key][:2]
+
+
+def library(cm, law: str):
+    """(ctypes library, C prefix) of one generated contour law of the ContourModel ``cm``."""
+    return _library(_LIBS, cm, law, cc.contour_sources, cc.c_prefix, "roboadapt-contour-")
+
+
+def _config_struct(config_fields, name: str):
+    fields = [(n, ctypes.c_double if t == "double" else ctypes.c_int) for t, n, _ in config_fields]
+    return type(name, (ctypes.Structure,), {"_fields_": fields})
 
 
 def config_struct():
-    fields = [(n, ctypes.c_double if t == "double" else ctypes.c_int) for t, n, _ in cc.CONFIG_FIELDS]
-    return type("ContourConfig", (ctypes.Structure,), {"_fields_": fields})
+    return _config_struct(cc.CONFIG_FIELDS, "ContourConfig")
 
 
-class ContourControllerC:
-    """The generated contour controller behind the ContourController interface (module docstring)."""
+class ContourCBase:
+    """What the planar-contour and plane-contact C controllers share: the configuration common to both
+    generated laws (gains, ε, k0, v_ε, μ, the force sensor, the singularity tolerance), the caller-owned
+    state buffer, init, the ``sense`` entry point and the state accessors (``pi``, ``delta_hat``).
 
-    def __init__(self, cm, law: str, gains: dict, force: dict, dt: float, pi=None, singular_tol=None):
-        from roboadapt.runtime.contour_control import ContourController
+    A subclass sets ``_codegen`` (its codegen module, for DEFAULTS and INIT_CODES), ``_what`` (the name in
+    the init error) and binds its own ``step`` (the two laws' step signatures and outputs differ)."""
 
-        ref = ContourController(cm, law, gains, force, dt, pi)        # the same validation and errors
-        self.cm, self.law, self.dt = cm, law, float(dt)
-        self.lib, self.P = library(cm, "contour-" + law)
-        Cfg = config_struct()
-        cfg = Cfg()
+    _codegen = cc
+    _what = "contour controller"
+
+    def _common_config(self, ref, cfg_type, dt: float, singular_tol):
+        """A configuration struct filled from the validated Python reference controller ``ref``."""
+        cfg = cfg_type()
         cfg.dt = dt
-        if law == "computed-torque":
+        if self.law == "computed-torque":
             cfg.g1, cfg.g2, cfg.Gamma = ref.K1, ref.K2, 0.0
         else:
             cfg.g1, cfg.g2, cfg.Gamma = ref.lam, ref.Kd, ref.Gamma
         cfg.eps_value, cfg.eps_is_eps0 = ref.eps_value, int(ref.eps_key == "epsilon0")
-        cfg.k0, cfg.v_eps, cfg.mu = ref.k0, ref.v_eps, cm.mu
+        cfg.k0, cfg.v_eps, cfg.mu = ref.k0, ref.v_eps, self.cm.mu
         cfg.sensor_period = ref.sensor["period"] if ref.sensor else 0
         cfg.sensor_alpha = ref.sensor["alpha"] if ref.sensor else 1.0
-        cfg.singular_tol = cc.DEFAULTS["singular_tol"] if singular_tol is None else singular_tol
-        self.guarantee = ref.guarantee
+        cfg.singular_tol = self._codegen.DEFAULTS["singular_tol"] if singular_tol is None else singular_tol
+        return cfg
+
+    def _init_state(self, cfg, ref):
+        """Allocate the state buffer, run the C init with ``cfg`` and ``ref.pi``, bind ``sense``."""
         size = self._fn("state_size", ctypes.c_ulong)()
         self._state = ctypes.create_string_buffer(int(size))
         self._cfg = cfg
-        npi = cm.model.pi.numel()
-        self._npi = npi
+        self._npi = self.cm.model.pi.numel()
         pi0 = np.ascontiguousarray(ref.pi, float)
         code = self._fn("init")(self._state, ctypes.byref(cfg), pi0.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
         if code != 0:
-            raise ValueError(f"contour controller init: {init_message(code)}")
-        f = self._fn("step")
-        f.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double),
-                      ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
-        self._step = f
+            raise ValueError(f"{self._what} init: {_init_message(self._codegen.INIT_CODES, code)}")
         g = self._fn("sense")
         g.argtypes = [ctypes.c_void_p, ctypes.c_double]
         self._sense = g
@@ -103,6 +126,11 @@ class ContourControllerC:
         f = getattr(self.lib, f"{self.P}_{name}")
         f.restype = restype
         return f
+
+    def _scalar(self, name) -> float:
+        f = self._fn(name, ctypes.c_double)
+        f.argtypes = [ctypes.c_void_p]
+        return float(f(self._state))
 
     def _vec(self, name, k):
         f = self._fn(name, ctypes.POINTER(ctypes.c_double))
@@ -116,9 +144,28 @@ class ContourControllerC:
 
     @property
     def delta_hat(self) -> float:
-        f = self._fn("delta_hat", ctypes.c_double)
-        f.argtypes = [ctypes.c_void_p]
-        return float(f(self._state))
+        return self._scalar("delta_hat")
+
+    def sense(self, rn_measured: float):
+        self._sense(self._state, float(rn_measured))
+
+
+class ContourControllerC(ContourCBase):
+    """The generated contour controller behind the ContourController interface (module docstring)."""
+
+    def __init__(self, cm, law: str, gains: dict, force: dict, dt: float, pi=None, singular_tol=None):
+        from roboadapt.runtime.contour_control import ContourController
+
+        ref = ContourController(cm, law, gains, force, dt, pi)        # the same validation and errors
+        self.cm, self.law, self.dt = cm, law, float(dt)
+        self.lib, self.P = library(cm, "contour-" + law)
+        cfg = self._common_config(ref, config_struct(), dt, singular_tol)
+        self.guarantee = ref.guarantee
+        f = self._fn("step")
+        f.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double),
+                      ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
+        self._step = f
+        self._init_state(cfg, ref)
 
     def step_status(self, q, qd, x_d, xd_d, xdd_d):
         """(status, τ) of one C sample."""
@@ -142,13 +189,5 @@ class ContourControllerC:
         v = dict(zip(cc.OUT, o[2:]))
         J = np.array([[v["J00"], v["J01"]], [v["J10"], v["J11"]]])
         self.last = {**{k: float(v[k]) for k in cc.OUT if not k.startswith("J")}, "J": J, "tau": o[:2].copy()}
-        self.last["sig"] = float(self._fn_sigma())
+        self.last["sig"] = self._scalar("sigma")
         return tau
-
-    def _fn_sigma(self):
-        f = self._fn("sigma", ctypes.c_double)
-        f.argtypes = [ctypes.c_void_p]
-        return f(self._state)
-
-    def sense(self, rn_measured: float):
-        self._sense(self._state, float(rn_measured))

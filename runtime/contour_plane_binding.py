@@ -10,47 +10,37 @@ WARN_GUARANTEE (the per-sample guarantee check with D_x/D_y stated)."""
 from __future__ import annotations
 
 import ctypes
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
 from roboadapt.codegen import contour_plane_c as pc
+from roboadapt.runtime.contour_binding import ContourCBase, _config_struct, _init_message, _library, _step_message
 
 _LIBS: dict = {}
 
 
 def step_message(code: int) -> str:
-    return next((m for _, v, m in pc.STEP_CODES if v == code), f"unknown status {code}")
+    return _step_message(pc.STEP_CODES, code)
 
 
 def init_message(code: int) -> str:
-    return next((f"{f + ': ' if f else ''}{m}" for _, v, f, m in pc.INIT_CODES if v == code), f"unknown code {code}")
+    return _init_message(pc.INIT_CODES, code)
 
 
 def library(cm, law: str):
     """(ctypes library, C prefix) of one generated plane-contact law of the PlaneContourModel ``cm``."""
-    from roboadapt.codegen.generate import CFLAGS
-    from roboadapt.runtime.build import build_shared, load
-
-    key = (id(cm.im), law)
-    if key not in _LIBS:
-        files = pc.plane_sources(cm, [law], CFLAGS)
-        with tempfile.TemporaryDirectory(prefix="roboadapt-plane-") as tmp:
-            for name, text in files.items():
-                Path(tmp, name).write_text(text)
-            lib = load(build_shared(Path(tmp), cm.im.mech.name + "_contour"))
-        _LIBS[key] = (lib, pc.c_prefix(cm.im.mech.name, law), cm.im)
-    return _LIBS[key][:2]
+    return _library(_LIBS, cm, law, pc.plane_sources, pc.c_prefix, "roboadapt-plane-")
 
 
 def config_struct():
-    fields = [(n, ctypes.c_double if t == "double" else ctypes.c_int) for t, n, _ in pc.CONFIG_FIELDS]
-    return type("PlaneContourConfig", (ctypes.Structure,), {"_fields_": fields})
+    return _config_struct(pc.CONFIG_FIELDS, "PlaneContourConfig")
 
 
-class PlaneContourControllerC:
+class PlaneContourControllerC(ContourCBase):
     """The generated plane-contact controller behind the PlaneContourController interface."""
+
+    _codegen = pc
+    _what = "plane contact controller"
 
     def __init__(self, cm, law: str, gains: dict, force: dict, dt: float, pi=None, singular_tol=None,
                  range_check: bool = True):
@@ -61,65 +51,17 @@ class PlaneContourControllerC:
         ref = PlaneContourController(cm, law, gains, ref_force, dt, pi)        # the same validation and errors
         self.cm, self.law, self.dt = cm, law, float(dt)
         self.lib, self.P = library(cm, "contour-" + law)
-        cfg = config_struct()()
-        cfg.dt = dt
-        if law == "computed-torque":
-            cfg.g1, cfg.g2, cfg.Gamma = ref.K1, ref.K2, 0.0
-        else:
-            cfg.g1, cfg.g2, cfg.Gamma = ref.lam, ref.Kd, ref.Gamma
-        cfg.eps_value, cfg.eps_is_eps0 = ref.eps_value, int(ref.eps_key == "epsilon0")
-        cfg.k0, cfg.v_eps, cfg.mu = ref.k0, ref.v_eps, cm.mu
-        cfg.sensor_period = ref.sensor["period"] if ref.sensor else 0
-        cfg.sensor_alpha = ref.sensor["alpha"] if ref.sensor else 1.0
-        cfg.singular_tol = pc.DEFAULTS["singular_tol"] if singular_tol is None else singular_tol
+        cfg = self._common_config(ref, config_struct(), dt, singular_tol)
         stated = "D_x" in force or "D_y" in force
         cfg.check_guarantee = int(stated)
         cfg.D_x = _positive(force, "D_x", "contour", 0.0, allow_zero=True) if stated else 0.0
         cfg.D_y = _positive(force, "D_y", "contour", 0.0, allow_zero=True) if stated else 0.0
         self.guarantee = ref.guarantee
-        size = self._fn("state_size", ctypes.c_ulong)()
-        self._state = ctypes.create_string_buffer(int(size))
-        self._cfg = cfg
-        self._npi = cm.model.pi.numel()
-        pi0 = np.ascontiguousarray(ref.pi, float)
-        dp = ctypes.POINTER(ctypes.c_double)
-        code = self._fn("init")(self._state, ctypes.byref(cfg), pi0.ctypes.data_as(dp))
-        if code != 0:
-            raise ValueError(f"plane contact controller init: {init_message(code)}")
         f = self._fn("step")
-        f.argtypes = [ctypes.c_void_p] + [dp] * 6
+        f.argtypes = [ctypes.c_void_p] + [ctypes.POINTER(ctypes.c_double)] * 6
         self._step = f
-        g = self._fn("sense")
-        g.argtypes = [ctypes.c_void_p, ctypes.c_double]
-        self._sense = g
-        self.rejected = 0
+        self._init_state(cfg, ref)
         self.warnings = 0
-        self.last_status = 0
-        self.last: dict = {}
-
-    def _fn(self, name, restype=ctypes.c_int):
-        f = getattr(self.lib, f"{self.P}_{name}")
-        f.restype = restype
-        return f
-
-    def _scalar(self, name) -> float:
-        f = self._fn(name, ctypes.c_double)
-        f.argtypes = [ctypes.c_void_p]
-        return float(f(self._state))
-
-    def _vec(self, name, k):
-        f = self._fn(name, ctypes.POINTER(ctypes.c_double))
-        f.argtypes = [ctypes.c_void_p]
-        p = f(self._state)
-        return np.array([p[i] for i in range(k)])
-
-    @property
-    def pi(self) -> np.ndarray:
-        return self._vec("estimates", self._npi)
-
-    @property
-    def delta_hat(self) -> float:
-        return self._scalar("delta_hat")
 
     def step_status(self, q, qd, x_d, xd_d, xdd_d):
         """(status, τ) of one C sample (x_d, xd_d, xdd_d: 2-vectors)."""
@@ -149,6 +91,3 @@ class PlaneContourControllerC:
         if self._cfg.check_guarantee:
             self.last["margin"] = self._scalar("margin")
         return tau
-
-    def sense(self, rn_measured: float):
-        self._sense(self._state, float(rn_measured))
