@@ -85,7 +85,8 @@ class ContourCBase:
     state buffer, init, the ``sense`` entry point and the state accessors (``pi``, ``delta_hat``).
 
     A subclass sets ``_codegen`` (its codegen module, for DEFAULTS and INIT_CODES), ``_what`` (the name in
-    the init error) and binds its own ``step`` (the two laws' step signatures and outputs differ)."""
+    the init error), ``_step_error(code)`` (the exception of a refusal with no torque to hold) and
+    binds its own ``step`` (the two laws' step signatures and outputs differ)."""
 
     _codegen = cc
     _what = "contour controller"
@@ -121,6 +122,18 @@ class ContourCBase:
         self.rejected = 0
         self.last_status = 0
         self.last: dict = {}
+
+    def _refused(self, code: int, tau) -> bool:
+        """Record one C step's status; True when the C code refused the sample (status < 0, ``tau`` is
+        the held last good torque).  A refusal before any good sample raises ``self._step_error(code)``:
+        there is no torque to hold."""
+        self.last_status = code
+        if code < 0:
+            self.rejected += 1
+            if not self.last:
+                raise self._step_error(code)
+            return True
+        return False
 
     def _fn(self, name, restype=ctypes.c_int):
         f = getattr(self.lib, f"{self.P}_{name}")
@@ -167,6 +180,9 @@ class ContourControllerC(ContourCBase):
         self._step = f
         self._init_state(cfg, ref)
 
+    def _step_error(self, code: int) -> Exception:
+        return ContourStepError(code, step_message(code))
+
     def step_status(self, q, qd, x_d, xd_d, xdd_d):
         """(status, τ) of one C sample."""
         q = np.ascontiguousarray(q, float)
@@ -179,11 +195,7 @@ class ContourControllerC(ContourCBase):
 
     def step(self, q, qd, x_d, xd_d, xdd_d) -> np.ndarray:
         code, tau = self.step_status(q, qd, x_d, xd_d, xdd_d)
-        self.last_status = code
-        if code < 0:
-            self.rejected += 1
-            if not self.last:
-                raise ContourStepError(code, step_message(code))
+        if self._refused(code, tau):
             return tau
         o = self._vec("outputs", 2 + len(cc.OUT))
         v = dict(zip(cc.OUT, o[2:]))

@@ -63,6 +63,9 @@ class PlaneContourControllerC(ContourCBase):
         self._init_state(cfg, ref)
         self.warnings = 0
 
+    def _step_error(self, code: int) -> Exception:
+        return RuntimeError(f"plane contact step: status {code}: {step_message(code)}")
+
     def step_status(self, q, qd, x_d, xd_d, xdd_d):
         """(status, τ) of one C sample (x_d, xd_d, xdd_d: 2-vectors)."""
         dp = ctypes.POINTER(ctypes.c_double)
@@ -73,11 +76,7 @@ class PlaneContourControllerC(ContourCBase):
 
     def step(self, q, qd, x_d, xd_d, xdd_d) -> np.ndarray:
         code, tau = self.step_status(q, qd, x_d, xd_d, xdd_d)
-        self.last_status = code
-        if code < 0:
-            self.rejected += 1
-            if not self.last:
-                raise RuntimeError(f"plane contact step: status {code}: {step_message(code)}")
+        if self._refused(code, tau):
             return tau
         self.warnings += int(code == 1)
         o = self._vec("outputs", 3 + len(pc.OUT))
