@@ -253,6 +253,47 @@ def check_contact_guarantee(cm: ContourModel, force: dict, samples: int = 201, p
     return {"margin": worst[0], "at": worst[1], "epsilon": worst[2], "needed": worst[3]}
 
 
+def _configure_law(ctrl, law: str, gains: dict, force: dict):
+    """Validate and set on ``ctrl`` the configuration the planar and the plane-contact controllers share:
+    the law's gains (computed torque: ``K1``, ``K2``; adaptive: ``Lambda``, ``Kd``, ``Gamma``), exactly one
+    of ``epsilon``/``epsilon0``, ``k0``, ``v_eps``; any other key of ``force`` but ``D_x``, ``D_y``,
+    ``sensor`` is refused (``path: reason``).  The guarantee and the sensor are the caller's next steps,
+    in that order (so that the first error a bad configuration reports stays the same)."""
+    if law == "computed-torque":
+        ctrl.K1 = _positive(gains, "K1", "gains")
+        ctrl.K2 = _positive(gains, "K2", "gains")
+    elif law == "adaptive":
+        ctrl.lam = _positive(gains, "Lambda", "gains")
+        ctrl.Kd = _positive(gains, "Kd", "gains")
+        ctrl.Gamma = _positive(gains, "Gamma", "gains", allow_zero=True)
+    else:
+        raise ContourConfigError("law", f"unknown law {law!r} (computed-torque | adaptive)")
+    if ("epsilon" in force) == ("epsilon0" in force):
+        raise ContourConfigError("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)")
+    ctrl.eps_key = "epsilon0" if "epsilon0" in force else "epsilon"
+    ctrl.eps_value = _positive(force, ctrl.eps_key, "contour", allow_zero=True)
+    ctrl.k0 = _positive(force, "k0", "contour", 0.0, allow_zero=True)
+    ctrl.v_eps = _positive(force, "v_eps", "contour", 1e-3)
+    unknown = set(force) - {"epsilon", "epsilon0", "k0", "D_x", "D_y", "v_eps", "sensor"}
+    if unknown:
+        raise ContourConfigError(f"contour.{sorted(unknown)[0]}", "unknown key")
+
+
+def _parse_sensor(force: dict):
+    """The §8.3.2 force sensor ``force.sensor`` as ``{period (samples, default 10), alpha (in (0, 1],
+    default 0.5)}``, or None when not given."""
+    sensor = force.get("sensor")
+    if sensor is None:
+        return None
+    period = sensor.get("period", 10)
+    if not isinstance(period, int) or period < 1:
+        raise ContourConfigError("contour.sensor.period", f"a positive number of samples, got {period!r}")
+    alpha = _positive(sensor, "alpha", "contour.sensor", 0.5)
+    if alpha > 1:
+        raise ContourConfigError("contour.sensor.alpha", f"must be in (0, 1], got {alpha}")
+    return {"period": period, "alpha": alpha}
+
+
 class ContourController:
     """One sample of the §8.4.3 controller: measure ξ, motion input F_x (computed torque or adaptive),
     force specification F_y, τ = Jᵀ(F_x, F_y) (module docstring).
@@ -265,35 +306,9 @@ class ContourController:
     def __init__(self, cm: ContourModel, law: str, gains: dict, force: dict, dt: float, pi=None):
         self.cm, self.law, self.dt = cm, law, float(dt)
         self.pi = np.array(cm.pi_nominal if pi is None else pi, float)
-        if law == "computed-torque":
-            self.K1 = _positive(gains, "K1", "gains")
-            self.K2 = _positive(gains, "K2", "gains")
-        elif law == "adaptive":
-            self.lam = _positive(gains, "Lambda", "gains")
-            self.Kd = _positive(gains, "Kd", "gains")
-            self.Gamma = _positive(gains, "Gamma", "gains", allow_zero=True)
-        else:
-            raise ContourConfigError("law", f"unknown law {law!r} (computed-torque | adaptive)")
-        if ("epsilon" in force) == ("epsilon0" in force):
-            raise ContourConfigError("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)")
-        self.eps_key = "epsilon0" if "epsilon0" in force else "epsilon"
-        self.eps_value = _positive(force, self.eps_key, "contour", allow_zero=True)
-        self.k0 = _positive(force, "k0", "contour", 0.0, allow_zero=True)
-        self.v_eps = _positive(force, "v_eps", "contour", 1e-3)
-        unknown = set(force) - {"epsilon", "epsilon0", "k0", "D_x", "D_y", "v_eps", "sensor"}
-        if unknown:
-            raise ContourConfigError(f"contour.{sorted(unknown)[0]}", "unknown key")
+        _configure_law(self, law, gains, force)
         self.guarantee = (check_contact_guarantee(cm, force) if ("D_x" in force or "D_y" in force) else None)
-        sensor = force.get("sensor")
-        self.sensor = None
-        if sensor is not None:
-            period = sensor.get("period", 10)
-            if not isinstance(period, int) or period < 1:
-                raise ContourConfigError("contour.sensor.period", f"a positive number of samples, got {period!r}")
-            alpha = _positive(sensor, "alpha", "contour.sensor", 0.5)
-            if alpha > 1:
-                raise ContourConfigError("contour.sensor.alpha", f"must be in (0, 1], got {alpha}")
-            self.sensor = {"period": period, "alpha": alpha}
+        self.sensor = _parse_sensor(force)
         self.delta_hat = 0.0
         self._window: list[float] = []
         self.sig = None

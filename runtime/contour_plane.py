@@ -61,7 +61,8 @@ from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.integrated import IntegratedModel
 from roboadapt.symbolic.mechanism import base_rotation, newton, robot_point_function
 
-from .contour_control import SINGULAR_TOL, ContourConfigError, _positive, singular_jacobian
+from .contour_control import (SINGULAR_TOL, ContourConfigError, _configure_law, _parse_sensor, _positive,
+                              singular_jacobian)
 
 #: points per in-plane coordinate of the contact-guarantee grid
 GUARANTEE_GRID = 21
@@ -204,40 +205,14 @@ class PlaneContourController:
     def __init__(self, cm: PlaneContourModel, law: str, gains: dict, force: dict, dt: float, pi=None):
         self.cm, self.law, self.dt = cm, law, float(dt)
         self.pi = np.array(cm.pi_nominal if pi is None else pi, float)
-        if law == "computed-torque":
-            self.K1 = _positive(gains, "K1", "gains")
-            self.K2 = _positive(gains, "K2", "gains")
-        elif law == "adaptive":
-            self.lam = _positive(gains, "Lambda", "gains")
-            self.Kd = _positive(gains, "Kd", "gains")
-            self.Gamma = _positive(gains, "Gamma", "gains", allow_zero=True)
-        else:
-            raise ContourConfigError("law", f"unknown law {law!r} (computed-torque | adaptive)")
-        if ("epsilon" in force) == ("epsilon0" in force):
-            raise ContourConfigError("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)")
-        self.eps_key = "epsilon0" if "epsilon0" in force else "epsilon"
-        self.eps_value = _positive(force, self.eps_key, "contour", allow_zero=True)
-        self.k0 = _positive(force, "k0", "contour", 0.0, allow_zero=True)
-        self.v_eps = _positive(force, "v_eps", "contour", 1e-3)
-        unknown = set(force) - {"epsilon", "epsilon0", "k0", "D_x", "D_y", "v_eps", "sensor"}
-        if unknown:
-            raise ContourConfigError(f"contour.{sorted(unknown)[0]}", "unknown key")
+        _configure_law(self, law, gains, force)
         self.guarantee = check_plane_guarantee(cm, force) if ("D_x" in force or "D_y" in force) else None
         #: (D_x, D_y) when stated: every sample then also records the guarantee's margin at its state,
         #: ε − (D_y + ‖M₁₁⁻¹M₁₂‖D_x) (``last["margin"]``; the generated C returns a status when it is < 0)
         self.bounds = ((_positive(force, "D_x", "contour", 0.0, allow_zero=True),
                         _positive(force, "D_y", "contour", 0.0, allow_zero=True))
                        if ("D_x" in force or "D_y" in force) else None)
-        sensor = force.get("sensor")
-        self.sensor = None
-        if sensor is not None:
-            period = sensor.get("period", 10)
-            if not isinstance(period, int) or period < 1:
-                raise ContourConfigError("contour.sensor.period", f"a positive number of samples, got {period!r}")
-            alpha = _positive(sensor, "alpha", "contour.sensor", 0.5)
-            if alpha > 1:
-                raise ContourConfigError("contour.sensor.alpha", f"must be in (0, 1], got {alpha}")
-            self.sensor = {"period": period, "alpha": alpha}
+        self.sensor = _parse_sensor(force)
         self.delta_hat = 0.0
         self._window: list[float] = []
         self.last: dict = {}
