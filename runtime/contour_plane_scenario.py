@@ -45,10 +45,10 @@ from pathlib import Path
 from typing import Literal, Optional
 
 import numpy as np
-from pydantic import ValidationError
 
-from roboadapt.runtime.contour_scenario import ContourScenario, Force, Gains, _S
-from roboadapt.symbolic.description import DescriptionError, _path
+from roboadapt.runtime.contour_scenario import (ContourScenario, Force, Gains, _S, _controller_pi, _force_spec,
+                                                _law_gains, _timing, _validated)
+from roboadapt.symbolic.description import DescriptionError
 
 
 class Plant(_S):
@@ -109,38 +109,17 @@ def circle_trajectory(center, radius: float, omega: float, phase: float = 0.0, r
 
 def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = False) -> PlaneContourScenario:
     """Validate a plane-contact scenario (module docstring); ``im``: the mechanism's integrated model."""
-    from roboadapt.runtime import mechanism_scenario as ms
     from roboadapt.runtime.contour_control import ContourConfigError
     from roboadapt.runtime.contour_plane import PlaneContourController, PlaneContourModel
 
-    try:
-        doc = Document.model_validate(raw)
-    except ValidationError as err:
-        raise DescriptionError([(_path(e["loc"]), "unknown key" if e["type"] == "extra_forbidden" else e["msg"])
-                                for e in err.errors()]) from None
+    doc = _validated(Document, raw)
     problems: list[tuple[str, str]] = []
     try:
         cm = PlaneContourModel(im)
     except ContourConfigError as err:
         raise DescriptionError([(f"mechanism ({doc.mechanism}): {err.path}", err.reason)]) from None
-    need = {"adaptive": ("Lambda", "Kd", "Gamma"), "computed-torque": ("K1", "K2")}[doc.law]
-    gains = {}
-    for k in ("K1", "K2", "Lambda", "Kd", "Gamma"):
-        v = getattr(doc.gains, k)
-        if k not in need:
-            if v is not None:
-                problems.append((f"gains.{k}", f"not used by law {doc.law} (it takes {', '.join(need)})"))
-        elif v is None:
-            problems.append((f"gains.{k}", f"required by law {doc.law}"))
-        elif not (v > 0 or (k == "Gamma" and v == 0)):
-            problems.append((f"gains.{k}", "must be non-negative" if k == "Gamma" else "must be positive"))
-        else:
-            gains[k] = float(v)
-    if doc.law == "adaptive" and doc.model is not None:
-        problems.append(("model", "used by law computed-torque only (the adaptive law learns its model)"))
-    force = {k: v for k, v in doc.contour.model_dump(exclude_none=True).items()}
-    if (doc.contour.epsilon is None) == (doc.contour.epsilon0 is None):
-        problems.append(("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)"))
+    gains = _law_gains(doc, problems)
+    force = _force_spec(doc, problems)
     if doc.friction is not None:
         if doc.friction < 0:
             problems.append(("friction", "must be non-negative"))
@@ -164,25 +143,7 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
                                                   f"{len(doc.plant.disturbance)}"))
         else:
             dist = tuple(float(x) for x in doc.plant.disturbance)
-    if not 0 < doc.rate <= ms.MAX_RATE:
-        problems.append(("rate", f"must be positive and at most {ms.MAX_RATE:g} Hz"))
-    if not doc.duration > 0:
-        problems.append(("duration", "must be positive"))
-    elif doc.rate > 0 and doc.duration * doc.rate < 2:
-        problems.append(("duration", "shorter than two controller samples"))
-    elif doc.rate > 0 and doc.duration * doc.rate > ms.MAX_SAMPLES and not allow_long:
-        problems.append(("duration", f"{doc.duration * doc.rate:.0f} samples exceed {ms.MAX_SAMPLES} "
-                                     "(use --allow-long)"))
-    if "tail" not in doc.model_fields_set and doc.duration > 0:
-        doc.tail = min(doc.tail, doc.duration)
-    if not doc.tail > 0:
-        problems.append(("tail", "must be positive"))
-    elif doc.duration > 0 and doc.tail > doc.duration:
-        problems.append(("tail", f"longer than the run ({doc.duration:g} s)"))
-    if doc.settle < 0:
-        problems.append(("settle", "must be non-negative"))
-    if not 0 <= doc.initial_gap <= 0.1:
-        problems.append(("initial_gap", f"must be between 0 and 0.1 m, got {doc.initial_gap:g}"))
+    _timing(doc, problems, allow_long)
     tr = doc.trajectory
     traj = None
     if len(tr.center) != 2:
@@ -215,8 +176,7 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
                                                f"and {v[:, j].max():.4g})"))
     if problems:
         raise DescriptionError(problems)
-    pi_ctl = pi_true.copy() if (doc.law == "computed-torque" and (doc.model or "exact") == "exact") \
-        else np.array(cm.pi_nominal, float)
+    pi_ctl = _controller_pi(doc, cm, pi_true)
     try:
         PlaneContourController(cm, doc.law, gains, force, 1.0 / doc.rate, pi_ctl)
     except ContourConfigError as err:

@@ -155,26 +155,18 @@ def _physical(names: list, pi: np.ndarray, given: dict) -> list:
     return out
 
 
-def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = False) -> ContourScenario:
-    """Validate a contour scenario (module docstring); ``im``: the mechanism's integrated model."""
-    from roboadapt.runtime import mechanism_scenario as ms
-    from roboadapt.runtime.contour_control import ContourConfigError, ContourController, ContourModel
-    from roboadapt.runtime.contour_plane import is_plane_mechanism
-
-    if is_plane_mechanism(im.mech):     # a plane in space: runtime/contour_plane_scenario.py
-        from roboadapt.runtime import contour_plane_scenario
-        return contour_plane_scenario.from_document(raw, path, mpath, im, allow_long=allow_long)
+def _validated(document, raw: dict):
+    """``raw`` validated as the pydantic model ``document`` (unknown keys refused, ``path: reason``)."""
     try:
-        doc = Document.model_validate(raw)
+        return document.model_validate(raw)
     except ValidationError as err:
         raise DescriptionError([(_path(e["loc"]), "unknown key" if e["type"] == "extra_forbidden" else e["msg"])
                                 for e in err.errors()]) from None
-    problems: list[tuple[str, str]] = []
-    try:
-        cm = ContourModel(im)
-    except ContourConfigError as err:
-        raise DescriptionError([(f"mechanism ({doc.mechanism}): {err.path}", err.reason)]) from None
-    # ---- law and gains (scalars: one coordinate σ)
+
+
+def _law_gains(doc, problems: list) -> dict:
+    """The gains ``doc.law`` takes (computed torque: K1, K2; adaptive: Lambda, Kd, Gamma ≥ 0), each
+    required, the others refused; ``model`` is for computed torque only.  Problems go to ``problems``."""
     need = {"adaptive": ("Lambda", "Kd", "Gamma"), "computed-torque": ("K1", "K2")}[doc.law]
     gains = {}
     for k in ("K1", "K2", "Lambda", "Kd", "Gamma"):
@@ -190,10 +182,69 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
             gains[k] = float(v)
     if doc.law == "adaptive" and doc.model is not None:
         problems.append(("model", "used by law computed-torque only (the adaptive law learns its model)"))
-    # ---- force specification
+    return gains
+
+
+def _force_spec(doc, problems: list) -> dict:
+    """The force specification ``doc.contour`` as a dict (exactly one of epsilon / epsilon0)."""
     force = {k: v for k, v in doc.contour.model_dump(exclude_none=True).items()}
     if (doc.contour.epsilon is None) == (doc.contour.epsilon0 is None):
         problems.append(("contour", "give exactly one of epsilon (N) and epsilon0 (N/kg, ε = m_y ε₀)"))
+    return force
+
+
+def _timing(doc, problems: list, allow_long: bool) -> None:
+    """Rate, duration (≥ 2 samples, ≤ MAX_SAMPLES unless ``allow_long``), tail (default: at most the
+    duration), settle, initial_gap (0 to 0.1 m) of a contour scenario."""
+    from roboadapt.runtime import mechanism_scenario as ms
+
+    if not 0 < doc.rate <= ms.MAX_RATE:
+        problems.append(("rate", f"must be positive and at most {ms.MAX_RATE:g} Hz"))
+    if not doc.duration > 0:
+        problems.append(("duration", "must be positive"))
+    elif doc.rate > 0 and doc.duration * doc.rate < 2:
+        problems.append(("duration", "shorter than two controller samples"))
+    elif doc.rate > 0 and doc.duration * doc.rate > ms.MAX_SAMPLES and not allow_long:
+        problems.append(("duration", f"{doc.duration * doc.rate:.0f} samples exceed {ms.MAX_SAMPLES} "
+                                     "(use --allow-long)"))
+    if "tail" not in doc.model_fields_set and doc.duration > 0:
+        doc.tail = min(doc.tail, doc.duration)
+    if not doc.tail > 0:
+        problems.append(("tail", "must be positive"))
+    elif doc.duration > 0 and doc.tail > doc.duration:
+        problems.append(("tail", f"longer than the run ({doc.duration:g} s)"))
+    if doc.settle < 0:
+        problems.append(("settle", "must be non-negative"))
+    if not 0 <= doc.initial_gap <= 0.1:
+        problems.append(("initial_gap", f"must be between 0 and 0.1 m, got {doc.initial_gap:g}"))
+
+
+def _controller_pi(doc, cm, pi_true):
+    """π of the controller: the plant's for computed torque with ``model: exact`` (the default), else
+    the nominal one (the adaptive law's initial estimate, or a computed torque with the nominal model)."""
+    return pi_true.copy() if (doc.law == "computed-torque" and (doc.model or "exact") == "exact") \
+        else np.array(cm.pi_nominal, float)
+
+
+def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = False) -> ContourScenario:
+    """Validate a contour scenario (module docstring); ``im``: the mechanism's integrated model."""
+    from roboadapt.runtime import mechanism_scenario as ms
+    from roboadapt.runtime.contour_control import ContourConfigError, ContourController, ContourModel
+    from roboadapt.runtime.contour_plane import is_plane_mechanism
+
+    if is_plane_mechanism(im.mech):     # a plane in space: runtime/contour_plane_scenario.py
+        from roboadapt.runtime import contour_plane_scenario
+        return contour_plane_scenario.from_document(raw, path, mpath, im, allow_long=allow_long)
+    doc = _validated(Document, raw)
+    problems: list[tuple[str, str]] = []
+    try:
+        cm = ContourModel(im)
+    except ContourConfigError as err:
+        raise DescriptionError([(f"mechanism ({doc.mechanism}): {err.path}", err.reason)]) from None
+    # ---- law and gains (scalars: one coordinate σ)
+    gains = _law_gains(doc, problems)
+    # ---- force specification
+    force = _force_spec(doc, problems)
     if doc.friction is not None:
         if doc.friction < 0:
             problems.append(("friction", "must be non-negative"))
@@ -221,25 +272,7 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
         else:
             dist = tuple(float(x) for x in doc.plant.disturbance)
     # ---- timing
-    if not 0 < doc.rate <= ms.MAX_RATE:
-        problems.append(("rate", f"must be positive and at most {ms.MAX_RATE:g} Hz"))
-    if not doc.duration > 0:
-        problems.append(("duration", "must be positive"))
-    elif doc.rate > 0 and doc.duration * doc.rate < 2:
-        problems.append(("duration", "shorter than two controller samples"))
-    elif doc.rate > 0 and doc.duration * doc.rate > ms.MAX_SAMPLES and not allow_long:
-        problems.append(("duration", f"{doc.duration * doc.rate:.0f} samples exceed {ms.MAX_SAMPLES} "
-                                     "(use --allow-long)"))
-    if "tail" not in doc.model_fields_set and doc.duration > 0:
-        doc.tail = min(doc.tail, doc.duration)
-    if not doc.tail > 0:
-        problems.append(("tail", "must be positive"))
-    elif doc.duration > 0 and doc.tail > doc.duration:
-        problems.append(("tail", f"longer than the run ({doc.duration:g} s)"))
-    if doc.settle < 0:
-        problems.append(("settle", "must be non-negative"))
-    if not 0 <= doc.initial_gap <= 0.1:
-        problems.append(("initial_gap", f"must be between 0 and 0.1 m, got {doc.initial_gap:g}"))
+    _timing(doc, problems, allow_long)
     # ---- trajectory σ_d (the crank scenarios' trajectory types, one coordinate)
     traj = None
     try:
@@ -291,8 +324,7 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
                                                        f"and {v.max():.4g})"))
     if problems:
         raise DescriptionError(problems)
-    pi_ctl = pi_true.copy() if (doc.law == "computed-torque" and (doc.model or "exact") == "exact") \
-        else np.array(cm.pi_nominal, float)
+    pi_ctl = _controller_pi(doc, cm, pi_true)
     # the controller's own checks (contact guarantee, sensor, gains), before any work
     try:
         ContourController(cm, doc.law, gains, force, 1.0 / doc.rate, pi_ctl)
