@@ -294,7 +294,22 @@ def _parse_sensor(force: dict):
     return {"period": period, "alpha": alpha}
 
 
-class ContourController:
+class _ForceSensing:
+    """The §8.3.2 force-sensor estimate δ̂ the planar and the plane-contact controllers share: every
+    ``sensor.period`` samples δ̂ ← (1 − α) δ̂ + α · mean(r_n measured − ε_cmd) over the window."""
+
+    def sense(self, rn_measured: float):
+        """§8.3.2 uncertainty cancellation: feed the measured normal force of the last sample."""
+        if self.sensor is None or "eps_cmd" not in self.last:
+            return
+        self._window.append(float(rn_measured) - self.last["eps_cmd"])
+        if len(self._window) >= self.sensor["period"]:
+            a = self.sensor["alpha"]
+            self.delta_hat = (1 - a) * self.delta_hat + a * float(np.mean(self._window))
+            self._window = []
+
+
+class ContourController(_ForceSensing):
     """One sample of the §8.4.3 controller: measure ξ, motion input F_x (computed torque or adaptive),
     force specification F_y, τ = Jᵀ(F_x, F_y) (module docstring).
 
@@ -315,16 +330,6 @@ class ContourController:
         self.last: dict = {}
         self.status, self.singular_samples = "ok", 0
         self.tau_last = np.zeros(cm.n)
-
-    def sense(self, rn_measured: float):
-        """§8.3.2 uncertainty cancellation: feed the measured normal force of the last sample."""
-        if self.sensor is None or "eps_cmd" not in self.last:
-            return
-        self._window.append(float(rn_measured) - self.last["eps_cmd"])
-        if len(self._window) >= self.sensor["period"]:
-            a = self.sensor["alpha"]
-            self.delta_hat = (1 - a) * self.delta_hat + a * float(np.mean(self._window))
-            self._window = []
 
     def step(self, q, qd, x_d, xd_d, xdd_d):
         """τ for the measured (q, q̇) and the desired σ_d(t) and its two derivatives."""

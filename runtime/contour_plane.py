@@ -61,8 +61,8 @@ from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.integrated import IntegratedModel
 from roboadapt.symbolic.mechanism import base_rotation, newton, robot_point_function
 
-from .contour_control import (SINGULAR_TOL, ContourConfigError, _configure_law, _parse_sensor, _positive,
-                              singular_jacobian)
+from .contour_control import (SINGULAR_TOL, ContourConfigError, _configure_law, _ForceSensing, _parse_sensor,
+                              _positive, singular_jacobian)
 
 #: points per in-plane coordinate of the contact-guarantee grid
 GUARANTEE_GRID = 21
@@ -197,7 +197,7 @@ def check_plane_guarantee(cm: PlaneContourModel, force: dict, path: str = "conto
     return {"margin": worst[0], "at": worst[1], "epsilon": worst[2], "needed": worst[3]}
 
 
-class PlaneContourController:
+class PlaneContourController(_ForceSensing):
     """One sample of the plane-contact controller (module docstring): measure ξ, F_x (2: computed torque
     or adaptive), F_y (force specification), τ = Jᵀ(F_x, F_y).  Same configuration keys as
     :class:`~roboadapt.runtime.contour_control.ContourController`; the desired σ_d, σ̇_d, σ̈_d are 2-vectors."""
@@ -218,16 +218,6 @@ class PlaneContourController:
         self.last: dict = {}
         self.status, self.singular_samples = "ok", 0
         self.tau_last = np.zeros(cm.n)
-
-    def sense(self, rn_measured: float):
-        """§8.3.2 uncertainty cancellation: feed the measured normal force of the last sample."""
-        if self.sensor is None or "eps_cmd" not in self.last:
-            return
-        self._window.append(float(rn_measured) - self.last["eps_cmd"])
-        if len(self._window) >= self.sensor["period"]:
-            a = self.sensor["alpha"]
-            self.delta_hat = (1 - a) * self.delta_hat + a * float(np.mean(self._window))
-            self._window = []
 
     def step(self, q, qd, x_d, xd_d, xdd_d):
         """τ (n) for the measured (q, q̇) and the desired σ_d(t), σ̇_d, σ̈_d (2-vectors)."""

@@ -207,38 +207,8 @@ def run(scn: PlaneContourScenario):
 
 def metrics(scn: PlaneContourScenario, r) -> dict:
     """The planar contour scenario's summary with x̃ = ‖σ − σ_d‖."""
-    d = scn.doc
-    e = np.linalg.norm(np.asarray(r.e), axis=1)
-    tail = r.t >= r.t[-1] + 1.0 / d.rate - d.tail - 1e-12
-    fc = r.metrics["first_contact_time"]
-    out = {"scenario": scn.name, "mechanism": scn.cm.im.mech.name, "law": scn.law, "engine": d.engine,
-           "duration": d.duration, "rate": d.rate, "coordinate": ", ".join(scn.cm.coordinate_names),
-           "joints": [f"{scn.cm.pr.name}.{c.name}" for c in scn.cm.pr.robot.coordinates],
-           "friction": scn.cm.mu, "disturbance": list(scn.disturbance),
-           "x_err_initial": float(e[0]), "x_err_peak": float(e.max()), "x_err_final": float(e[-1]),
-           "x_err_tail_max": float(e[tail].max()), "x_err_rms": float(np.sqrt(np.mean(e ** 2))),
-           "eps_mean": float(np.mean(r.eps))}
-    if fc is not None:
-        w = (r.t >= fc + d.settle - 1e-12)
-        out["force_window_start"] = fc + d.settle
-        if w.any():
-            out["rn_mean"] = float(np.mean(r.rn[w]))
-            out["rn_minus_cmd_max"] = float(np.max(np.abs(r.rn[w] - r.rn_model[w])))
-            out["rn_minus_eps_mean"] = float(np.mean(np.abs(r.rn[w] - r.eps[w])))
-            wt = w & tail
-            out["rn_minus_eps_tail_max"] = float(np.max(np.abs(r.rn[wt] - r.eps[wt]))) if wt.any() else None
-            out["rn_minus_theory_max"] = float(np.max(np.abs(r.rn[w] - r.rn_theory[w])))
-            out["force_bound_max"] = float(np.max(r.bound[w]))
-            out["rn_peak"] = float(np.max(r.rn[w]))
-            out["contact_fraction"] = float(np.mean(r.active[w]))
-    out["rn_peak_overall"] = float(np.max(r.rn))
-    if scn.law == "adaptive" and scn.cm.unknown:
-        names = [p.name for p in scn.cm.model.params]
-        out["pi_hat_final"] = {names[i]: float(r.pi_hat[-1][i]) for i in scn.cm.unknown}
-        out["pi_true"] = {names[i]: float(scn.pi_true[i]) for i in scn.cm.unknown}
-    if getattr(r, "c_rejected", 0):
-        out["c_rejected"] = int(r.c_rejected)
-    return out
+    from roboadapt.runtime import contour_scenario as cs
+    return cs._metrics(scn, r, np.linalg.norm(np.asarray(r.e), axis=1), ", ".join(scn.cm.coordinate_names))
 
 
 def log_arrays(scn, r) -> dict:

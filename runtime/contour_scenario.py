@@ -364,12 +364,17 @@ def run(scn: ContourScenario):
 def metrics(scn: ContourScenario, r) -> dict:
     """The scenario's summary (module docstring): x̃ (initial, peak, final, tail max), the normal force
     against ε (the controller's command) and against eq. 8-32's prediction, contact losses, peak τ."""
+    return _metrics(scn, r, np.abs(np.asarray(r.e)), scn.cm.coordinate)
+
+
+def _metrics(scn, r, e: np.ndarray, coordinate: str) -> dict:
+    """The summary of :func:`metrics` for the tracking error magnitude ``e`` (one value a sample: |x̃|
+    on a contour, ‖x̃‖ on a plane) and the coordinate's name ``coordinate``."""
     d = scn.doc
-    e = np.abs(np.asarray(r.e))
     tail = r.t >= r.t[-1] + 1.0 / d.rate - d.tail - 1e-12
     fc = r.metrics["first_contact_time"]
     out = {"scenario": scn.name, "mechanism": scn.cm.im.mech.name, "law": scn.law, "engine": d.engine,
-           "duration": d.duration, "rate": d.rate, "coordinate": scn.cm.coordinate,
+           "duration": d.duration, "rate": d.rate, "coordinate": coordinate,
            "joints": [f"{scn.cm.pr.name}.{c.name}" for c in scn.cm.pr.robot.coordinates],
            "friction": scn.cm.mu, "disturbance": list(scn.disturbance),
            "x_err_initial": float(e[0]), "x_err_peak": float(e.max()), "x_err_final": float(e[-1]),
