@@ -123,6 +123,44 @@ class ReferenceCartesian:
 _DP = ctypes.POINTER(ctypes.c_double)
 
 
+def _state_getters(f, scalars) -> dict:
+    """The compiled state accessors ``estimates``, ``s``, ``task_error`` (double *) and the scalar ones
+    ``scalars`` (double), bound by name through ``f(name)`` (the prefixed C symbol)."""
+    getters = {}
+    for nm in ("estimates", "s", "task_error"):
+        g = f(nm)
+        g.argtypes = [ctypes.c_void_p]
+        g.restype = _DP
+        getters[nm] = g
+    for nm in scalars:
+        g = f(nm)
+        g.argtypes = [ctypes.c_void_p]
+        g.restype = ctypes.c_double
+        getters[nm] = g
+    return getters
+
+
+class _CompiledState:
+    """The state read-outs both compiled Cartesian controllers share: â (``m``), s (``sdim``), x̃ (``k``)
+    and the manipulability, from ``self._getters`` on the caller-owned ``self.state``."""
+
+    @property
+    def a(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
+
+    @property
+    def s(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["s"](self.state), (self.sdim,)).copy()
+
+    @property
+    def xt(self) -> np.ndarray:
+        return np.ctypeslib.as_array(self._getters["task_error"](self.state), (self.k,)).copy()
+
+    @property
+    def manipulability(self) -> float:
+        return float(self._getters["manipulability"](self.state))
+
+
 def build_library(cm: CartesianModel, laws=("cartesian-a", "cartesian-b")):
     """Write the controllers' C into a temporary folder, compile with the strict flags, load."""
     from .build import build_shared, load
@@ -134,7 +172,7 @@ def build_library(cm: CartesianModel, laws=("cartesian-a", "cartesian-b")):
     return load(lib)
 
 
-class CompiledCartesian:
+class CompiledCartesian(_CompiledState):
     """The compiled ``<P>_step`` with the interface of :class:`ReferenceCartesian`."""
 
     def __init__(self, lib, cm: CartesianModel, law: str, cfg: dict, a0=None):
@@ -184,17 +222,7 @@ class CompiledCartesian:
         if code != 0:
             name = next(nm for nm, v, _, _ in INIT_CODES if v == code)
             raise ValueError(f"config refused: {name} ({code})")
-        self._getters = {}
-        for nm in ("estimates", "s", "task_error"):
-            g = f(nm)
-            g.argtypes = [ctypes.c_void_p]
-            g.restype = _DP
-            self._getters[nm] = g
-        for nm in ("manipulability", "damping"):
-            g = f(nm)
-            g.argtypes = [ctypes.c_void_p]
-            g.restype = ctypes.c_double
-            self._getters[nm] = g
+        self._getters = _state_getters(f, ("manipulability", "damping"))
         self.tau = np.zeros(self.n)
         self.status = 0
 
@@ -204,21 +232,6 @@ class CompiledCartesian:
                                  self.tau.ctypes.data_as(_DP))
         return self.tau.copy()
 
-    @property
-    def a(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._getters["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
-
-    @property
-    def s(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._getters["s"](self.state), (self.sdim,)).copy()
-
-    @property
-    def xt(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._getters["task_error"](self.state), (self.k,)).copy()
-
-    @property
-    def manipulability(self) -> float:
-        return float(self._getters["manipulability"](self.state))
 
 
 # ------------------------------------------------------------------------------ task trajectories
@@ -475,7 +488,7 @@ def build_joint_library(cm: CartesianModel, adaptations):
     return load(lib)
 
 
-class CompiledCartesianJoint:
+class CompiledCartesianJoint(_CompiledState):
     """The compiled ``<robot>_cartesian_a_<adaptation>`` with the interface of
     :class:`ReferenceCartesianJoint`."""
 
@@ -512,16 +525,8 @@ class CompiledCartesianJoint:
                                    self._a0.ctypes.data_as(_DP) if self._a0 is not None else None)
         if self.init_code != 0:
             raise ValueError(f"config refused: code {self.init_code}")
-        self._g = {}
-        for nm in ("estimates", "s", "task_error"):
-            g = f(nm)
-            g.argtypes = [ctypes.c_void_p]
-            g.restype = _DP
-            self._g[nm] = g
-        g = f("manipulability")
-        g.argtypes = [ctypes.c_void_p]
-        g.restype = ctypes.c_double
-        self._g["manipulability"] = g
+        self._getters = _state_getters(f, ("manipulability",))
+        self.sdim = self.n             # the joint-adaptation law's s has one entry a joint
         self._meas = f("set_measured_torque")
         self._meas.argtypes = [ctypes.c_void_p, _DP]
         self._meas.restype = ctypes.c_int
@@ -538,21 +543,6 @@ class CompiledCartesianJoint:
                                  self.tau.ctypes.data_as(_DP))
         return self.tau.copy()
 
-    @property
-    def a(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._g["estimates"](self.state), (max(self.m, 1),))[:self.m].copy()
-
-    @property
-    def s(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._g["s"](self.state), (self.n,)).copy()
-
-    @property
-    def xt(self) -> np.ndarray:
-        return np.ctypeslib.as_array(self._g["task_error"](self.state), (self.k,)).copy()
-
-    @property
-    def manipulability(self) -> float:
-        return float(self._g["manipulability"](self.state))
 
 
 class TimedController:
