@@ -34,33 +34,27 @@ from __future__ import annotations
 import casadi as ca
 
 from .contour_c import CONFIG_FIELDS as PLANAR_CONFIG
-from .contour_c import DEFAULTS, kernel_sources
-from .mechanism_c import _MAKEFILE, MechanismCodegenError, _f
+from .contour_c import INIT_CODES as PLANAR_INIT
+from .contour_c import NPAR, STEP_CODES as PLANAR_STEP
+from .contour_c import (DEFAULTS, _enums, c_prefix, check_laws, common_substitutions, kernel_sources, makefile,
+                        sense_and_accessors_c, substitute)
+from .mechanism_c import MechanismCodegenError
+
+_PLANAR_STEP = {code[0]: code for code in PLANAR_STEP}
 
 #: status codes of ``_step`` (the planar contour's values; no foot-point Newton on a plane)
 STEP_CODES = [
-    ("OK", 0, "τ computed, state advanced"),
+    _PLANAR_STEP["OK"],
     ("WARN_GUARANTEE", 1, "τ computed, state advanced; check_guarantee = 1 and ε < D_y + ‖M₁₁⁻¹M₁₂‖D_x at this "
                           "sample (§8.4.3C: contact may be lost under the stated bounds)"),
-    ("ERR_INPUT", -1, "a non-finite input (q, q̇, x_d, ẋ_d, ẍ_d): tau = the last good torque, state untouched"),
-    ("ERR_OUTPUT", -2, "τ, F or π̂ came out non-finite: tau = the last good torque, state untouched"),
+    _PLANAR_STEP["ERR_INPUT"],
+    _PLANAR_STEP["ERR_OUTPUT"],
     ("ERR_SINGULAR", -4, "|det J| < singular_tol·max|J_ij|³ (J = AᵀJ_p): tau = the last good torque, "
                          "state untouched"),
 ]
 
-INIT_CODES = [
-    ("INIT_OK", 0, "", "configuration accepted"),
-    ("EINIT_DT", -1, "dt", "not a finite positive sample period"),
-    ("EINIT_NONFINITE", -2, "", "NaN or ±Inf in the configuration or in pi0"),
-    ("EINIT_GAIN1", -3, "g1", "K1 (computed torque) or Lambda (adaptive): not positive"),
-    ("EINIT_GAIN2", -4, "g2", "K2 (computed torque) or Kd (adaptive): not positive"),
-    ("EINIT_GAMMA", -5, "Gamma", "negative"),
-    ("EINIT_EPS", -6, "eps_value", "negative, or eps_is_eps0 not 0 or 1"),
-    ("EINIT_K0", -7, "k0", "negative"),
-    ("EINIT_VEPS", -8, "v_eps", "not positive"),
-    ("EINIT_MU", -9, "mu", "negative"),
-    ("EINIT_SENSOR", -10, "sensor_period/sensor_alpha", "period negative, or alpha not in (0, 1]"),
-    ("EINIT_SINGULAR_TOL", -11, "singular_tol", "not in (0, 1)"),
+#: the planar contour's codes, and one for the guarantee bounds
+INIT_CODES = PLANAR_INIT + [
     ("EINIT_BOUNDS", -12, "D_x/D_y/check_guarantee", "a negative bound, or check_guarantee not 0 or 1"),
 ]
 
@@ -74,11 +68,6 @@ CONFIG_FIELDS = PLANAR_CONFIG + [
 OUT = ["Fx1", "Fx2", "Fy", "eps", "eps_cmd", "k3", "m_y", "w1", "w2", "wnorm", "rf1", "rf2", "sig1", "sig2", "y",
        "sigd1", "sigd2", "yd", "e1", "e2", "s1", "s2", "detJ", "J00", "J01", "J02", "J10", "J11", "J12", "J20", "J21",
        "J22"]
-NPAR = 8       # g1, g2, eps_value, eps_is_eps0, k0, v_eps, mu, delta_hat
-
-
-def c_prefix(mech: str, law: str) -> str:
-    return f"{mech}_{law.replace('-', '_')}"
 
 
 def check_plane(cm) -> None:
@@ -304,80 +293,29 @@ int @P@_step(@P@_state *st, const double *q, const double *qd, const double *x_d
   return (st->cfg.check_guarantee && margin < 0) ? @PU@_WARN_GUARANTEE : @PU@_OK;
 }
 
-int @P@_sense(@P@_state *st, double rn_measured)
-{
-  if (!st || !isfinite(rn_measured)) return @PU@_ERR_INPUT;
-  if (st->cfg.sensor_period <= 0 || !st->have_prev) return @PU@_OK;
-  st->window_sum += rn_measured - st->o[3 + @IEPSCMD@];
-  st->window_n += 1;
-  if (st->window_n >= st->cfg.sensor_period) {
-    double a = st->cfg.sensor_alpha;
-    st->delta_hat = (1 - a) * st->delta_hat + a * (st->window_sum / (double)st->window_n);
-    st->window_sum = 0;
-    st->window_n = 0;
-  }
-  return @PU@_OK;
-}
-
-const double *@P@_estimates(const @P@_state *st) { return st->pi; }
-const double *@P@_outputs(const @P@_state *st) { return st->o; }
-double @P@_margin(const @P@_state *st) { return st->margin; }
-double @P@_delta_hat(const @P@_state *st) { return st->delta_hat; }
-unsigned long @P@_config_size(void) { return (unsigned long)sizeof(@P@_config); }
-unsigned long @P@_state_size(void) { return (unsigned long)sizeof(@P@_state); }
-"""
-
-
-def _enums(PU: str) -> str:
-    lines = ["/* status codes of _step */", "enum {"]
-    lines += [f"  {PU}_{s} = {v},   /* {m} */" for s, v, m in STEP_CODES]
-    lines += ["};", "/* return codes of _init/_reset */", "enum {"]
-    lines += [f"  {PU}_{s} = {v},   /* {f + ': ' if f else ''}{m} */" for s, v, f, m in INIT_CODES]
-    return "\n".join(lines + ["};"])
+""" + sense_and_accessors_c(3, "double @P@_margin(const @P@_state *st) { return st->margin; }")
 
 
 def controller_sources(cm, law: str, functions) -> dict[str, str]:
-    name = cm.im.mech.name
-    P = c_prefix(name, law)
-    PU = P.upper()
-    work = {"arg": max(max(f.sz_arg() for f in functions.values()), 5),
-            "res": max(max(f.sz_res() for f in functions.values()), 2),
-            "iw": max(max(f.sz_iw() for f in functions.values()), 1),
-            "w": max(max(f.sz_w() for f in functions.values()), 1)}
     npi = cm.model.pi.numel()
-    unknown = set(cm.unknown)
-    sub = {"@P@": P, "@PU@": PU, "@MECH@": name, "@LAW@": law, "@NP@": str(npi), "@NY@": str(2 * npi),
-           "@NOUT@": str(3 + len(OUT)), "@OUTS@": ", ".join(OUT), "@SZA@": str(work["arg"]),
-           "@SZR@": str(work["res"]), "@SZIW@": str(work["iw"]), "@SZW@": str(work["w"]),
-           "@EQ@": "adaptive, eq. 8-8–8-10 on σ" if law == "contour-adaptive" else "computed torque, eq. 8-22",
-           "@ENUMS@": _enums(PU),
-           "@CONFIG@": "\n".join(f"  {t} {n};   /* {c} */" for t, n, c in CONFIG_FIELDS),
-           "@PINOM@": ", ".join(_f(float(v)) for v in cm.pi_nominal),
-           "@UNK@": ", ".join("1" if i in unknown else "0" for i in range(npi)),
-           "@ADAPTIVE@": "1" if law == "contour-adaptive" else "0",
-           "@KERNEL@": f"{name}_contour_{'law_ad' if law == 'contour-adaptive' else 'law_ct'}",
-           "@IJ00@": str(OUT.index("J00")), "@IDET@": str(OUT.index("detJ")), "@IS1@": str(OUT.index("s1")),
-           "@IEPSCMD@": str(OUT.index("eps_cmd")), "@IEPS@": str(OUT.index("eps")),
-           "@IWN@": str(OUT.index("wnorm"))}
-    h, c = _HEADER, _SOURCE
-    for k, v in sub.items():
-        h, c = h.replace(k, v), c.replace(k, v)
-    return {f"{P}.h": h, f"{P}.c": c}
+    sub = common_substitutions(cm, law, functions, 5, CONFIG_FIELDS)
+    sub.update({"@NY@": str(2 * npi), "@NOUT@": str(3 + len(OUT)), "@OUTS@": ", ".join(OUT),
+                "@ENUMS@": _enums(sub["@PU@"], STEP_CODES, INIT_CODES),
+                "@IJ00@": str(OUT.index("J00")), "@IDET@": str(OUT.index("detJ")), "@IS1@": str(OUT.index("s1")),
+                "@IEPSCMD@": str(OUT.index("eps_cmd")), "@IEPS@": str(OUT.index("eps")),
+                "@IWN@": str(OUT.index("wnorm"))})
+    return substitute(sub, _HEADER, _SOURCE)
 
 
 def plane_sources(cm, laws, cflags: str) -> dict[str, str]:
     """Every file (name -> text) of a plane contact's generated folder but the manifest."""
-    from .contour_c import CONTOUR_LAWS
     check_plane(cm)
-    for law in laws:
-        if law not in CONTOUR_LAWS:
-            raise MechanismCodegenError(f"--law: {law!r} is not a contour law ({' | '.join(CONTOUR_LAWS)})")
+    check_laws(laws)
     functions = kernel_functions(cm)
     files = kernel_sources(cm.im.mech.name, functions)
     for law in laws:
         files.update(controller_sources(cm, law, functions))
-    files["Makefile"] = _MAKEFILE.replace("@R@", cm.im.mech.name).replace("@CFLAGS@", cflags).replace(
-        "θ-space controllers", "plane contact controllers").replace("docs/mechanism-c.md", "docs/contour-control.md")
+    files["Makefile"] = makefile(cm.im.mech.name, cflags, "plane contact controllers")
     return files
 
 
