@@ -174,6 +174,161 @@ def kernel_sources(name: str, functions) -> dict[str, str]:
     return {f"{base}.c": _silence_unused(c_code), f"{base}.h": h_code}
 
 
+# -- C text shared by the contour emitters (this module and contour_plane_c): ``@NQ@`` is the joint count
+# (τ's length), the other ``@KEY@`` are left for the per-law substitution.
+
+_HEADER_OPEN = r"""#ifndef @PU@_H
+#define @PU@_H
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define @PU@_N @NQ@
+#define @PU@_NP @NP@
+#define @PU@_NOUT @NOUT@
+@ENUMS@
+
+typedef struct {
+@CONFIG@
+} @P@_config;
+
+typedef struct {
+  @P@_config cfg;
+  double pi[@NP@];         /* model parameters π (adapted: π̂) */
+  double tau[@NQ@];           /* the last good torque */
+  double o[@NOUT@];        /* the last sample's kernel output: τ, then @OUTS@ */
+"""
+
+_HEADER_STATE_TAIL = r"""  double delta_hat;        /* §8.3.2: filtered force offset δ̂ */
+  double window_sum;
+  int window_n;
+  int have_prev;
+  long steps;
+  const double *arg[@SZA@];
+  double *res[@SZR@];
+  long iw[@SZIW@];
+  double w[@SZW@];
+} @P@_state;
+
+int @P@_init(@P@_state *st, const @P@_config *cfg, const double *pi0);   /* pi0 NULL: nominal π */
+int @P@_reset(@P@_state *st, const double *pi0);                          /* pi0 NULL: keep π̂ */
+"""
+
+_HEADER_CLOSE = r"""int @P@_sense(@P@_state *st, double rn_measured);   /* §8.3.2: the measured normal force of the last sample */
+const double *@P@_estimates(const @P@_state *st);
+const double *@P@_outputs(const @P@_state *st);
+@ACCESSOR@
+double @P@_delta_hat(const @P@_state *st);
+unsigned long @P@_config_size(void);
+unsigned long @P@_state_size(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
+"""
+
+_SOURCE_OPEN = r"""#include <math.h>
+#include <string.h>
+#include "@P@.h"
+#include "@MECH@_contour_kernels.h"
+
+#define NP @NP@
+#define NOUT @NOUT@
+#define SZA @SZA@
+#define SZR @SZR@
+"""
+
+_KCALL = r"""static int kcall(@P@_state *st, int (*f)(const double **, double **, long *, double *, int),
+@PARAMS@)
+{
+  int i;
+  for (i = 0; i < SZA; ++i) st->arg[i] = 0;
+  for (i = 0; i < SZR; ++i) st->res[i] = 0;
+  @ARGS@
+  st->res[0] = r0; st->res[1] = r1;
+  return f(st->arg, st->res, st->iw, st->w, 0);
+}
+
+static int all_finite(const double *x, int k)
+{
+  int i;
+  for (i = 0; i < k; ++i) if (!isfinite(x[i])) return 0;
+  return 1;
+}
+"""
+
+_INIT_RESET = r"""int @P@_init(@P@_state *st, const @P@_config *cfg, const double *pi0)
+{
+  const double *c = (const double *)0;
+  double vals[@NVALS@];
+  int i;
+  if (!st || !cfg) return @PU@_EINIT_NONFINITE;
+  vals[0] = cfg->dt; vals[1] = cfg->g1; vals[2] = cfg->g2; vals[3] = cfg->Gamma; vals[4] = cfg->eps_value;
+  vals[5] = cfg->k0; vals[6] = cfg->v_eps; vals[7] = cfg->mu; vals[8] = cfg->sensor_alpha;
+  @VALS9@
+  if (!all_finite(vals, @NVALS@)) return @PU@_EINIT_NONFINITE;
+  if (pi0 && !all_finite(pi0, NP)) return @PU@_EINIT_NONFINITE;
+  if (!(cfg->dt > 0)) return @PU@_EINIT_DT;
+  if (!(cfg->g1 > 0)) return @PU@_EINIT_GAIN1;
+  if (!(cfg->g2 > 0)) return @PU@_EINIT_GAIN2;
+  if (cfg->Gamma < 0) return @PU@_EINIT_GAMMA;
+  if (cfg->eps_value < 0 || (cfg->eps_is_eps0 != 0 && cfg->eps_is_eps0 != 1)) return @PU@_EINIT_EPS;
+  if (cfg->k0 < 0) return @PU@_EINIT_K0;
+  if (!(cfg->v_eps > 0)) return @PU@_EINIT_VEPS;
+  if (cfg->mu < 0) return @PU@_EINIT_MU;
+  if (cfg->sensor_period < 0 || (cfg->sensor_period > 0 && !(cfg->sensor_alpha > 0 && cfg->sensor_alpha <= 1)))
+    return @PU@_EINIT_SENSOR;
+  if (!(cfg->singular_tol > 0 && cfg->singular_tol < 1)) return @PU@_EINIT_SINGULAR_TOL;
+@EXTRA_CHECKS@  memset(st, 0, sizeof(*st));
+  st->cfg = *cfg;
+  c = pi0 ? pi0 : PI_NOMINAL;
+  for (i = 0; i < NP; ++i) st->pi[i] = c[i];
+  return @PU@_INIT_OK;
+}
+
+int @P@_reset(@P@_state *st, const double *pi0)
+{
+  int i;
+  if (!st) return @PU@_EINIT_NONFINITE;
+  if (pi0 && !all_finite(pi0, NP)) return @PU@_EINIT_NONFINITE;
+  if (pi0) for (i = 0; i < NP; ++i) st->pi[i] = pi0[i];
+  st->have_prev = 0; st->delta_hat = 0; st->window_sum = 0; st->window_n = 0; st->steps = 0;
+  @TAU0@ = 0;
+  return @PU@_INIT_OK;
+}
+"""
+
+
+def header_open_c(n: int) -> str:
+    """The header from its include guard to the state's ``o`` member (``n`` joints)."""
+    return _HEADER_OPEN.replace("@NQ@", str(n))
+
+
+def header_close_c(accessor_decl: str) -> str:
+    """The header's prototypes from ``_sense`` to the end; ``accessor_decl``: the emitter's own accessor."""
+    return _HEADER_CLOSE.replace("@ACCESSOR@\n", accessor_decl + "\n")
+
+
+def kcall_c(n_args: int) -> str:
+    """``kcall`` (one kernel call through the state's work vectors, ``n_args`` inputs, 2 outputs) and
+    ``all_finite``."""
+    params = [f"const double *a{i}" for i in range(n_args)] + ["double *r0", "double *r1"]
+    rows = [", ".join(params[k:k + 5]) for k in range(0, len(params), 5)]
+    return _KCALL.replace("@PARAMS@", ",\n".join(" " * 17 + r for r in rows)).replace(
+        "@ARGS@", " ".join(f"st->arg[{i}] = a{i};" for i in range(n_args)))
+
+
+def init_reset_c(n: int, extra_vals=(), extra_checks: str = "") -> str:
+    """``_init`` (every finite-number field checked, then each field's range: the ``INIT_CODES``
+    order) and ``_reset``; ``extra_vals``: further double fields checked finite, ``extra_checks``: C
+    lines of further range checks (before the state is written)."""
+    vals = ["singular_tol", *extra_vals]
+    return _INIT_RESET.replace("@NVALS@", str(9 + len(vals))).replace(
+        "@VALS9@", " ".join(f"vals[{9 + i}] = cfg->{v};" for i, v in enumerate(vals))).replace(
+        "@EXTRA_CHECKS@", extra_checks).replace("@TAU0@", " = ".join(f"st->tau[{i}]" for i in range(n)))
+
+
 def sense_and_accessors_c(n: int, accessor: str) -> str:
     """C text (with ``@P@``/``@PU@``/``@IEPSCMD@`` left for the substitution) shared by the contour
     emitters: ``_sense`` (the §8.3.2 force-sensor option: δ̂ filtered over windows of
@@ -211,132 +366,20 @@ _HEADER = r"""/* @P@.h — §8.4.3 contour controller (@LAW@) of @MECH@, generat
  * Force specification along a rigid unilateral contour: motion along the contour (@EQ@),
  * normal force ε = m_y ε₀ with bounce damping k₃ = m_y k₀ (eq. 8-25–8-28), Coulomb compensation,
  * τ = Jᵀ(F_x, F_y).  See docs/contour-control.md.  Caller-owned state, no allocation, no I/O. */
-#ifndef @PU@_H
-#define @PU@_H
-#ifdef __cplusplus
-extern "C" {
-#endif
-
-#define @PU@_N 2
-#define @PU@_NP @NP@
-#define @PU@_NOUT @NOUT@
-@ENUMS@
-
-typedef struct {
-@CONFIG@
-} @P@_config;
-
-typedef struct {
-  @P@_config cfg;
-  double pi[@NP@];         /* model parameters π (adapted: π̂) */
-  double tau[2];           /* the last good torque */
-  double o[@NOUT@];        /* the last sample's kernel output: τ, then @OUTS@ */
-  double Y[@NP@];          /* adaptive: the last regressor row */
+""" + header_open_c(2) + r"""  double Y[@NP@];          /* adaptive: the last regressor row */
   double sig;              /* the contour coordinate σ of the last sample */
-  double delta_hat;        /* §8.3.2: filtered force offset δ̂ */
-  double window_sum;
-  int window_n;
-  int have_prev;
-  long steps;
-  const double *arg[@SZA@];
-  double *res[@SZR@];
-  long iw[@SZIW@];
-  double w[@SZW@];
-} @P@_state;
-
-int @P@_init(@P@_state *st, const @P@_config *cfg, const double *pi0);   /* pi0 NULL: nominal π */
-int @P@_reset(@P@_state *st, const double *pi0);                          /* pi0 NULL: keep π̂ */
-int @P@_step(@P@_state *st, const double *q, const double *qd, double x_d, double xd_d, double xdd_d,
+""" + _HEADER_STATE_TAIL + r"""int @P@_step(@P@_state *st, const double *q, const double *qd, double x_d, double xd_d, double xdd_d,
              double *tau);
-int @P@_sense(@P@_state *st, double rn_measured);   /* §8.3.2: the measured normal force of the last sample */
-const double *@P@_estimates(const @P@_state *st);
-const double *@P@_outputs(const @P@_state *st);
-double @P@_sigma(const @P@_state *st);
-double @P@_delta_hat(const @P@_state *st);
-unsigned long @P@_config_size(void);
-unsigned long @P@_state_size(void);
-
-#ifdef __cplusplus
-}
-#endif
-#endif
-"""
+""" + header_close_c("double @P@_sigma(const @P@_state *st);")
 
 _SOURCE = r"""/* @P@.c — §8.4.3 contour controller of @MECH@ (see @P@.h).  Generated by roboadapt; do not edit. */
-#include <math.h>
-#include <string.h>
-#include "@P@.h"
-#include "@MECH@_contour_kernels.h"
-
-#define NP @NP@
-#define NOUT @NOUT@
-#define SZA @SZA@
-#define SZR @SZR@
-#define GRID 129
+""" + _SOURCE_OPEN + r"""#define GRID 129
 
 static const double PI_NOMINAL[NP] = {@PINOM@};
 static const int UNKNOWN[NP] = {@UNK@};
 static const double RANGE_LO = @LO@, RANGE_HI = @HI@;
 
-static int kcall(@P@_state *st, int (*f)(const double **, double **, long *, double *, int),
-                 const double *a0, const double *a1, const double *a2, const double *a3, const double *a4,
-                 const double *a5, double *r0, double *r1)
-{
-  int i;
-  for (i = 0; i < SZA; ++i) st->arg[i] = 0;
-  for (i = 0; i < SZR; ++i) st->res[i] = 0;
-  st->arg[0] = a0; st->arg[1] = a1; st->arg[2] = a2; st->arg[3] = a3; st->arg[4] = a4; st->arg[5] = a5;
-  st->res[0] = r0; st->res[1] = r1;
-  return f(st->arg, st->res, st->iw, st->w, 0);
-}
-
-static int all_finite(const double *x, int k)
-{
-  int i;
-  for (i = 0; i < k; ++i) if (!isfinite(x[i])) return 0;
-  return 1;
-}
-
-int @P@_init(@P@_state *st, const @P@_config *cfg, const double *pi0)
-{
-  const double *c = (const double *)0;
-  double vals[10];
-  int i;
-  if (!st || !cfg) return @PU@_EINIT_NONFINITE;
-  vals[0] = cfg->dt; vals[1] = cfg->g1; vals[2] = cfg->g2; vals[3] = cfg->Gamma; vals[4] = cfg->eps_value;
-  vals[5] = cfg->k0; vals[6] = cfg->v_eps; vals[7] = cfg->mu; vals[8] = cfg->sensor_alpha;
-  vals[9] = cfg->singular_tol;
-  if (!all_finite(vals, 10)) return @PU@_EINIT_NONFINITE;
-  if (pi0 && !all_finite(pi0, NP)) return @PU@_EINIT_NONFINITE;
-  if (!(cfg->dt > 0)) return @PU@_EINIT_DT;
-  if (!(cfg->g1 > 0)) return @PU@_EINIT_GAIN1;
-  if (!(cfg->g2 > 0)) return @PU@_EINIT_GAIN2;
-  if (cfg->Gamma < 0) return @PU@_EINIT_GAMMA;
-  if (cfg->eps_value < 0 || (cfg->eps_is_eps0 != 0 && cfg->eps_is_eps0 != 1)) return @PU@_EINIT_EPS;
-  if (cfg->k0 < 0) return @PU@_EINIT_K0;
-  if (!(cfg->v_eps > 0)) return @PU@_EINIT_VEPS;
-  if (cfg->mu < 0) return @PU@_EINIT_MU;
-  if (cfg->sensor_period < 0 || (cfg->sensor_period > 0 && !(cfg->sensor_alpha > 0 && cfg->sensor_alpha <= 1)))
-    return @PU@_EINIT_SENSOR;
-  if (!(cfg->singular_tol > 0 && cfg->singular_tol < 1)) return @PU@_EINIT_SINGULAR_TOL;
-  memset(st, 0, sizeof(*st));
-  st->cfg = *cfg;
-  c = pi0 ? pi0 : PI_NOMINAL;
-  for (i = 0; i < NP; ++i) st->pi[i] = c[i];
-  return @PU@_INIT_OK;
-}
-
-int @P@_reset(@P@_state *st, const double *pi0)
-{
-  int i;
-  if (!st) return @PU@_EINIT_NONFINITE;
-  if (pi0 && !all_finite(pi0, NP)) return @PU@_EINIT_NONFINITE;
-  if (pi0) for (i = 0; i < NP; ++i) st->pi[i] = pi0[i];
-  st->have_prev = 0; st->delta_hat = 0; st->window_sum = 0; st->window_n = 0; st->steps = 0;
-  st->tau[0] = st->tau[1] = 0;
-  return @PU@_INIT_OK;
-}
-
+""" + kcall_c(6) + "\n" + init_reset_c(2) + r"""
 /* the foot of the grip point on the curve (step 1 of the module's sample); 0 on success */
 static int foot(@P@_state *st, const double *q, double *sig_out)
 {
