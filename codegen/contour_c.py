@@ -509,6 +509,19 @@ def check_laws(laws) -> None:
             raise MechanismCodegenError(f"--law: {law!r} is not a contour law ({' | '.join(CONTOUR_LAWS)})")
 
 
+def folder_sources(cm, laws, cflags: str, kernel_functions, controller_sources, what: str) -> dict[str, str]:
+    """A contour folder's files but the manifest: the CasADi kernels of ``kernel_functions(cm)``, the
+    C controller of each law (``controller_sources(cm, law, functions)``) and the Makefile (``what``:
+    how its controllers are called in it)."""
+    check_laws(laws)
+    functions = kernel_functions(cm)
+    files = kernel_sources(cm.im.mech.name, functions)
+    for law in laws:
+        files.update(controller_sources(cm, law, functions))
+    files["Makefile"] = makefile(cm.im.mech.name, cflags, what)
+    return files
+
+
 def makefile(name: str, cflags: str, what: str) -> str:
     """The crank mechanisms' Makefile for a contour folder (``what``: how its controllers are called)."""
     return _MAKEFILE.replace("@R@", name).replace("@CFLAGS@", cflags).replace(
@@ -527,13 +540,7 @@ def controller_sources(cm, law: str, functions) -> dict[str, str]:
 def contour_sources(cm, laws, cflags: str) -> dict[str, str]:
     """Every file (name -> text) of a contour mechanism's generated folder but the manifest."""
     check_contour(cm)
-    check_laws(laws)
-    functions = kernel_functions(cm)
-    files = kernel_sources(cm.im.mech.name, functions)
-    for law in laws:
-        files.update(controller_sources(cm, law, functions))
-    files["Makefile"] = makefile(cm.im.mech.name, cflags, "contour controllers")
-    return files
+    return folder_sources(cm, laws, cflags, kernel_functions, controller_sources, "contour controllers")
 
 
 def write_contour(mech_path, laws, out_dir, progress=None) -> list[Path]:

@@ -36,9 +36,9 @@ import casadi as ca
 from .contour_c import CONFIG_FIELDS as PLANAR_CONFIG
 from .contour_c import INIT_CODES as PLANAR_INIT
 from .contour_c import NPAR, STEP_CODES as PLANAR_STEP
-from .contour_c import (_HEADER_STATE_TAIL, _SOURCE_OPEN, DEFAULTS, _enums, c_prefix, check_laws,
-                        common_substitutions, header_close_c, header_open_c, init_reset_c, kcall_c, kernel_sources,
-                        makefile, sense_and_accessors_c, substitute)
+from .contour_c import (_HEADER_STATE_TAIL, _SOURCE_OPEN, DEFAULTS, _enums, c_prefix,
+                        common_substitutions, folder_sources, header_close_c, header_open_c, init_reset_c, kcall_c,
+                        sense_and_accessors_c, substitute)
 from .mechanism_c import MechanismCodegenError
 
 _PLANAR_STEP = {code[0]: code for code in PLANAR_STEP}
@@ -200,13 +200,7 @@ def controller_sources(cm, law: str, functions) -> dict[str, str]:
 def plane_sources(cm, laws, cflags: str) -> dict[str, str]:
     """Every file (name -> text) of a plane contact's generated folder but the manifest."""
     check_plane(cm)
-    check_laws(laws)
-    functions = kernel_functions(cm)
-    files = kernel_sources(cm.im.mech.name, functions)
-    for law in laws:
-        files.update(controller_sources(cm, law, functions))
-    files["Makefile"] = makefile(cm.im.mech.name, cflags, "plane contact controllers")
-    return files
+    return folder_sources(cm, laws, cflags, kernel_functions, controller_sources, "plane contact controllers")
 
 
 __all__ = ["CONFIG_FIELDS", "DEFAULTS", "INIT_CODES", "OUT", "STEP_CODES", "c_prefix", "check_plane",
