@@ -133,35 +133,13 @@ class MujocoContour:
     def __init__(self, cm: ContourModel, pi=None, mu=None, solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
                  timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None,
                  solreffriction=CONTACT_SOLREFFRICTION):
-        import mujoco
-
-        self.mj, self.cm = mujoco, cm
         im, k, pr = cm.im, cm.k, cm.pr
         mech = im.mech
-        self.n = cm.n
-        self.mu = cm.mu if mu is None else float(mu)
-        self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
-        self.solreffriction = checked_solreffriction(solreffriction)
-        pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
-        names = [p.name for p in cm.model.params]
-        root, world = mjcf_root(mech.name + "_contour", mech.gravity, timestep)
-        root.find("option").set("cone", "elliptic")
-        xml, joints, actuated = mjcf(pr.robot, pi, names, None)
-        r = ET.fromstring(xml)
         from roboadapt.symbolic.description import float_value
         x, y = (float_value(v, mech.constant_values) for v in pr.xyz[:2])
         yaw = float_value(pr.yaw, mech.constant_values)
-        base = ET.SubElement(world, "body", name="robot_base", pos=_fmt([x, y, 0]),
-                             quat=_fmt([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
-        for child in list(r.find("worldbody")):
-            base.append(child)
-        for tag in ("equality", "actuator"):
-            if r.find(tag) is not None:
-                sec = ET.SubElement(root, tag)
-                for child in list(r.find(tag)):
-                    sec.append(child)
-        self._joints = [(j.name, j.coeffs, j.offset) for j in joints]
-        self._act = [(actuated[i].name, actuated[i].offset) for i in range(self.n)]
+        root, world = self._begin(cm, pi, mu, solref, solimp, timestep, tip_radius, solreffriction, "_contour",
+                                  [x, y, 0], [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
         self.kind = "line" if k.shape == "line" else "circle"
         circ = None
         if k.shape != "line":
@@ -176,21 +154,11 @@ class MujocoContour:
         # first pass: MuJoCo's own pose of the grip body, to place the tip
         sig0 = 0.5 * (cm.range[0] + cm.range[1])
         q0 = im.solve_q([sig0]) if q_ref is None else np.asarray(q_ref, float)
-        m0 = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
-        d0 = mujoco.MjData(m0)
-        self._write(m0, d0, q0, np.zeros(self.n))
-        mujoco.mj_kinematics(m0, d0)
         p = np.array(cm.f_meas(q0, sig0)[1]).ravel()
-        bid = m0.body(k.grip.body).id
-        R = d0.xmat[bid].reshape(3, 3)
-        local = R.T @ (np.array([p[0], p[1], 0.0]) - d0.xpos[bid])
-        node = root.find(f".//body[@name='{k.grip.body}']")
-        ET.SubElement(node, "site", name="tip", pos=_fmt(local))
+        node, local = self._tip_site(root, k.grip.body, q0, [p[0], p[1], 0.0])
         imp = {"solref": _fmt(self.solref), "solimp": _fmt(self.solimp)}
         if self.kind == "line":
-            ET.SubElement(node, "geom", name="tip", type="sphere", size=repr(self.rho), pos=_fmt(local),
-                          contype="2", conaffinity="0", condim="3", friction=_fmt([self.mu, 0.005, 0.0001]),
-                          **imp)
+            self._tip_geom(node, local, imp)
             r0, d1, _ = (np.array(v).ravel() for v in cm.geo(sig0))
             nrm = np.array(cm.f_meas(q0, sig0)[3]).ravel()       # into the wall
             zax = -nrm
@@ -212,11 +180,64 @@ class MujocoContour:
                                solreflimit=_fmt(self.solref), solimplimit=_fmt(self.solimp))
             ET.SubElement(sp, "site", site="centre")
             ET.SubElement(sp, "site", site="tip")
+        self._finish(root, q0)
+
+    # ------------------------------------------------------------------ building (shared with the plane plant)
+    def _begin(self, cm, pi, mu, solref, solimp, timestep, tip_radius, solreffriction, suffix, base_pos, base_quat):
+        """The plant's settings, and the MJCF root with the robot (:func:`mjcf`) on a base body at
+        ``base_pos``/``base_quat``, an elliptic friction cone; returns (root, worldbody)."""
+        import mujoco
+
+        self.mj, self.cm = mujoco, cm
+        pr, mech = cm.pr, cm.im.mech
+        self.n = cm.n
+        self.mu = cm.mu if mu is None else float(mu)
+        self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
+        self.solreffriction = checked_solreffriction(solreffriction)
+        pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
+        names = [p.name for p in cm.model.params]
+        root, world = mjcf_root(mech.name + suffix, mech.gravity, timestep)
+        root.find("option").set("cone", "elliptic")
+        xml, joints, actuated = mjcf(pr.robot, pi, names, None)
+        r = ET.fromstring(xml)
+        base = ET.SubElement(world, "body", name="robot_base", pos=_fmt(base_pos), quat=_fmt(base_quat))
+        for child in list(r.find("worldbody")):
+            base.append(child)
+        for tag in ("equality", "actuator"):
+            if r.find(tag) is not None:
+                sec = ET.SubElement(root, tag)
+                for child in list(r.find(tag)):
+                    sec.append(child)
+        self._joints = [(j.name, j.coeffs, j.offset) for j in joints]
+        self._act = [(actuated[i].name, actuated[i].offset) for i in range(self.n)]
+        return root, world
+
+    def _tip_site(self, root, body: str, q0, p_world):
+        """First pass: MuJoCo's own pose of the grip body at ``q0``, to place the ``tip`` site at the
+        world point ``p_world``; returns (the body's MJCF node, the site's position in it)."""
+        m0 = self.mj.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+        d0 = self.mj.MjData(m0)
+        self._write(m0, d0, q0, np.zeros(self.n))
+        self.mj.mj_kinematics(m0, d0)
+        bid = m0.body(body).id
+        R = d0.xmat[bid].reshape(3, 3)
+        local = R.T @ (np.asarray(p_world, float) - d0.xpos[bid])
+        node = root.find(f".//body[@name='{body}']")
+        ET.SubElement(node, "site", name="tip", pos=_fmt(local))
+        return node, local
+
+    def _tip_geom(self, node, local, imp: dict):
+        """The tip sphere of radius ρ at the site (it collides with the wall's bits only)."""
+        ET.SubElement(node, "geom", name="tip", type="sphere", size=repr(self.rho), pos=_fmt(local),
+                      contype="2", conaffinity="0", condim="3", friction=_fmt([self.mu, 0.005, 0.0001]), **imp)
+
+    def _finish(self, root, q0):
+        """Compile the MJCF, find the actuated joints and the motors, and start at rest at ``q0``."""
         ET.indent(root)
         self.xml = ET.tostring(root, encoding="unicode")
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
-        self.data = mujoco.MjData(self.model)
-        self._ctrl = [self.model.actuator(f"motor_{c.name}").id for c in pr.robot.coordinates]
+        self.model = self.mj.MjModel.from_xml_string(self.xml)
+        self.data = self.mj.MjData(self.model)
+        self._ctrl = [self.model.actuator(f"motor_{c.name}").id for c in self.cm.pr.robot.coordinates]
         jq = [self.model.joint(nm) for nm, _ in self._act]
         self._qa = np.array([int(j.qposadr[0]) for j in jq])
         self._va = np.array([int(j.dofadr[0]) for j in jq])

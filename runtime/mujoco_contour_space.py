@@ -28,8 +28,8 @@ import numpy as np
 
 from roboadapt.runtime.contour_plane import PlaneContourController, PlaneContourModel
 from roboadapt.runtime.mujoco_contour import (CONTACT_SOLIMP, CONTACT_SOLREF, CONTACT_SOLREFFRICTION, MujocoContour,
-                                              checked_solreffriction, friction_pair)
-from roboadapt.runtime.mujoco_plant import _fmt, _quat, mjcf, mjcf_root
+                                              friction_pair)
+from roboadapt.runtime.mujoco_plant import _fmt, _quat
 from roboadapt.symbolic.description import float_value
 from roboadapt.symbolic.mechanism import base_rotation
 
@@ -49,50 +49,18 @@ class MujocoPlaneContour(MujocoContour):
     def __init__(self, cm: PlaneContourModel, pi=None, mu=None, solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
                  timestep: float = 5e-4, tip_radius: float = 0.005, q_ref=None,
                  solreffriction=CONTACT_SOLREFFRICTION):
-        import mujoco
-
-        self.mj, self.cm = mujoco, cm
         im, k, pr = cm.im, cm.k, cm.pr
         mech = im.mech
-        self.n = cm.n
-        self.mu = cm.mu if mu is None else float(mu)
-        self.solref, self.solimp, self.rho = tuple(solref), tuple(solimp), float(tip_radius)
-        self.solreffriction = checked_solreffriction(solreffriction)
-        pi = cm.pi_nominal if pi is None else np.asarray(pi, float)
-        names = [p.name for p in cm.model.params]
-        root, world = mjcf_root(mech.name + "_plane", mech.gravity, timestep)
-        root.find("option").set("cone", "elliptic")
-        xml, joints, actuated = mjcf(pr.robot, pi, names, None)
-        r = ET.fromstring(xml)
         xyz = [float_value(v, mech.constant_values) for v in pr.xyz]
-        base = ET.SubElement(world, "body", name="robot_base", pos=_fmt(xyz),
-                             quat=_fmt(_quat(base_rotation(mech, pr))))
-        for child in list(r.find("worldbody")):
-            base.append(child)
-        for tag in ("equality", "actuator"):
-            if r.find(tag) is not None:
-                sec = ET.SubElement(root, tag)
-                for child in list(r.find(tag)):
-                    sec.append(child)
-        self._joints = [(j.name, j.coeffs, j.offset) for j in joints]
-        self._act = [(actuated[i].name, actuated[i].offset) for i in range(self.n)]
+        root, world = self._begin(cm, pi, mu, solref, solimp, timestep, tip_radius, solreffriction, "_plane",
+                                  xyz, _quat(base_rotation(mech, pr)))
         self.kind = "plane"
         centre = np.array([0.5 * (lo + hi) for lo, hi in cm.ranges])
         q0 = im.solve_q(centre) if q_ref is None else np.asarray(q_ref, float)
-        m0 = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
-        d0 = mujoco.MjData(m0)
-        self._write(m0, d0, q0, np.zeros(self.n))
-        mujoco.mj_kinematics(m0, d0)
-        p = np.array(cm.f_grip(q0)[0]).ravel()
-        bid = m0.body(k.grip.body).id
-        R = d0.xmat[bid].reshape(3, 3)
-        local = R.T @ (p - d0.xpos[bid])
-        node = root.find(f".//body[@name='{k.grip.body}']")
-        ET.SubElement(node, "site", name="tip", pos=_fmt(local))
+        node, local = self._tip_site(root, k.grip.body, q0, np.array(cm.f_grip(q0)[0]).ravel())
         imp = {"solref": _fmt(self.solref), "solimp": _fmt(self.solimp)}
         fr = _fmt([self.mu, 0.005, 0.0001])
-        ET.SubElement(node, "geom", name="tip", type="sphere", size=repr(self.rho), pos=_fmt(local),
-                      contype="2", conaffinity="0", condim="3", friction=fr, **imp)
+        self._tip_geom(node, local, imp)
         a1, a2, nu = cm.A[:, 0], cm.A[:, 1], -cm.A[:, 2]
         Rt = np.column_stack([a1, np.cross(nu, a1), nu])               # box frame: z = ν, x = a₁
         half = [0.5 * (hi - lo) + TABLE_MARGIN for lo, hi in cm.ranges]
@@ -104,16 +72,7 @@ class MujocoPlaneContour(MujocoContour):
         friction_pair(root, self.mu, self.solreffriction, imp)
         self.normal = -nu                     # into the wall
         self.axes = np.column_stack([a1, a2])
-        ET.indent(root)
-        self.xml = ET.tostring(root, encoding="unicode")
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
-        self.data = mujoco.MjData(self.model)
-        self._ctrl = [self.model.actuator(f"motor_{c.name}").id for c in pr.robot.coordinates]
-        jq = [self.model.joint(nm) for nm, _ in self._act]
-        self._qa = np.array([int(j.qposadr[0]) for j in jq])
-        self._va = np.array([int(j.dofadr[0]) for j in jq])
-        self._off = np.array([off for _, off in self._act])
-        self.set_state(q0, np.zeros(self.n))
+        self._finish(root, q0)
 
     def contact(self) -> dict:
         """The table's contact now: ``normal`` (N, the force the robot exerts on the table along the inward
