@@ -16,6 +16,11 @@ from roboadapt.runtime import contour_scenario as cs
 from roboadapt.runtime import mechanism_scenario as ms
 from roboadapt.runtime.cli import main
 
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
+
 ROOT = Path(__file__).resolve().parents[1]
 SCN = ROOT / "robots" / "scenarios" / "mechanisms"
 #: the planar contour scenarios (a plane in space, elbow_plane_force, is tested in test_contour_plane.py)
@@ -28,10 +33,7 @@ def _doc(name):
     return d
 
 
-def _write(tmp_path, doc, name="s.yaml"):
-    p = tmp_path / name
-    p.write_text(yaml.safe_dump(doc, allow_unicode=True))
-    return p
+_write = helpers.write_doc
 
 
 def test_both_bundled_contour_scenarios_exist():

@@ -23,6 +23,11 @@ from roboadapt.runtime import mechanism_scenario as ms  # noqa: E402
 from roboadapt.runtime.cli import main  # noqa: E402
 from roboadapt.runtime.mechanism_sim import run_mechanism  # noqa: E402
 
+try:  # rootdir on sys.path (python -m pytest)
+    from tests import helpers
+except ImportError:  # pragma: no cover
+    import helpers
+
 ROOT = Path(__file__).resolve().parents[1]
 SCN = ROOT / "robots" / "scenarios" / "mechanisms"
 MECH = ROOT / "robots" / "mechanisms"
@@ -36,10 +41,7 @@ def _doc(name="fourbar_crank_adaptive"):
     return d
 
 
-def _write(tmp_path, doc, name="s.yaml"):
-    p = tmp_path / name
-    p.write_text(yaml.safe_dump(doc, allow_unicode=True))
-    return p
+_write = helpers.write_doc
 
 
 def _cli_rejects(tmp_path, capsys, doc):
