@@ -52,6 +52,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from roboadapt.symbolic.description import DescriptionError, _path
+from roboadapt.runtime.scenario import timing_problems
 
 Num = Union[float, str]
 
@@ -300,12 +301,7 @@ def from_document(raw: dict, path: Path, mpath: Path, im, allow_long: bool = Fal
                     for i, w in enumerate(wp)]
             if len(wp) < 2:
                 problems.append(("trajectory.waypoints", "expected at least two waypoints"))
-            if not tr.move_time > 0:
-                problems.append(("trajectory.move_time", "must be positive"))
-            if tr.rest_time < 0:
-                problems.append(("trajectory.rest_time", "must be non-negative"))
-            if tr.repeat < 1:
-                problems.append(("trajectory.repeat", "must be at least 1"))
+            problems.extend(timing_problems(tr))
             if len(wp) >= 2 and all(v is not None for v in vals) and tr.move_time > 0 and tr.rest_time >= 0 \
                     and tr.repeat >= 1:
                 f = ms.point_to_point(np.array(vals, float).reshape(-1, 1), tr.move_time, tr.rest_time, tr.repeat,

@@ -58,6 +58,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from roboadapt.symbolic.description import DescriptionError, _path, load_yaml, read_text
+from roboadapt.runtime.scenario import timing_problems
 
 Num = Union[float, str]
 Gain = Union[float, list[float], list[list[float]]]
@@ -384,12 +385,7 @@ def from_document(raw, path, allow_long: bool = False) -> MechanismScenario:
                 if not isinstance(w, list) and n1 != 1:
                     problems.append((f"trajectory.waypoints[{i}]", f"expected {n1} values"))
                 rows.append(r)
-        if not tr.move_time > 0:
-            problems.append(("trajectory.move_time", "must be positive"))
-        if tr.rest_time < 0:
-            problems.append(("trajectory.rest_time", "must be non-negative"))
-        if tr.repeat < 1:
-            problems.append(("trajectory.repeat", "must be at least 1"))
+        problems.extend(timing_problems(tr))
         if rows and all(r is not None for r in rows) and not problems:
             theta_d = point_to_point(np.array(rows), tr.move_time, tr.rest_time, tr.repeat, tr.closed)
     if tr.type == "point-to-point" and tr.move_time > 0 and doc.rate > 0 and tr.move_time * doc.rate < 1:

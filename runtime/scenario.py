@@ -152,6 +152,19 @@ class Scenario:
     log_every: int = 1
 
 
+def timing_problems(tr) -> list[tuple[str, str]]:
+    """The ``path: reason`` problems of a point-to-point trajectory's timing (``move_time`` > 0,
+    ``rest_time`` ≥ 0, ``repeat`` ≥ 1), shared by the free-motion, crank and contour scenarios."""
+    out = []
+    if not tr.move_time > 0:
+        out.append(("trajectory.move_time", "must be positive"))
+    if tr.rest_time < 0:
+        out.append(("trajectory.rest_time", "must be non-negative"))
+    if tr.repeat < 1:
+        out.append(("trajectory.repeat", "must be at least 1"))
+    return out
+
+
 def matrix(value, k: int, path: str, problems, pd: bool = True, allow_zero=False):
     """scalar → s·I, list → diag, list of rows → matrix; checks symmetric positive definite."""
     if value is None:
@@ -293,12 +306,7 @@ def _check_trajectory(doc: Document, n: int, problems) -> None:
             for i, w in enumerate(wp):
                 if len(w) != n:
                     problems.append((f"trajectory.{key}[{i}]", f"expected {n} values, got {len(w)}"))
-        if not tr.move_time > 0:
-            problems.append(("trajectory.move_time", "must be positive"))
-        if tr.rest_time < 0:
-            problems.append(("trajectory.rest_time", "must be non-negative"))
-        if tr.repeat < 1:
-            problems.append(("trajectory.repeat", "must be at least 1"))
+        problems.extend(timing_problems(tr))
     elif tr.type == "fourier":
         problems.extend(fourier_problems(tr, n))
     else:
